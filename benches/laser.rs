@@ -74,6 +74,7 @@ fn main() {
             height_mm: Some(150.0),
         }),
         seed: 0,
+        ..Context::default()
     };
     let mut times = Vec::new();
     let mut bytes = 0;

@@ -63,6 +63,7 @@ fn run(kind: &str, inputs: &[(&'static str, &Arc<Value>)], p: Params) -> BTreeMa
             height_mm: None,
         }),
         seed: 1,
+        ..Context::default()
     };
     let out = (k.run)(&ins, &p, &ctx).unwrap_or_else(|e| panic!("{kind}: {e}"));
     out.into_iter().map(|(n, v)| (n, Arc::new(v))).collect()

@@ -41,6 +41,7 @@ fn run_with(
             height_mm: None,
         }),
         seed: 1,
+        ..Context::default()
     };
     let out = (k.run)(&ins, &p, &ctx).unwrap_or_else(|e| panic!("{kind}: {e}"));
     out.into_iter().map(|(n, v)| (n, Arc::new(v))).collect()

@@ -154,6 +154,11 @@ struct Exec<'a> {
     cancelled: AtomicBool,
 }
 
+thread_local! {
+    /// Key locks this thread holds (a node computing further up its stack).
+    static HOLDING: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
 fn seed_from_key(key: &str) -> u64 {
     u64::from_str_radix(&key[..16], 16).unwrap_or(0)
 }
@@ -176,6 +181,9 @@ pub fn run(
     observer: Option<Observer<'_>>,
 ) -> Result<RunResult, StoreError> {
     let start = Instant::now();
+    // while it lives, `cache gc` spares what this run writes (a store that cannot hold a
+    // lease still runs; gc then protects only by age)
+    let _lease = store.lease().ok();
     let n = graph.nodes.len();
     let dependents = graph.dependents();
     let exec = Exec {
@@ -382,6 +390,21 @@ impl<'a> Exec<'a> {
             self.cancelled.store(true, Ordering::SeqCst);
             return Ok(self.failed_run(i, Status::Skipped, CANCELLED.to_string()));
         }
+        // one process computes a key at a time; the others wait and read its result. A
+        // thread that already holds a key lock (rayon may run this node inside another
+        // node's computation) never waits, so waits cannot form a cycle.
+        let lock = self.store.lock_key(&key, HOLDING.with(|h| h.get()) == 0)?;
+        if lock.is_some() && !self.forced(i) {
+            if let Ok(Some(record)) = self.store.get_record(&key)? {
+                run.outputs = record.outputs;
+                if self.opts.keep_values {
+                    self.materialize(i, &run.outputs, &key)
+                        .map_err(|e| e.into_store_error())
+                        .ok();
+                }
+                return Ok(run);
+            }
+        }
         let running = self.running.fetch_add(1, Ordering::SeqCst) + 1;
         if let Some(obs) = self.observer {
             obs(Event::Started {
@@ -389,7 +412,10 @@ impl<'a> Exec<'a> {
                 running,
             });
         }
+        HOLDING.with(|h| h.set(h.get() + 1));
         let outcome = self.compute(i, &key);
+        HOLDING.with(|h| h.set(h.get() - 1));
+        drop(lock);
         self.running.fetch_sub(1, Ordering::SeqCst);
         match outcome {
             Ok((values, outputs, ms)) => {
@@ -425,6 +451,7 @@ impl<'a> Exec<'a> {
         let ctx = Context {
             print: self.graph.print,
             seed: seed_from_key(key),
+            limits: self.graph.limits,
         };
         let start = Instant::now();
         let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
@@ -436,6 +463,12 @@ impl<'a> Exec<'a> {
             Ok(Err(e)) => return Err(Failure::Node(e.message)),
             Err(p) => return Err(Failure::Node(format!("panicked: {}", panic_message(p.as_ref())))),
         };
+        for (name, v) in &outputs {
+            let limits = &self.graph.limits;
+            limits
+                .check_value(&format!("output {name:?}"), v)
+                .map_err(|e| Failure::Node(e.message))?;
+        }
         let mut values = Values::new();
         let mut hashes = BTreeMap::new();
         let mut sizes = BTreeMap::new();
@@ -473,6 +506,14 @@ impl<'a> Exec<'a> {
             ms,
         };
         self.store.put_record(key, &record).map_err(Failure::Store)?;
+        // a gc that looked at a re-used object just before this run touched it may have
+        // removed it: the record must not outlive its objects
+        for (port, hash) in &record.outputs {
+            if !self.store.has_object(hash, record.sizes[port]) {
+                let v = &values[port.as_str()];
+                self.store.put_object(&codec::encode(v)).map_err(Failure::Store)?;
+            }
+        }
         Ok((Arc::new(values), hashes, ms))
     }
 
@@ -657,6 +698,7 @@ mod tests {
         let graph = Graph {
             recipe: Recipe::default(),
             print: None,
+            limits: Default::default(),
             nodes: vec![
                 node("boom", &EXPLODE, vec![]),
                 node("fine", &SOURCE, vec![]),
@@ -697,6 +739,7 @@ mod tests {
         let graph = Graph {
             recipe: Recipe::default(),
             print: None,
+            limits: Default::default(),
             nodes: vec![node("a", &SOURCE, vec![]), node("b", &PASS, wire(0))],
         };
         let dir = tempfile::tempdir().unwrap();

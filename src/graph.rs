@@ -5,7 +5,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
 
 use petgraph::graph::{DiGraph, NodeIndex};
-use stylfab_nodes::api::{FileInput, Length, LengthUnit, NodeKind, ParamType, ParamValue, Params, PrintSize};
+use stylfab_nodes::api::{
+    FileInput, Length, LengthUnit, Limits, NodeKind, ParamType, ParamValue, Params, PrintSize,
+};
 
 use crate::diag::{did_you_mean, Diagnostic, Diagnostics, Loc};
 use crate::filehash::FileHasher;
@@ -46,6 +48,8 @@ pub struct Node {
 pub struct Graph {
     pub recipe: Recipe,
     pub print: Option<PrintSize>,
+    /// The run's resource limits (`[limits]`, else the defaults); not part of any key.
+    pub limits: Limits,
     /// Nodes sorted so that every node comes after its inputs (ties by name).
     pub nodes: Vec<Node>,
 }
@@ -146,6 +150,75 @@ fn print_size(recipe: &Recipe, diags: &mut Vec<Diagnostic>) -> Option<PrintSize>
     Some(size)
 }
 
+/// The `[limits]` settings: name, doc, and where each lives in [`Limits`].
+pub const LIMIT_SETTINGS: [(&str, &str); 5] = [
+    (
+        "max_image_pixels",
+        "the most pixels (width x height) of any raster a node reads, makes or outputs",
+    ),
+    ("max_mesh_faces", "the most triangles of a mesh"),
+    ("max_mesh_vertices", "the most vertices of a mesh"),
+    (
+        "max_parts",
+        "the most parts of a mesh (objects or groups in a mesh file)",
+    ),
+    (
+        "max_node_memory_mb",
+        "the most memory in MiB a node may allocate for its large buffers, estimated before allocating",
+    ),
+];
+
+fn limit_slot<'a>(limits: &'a mut Limits, key: &str) -> Option<&'a mut u64> {
+    Some(match key {
+        "max_image_pixels" => &mut limits.max_image_pixels,
+        "max_mesh_faces" => &mut limits.max_mesh_faces,
+        "max_mesh_vertices" => &mut limits.max_mesh_vertices,
+        "max_parts" => &mut limits.max_parts,
+        "max_node_memory_mb" => &mut limits.max_node_memory_mb,
+        _ => return None,
+    })
+}
+
+/// The recipe's `[limits]` over the defaults; every entry a positive integer.
+fn limits(recipe: &Recipe, diags: &mut Vec<Diagnostic>) -> Limits {
+    let mut limits = Limits::default();
+    for (key, (loc, item)) in &recipe.limits {
+        let Some(slot) = limit_slot(&mut limits, key) else {
+            let hint = did_you_mean(key, LIMIT_SETTINGS.iter().map(|(n, _)| *n));
+            diags.push(Diagnostic::new(
+                Some(loc.clone()),
+                None,
+                format!(
+                    "unknown limit {key:?}{hint}; the limits are {}",
+                    LIMIT_SETTINGS.map(|(n, _)| n).join(", ")
+                ),
+            ));
+            continue;
+        };
+        match item.value {
+            Raw::Int(v) if v > 0 => *slot = v as u64,
+            _ => diags.push(Diagnostic::new(
+                Some(loc.clone()),
+                None,
+                format!(
+                    "limits.{key} must be a positive integer, not {}",
+                    describe(&item.value)
+                ),
+            )),
+        }
+    }
+    limits
+}
+
+/// A raw value as a reader would name it in a message.
+fn describe(v: &Raw) -> String {
+    match v {
+        Raw::Int(i) => i.to_string(),
+        Raw::Float(f) => f.to_string(),
+        other => other.type_name().to_string(),
+    }
+}
+
 /// A reference `"node"` or `"node.output"`.
 fn split_ref(s: &str) -> (&str, Option<&str>) {
     match s.split_once('.') {
@@ -156,6 +229,7 @@ fn split_ref(s: &str) -> (&str, Option<&str>) {
 
 fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Option<Graph> {
     let print = print_size(&recipe, diags);
+    let limits = limits(&recipe, diags);
     let names: Vec<&String> = recipe.nodes.keys().collect();
     let mut kinds: BTreeMap<&str, &'static NodeKind> = BTreeMap::new();
     for node in recipe.nodes.values() {
@@ -351,7 +425,9 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
         }
     }
     let mut cyclic = false;
-    for scc in petgraph::algo::tarjan_scc(&g) {
+    // Kosaraju's algorithm: petgraph's Tarjan recurses once per node of a chain, and a
+    // chain of some 10,000 nodes overflowed the stack
+    for scc in petgraph::algo::kosaraju_scc(&g) {
         let self_loop = scc.len() == 1 && g.contains_edge(scc[0], scc[0]);
         if scc.len() > 1 || self_loop {
             cyclic = true;
@@ -419,6 +495,7 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
         .collect();
     Some(Graph {
         print,
+        limits,
         nodes: sorted,
         recipe: recipe.clone(),
     })

@@ -170,12 +170,18 @@ enum Command {
 enum CacheAction {
     /// Count objects, records and bytes
     Stats,
-    /// Remove everything the given recipes no longer use
+    /// Remove everything the given recipes no longer use (safe beside running processes)
     Gc {
         recipes: Vec<PathBuf>,
         #[arg(long = "set", value_name = "K=V")]
         set: Vec<Override>,
+        /// Never remove objects younger than this many seconds
+        #[arg(long, value_name = "SECS", default_value_t = stylfab::store::DEFAULT_GRACE.as_secs())]
+        grace: u64,
     },
+    /// Check every object against its hash and every record against its checksum and
+    /// objects; exit 1 listing each corrupt entry
+    Verify,
     /// Remove everything
     Clean,
 }
@@ -489,15 +495,21 @@ fn real_main(cli: Cli) -> Result<u8> {
                 CacheAction::Stats => {
                     let s = store.stats();
                     println!(
-                        "{}: {} objects ({:.1} MB), {} node records, {} temp files",
+                        "{}: {} objects ({:.1} MB), {} node records, {} temp files, {} live runs, {} stale \
+                         leases, {} key locks",
                         cache.display(),
                         s.objects,
                         s.object_bytes as f64 / 1e6,
                         s.records,
-                        s.temp_files
+                        s.temp_files,
+                        s.live_runs,
+                        s.stale_leases,
+                        s.locks
                     );
                 }
-                CacheAction::Gc { recipes, set } => {
+                CacheAction::Gc { recipes, set, grace } => {
+                    // before planning: what is written from here on is never removed
+                    let begin = store.gc_begin();
                     let mut keep = std::collections::BTreeSet::new();
                     for r in &recipes {
                         let graph = load(
@@ -513,12 +525,40 @@ fn real_main(cli: Cli) -> Result<u8> {
                             }
                         }
                     }
-                    let (records, bytes) = store.gc(&keep)?;
+                    let g = store.gc(&keep, begin, Duration::from_secs(grace));
                     println!(
-                        "removed {records} node records and {:.1} MB; kept {} records",
-                        bytes as f64 / 1e6,
-                        keep.len()
+                        "removed {} node records, {} objects ({:.1} MB), {} stale temp files, {} stale \
+                         leases and {} stale locks; kept {} records; spared {} entries of {} live runs \
+                         or younger than {grace} s",
+                        g.removed_records,
+                        g.removed_objects,
+                        g.removed_bytes as f64 / 1e6,
+                        g.removed_temp_files,
+                        g.removed_stale_leases,
+                        g.removed_stale_locks,
+                        keep.len(),
+                        g.spared,
+                        g.live_runs
                     );
+                }
+                CacheAction::Verify => {
+                    let v = store.verify();
+                    for c in &v.corrupt {
+                        println!("corrupt: {c}");
+                    }
+                    println!(
+                        "{}: {} objects, {} records, {} file memos, {} run files checked; {} corrupt; {} temp files",
+                        cache.display(),
+                        v.objects,
+                        v.records,
+                        v.memos,
+                        v.runs,
+                        v.corrupt.len(),
+                        v.temp_files
+                    );
+                    if !v.corrupt.is_empty() {
+                        return Ok(EXIT_NODE_FAILED);
+                    }
                 }
                 CacheAction::Clean => {
                     store.clean()?;

@@ -10,6 +10,8 @@ use crate::diag::{did_you_mean, Diagnostic, Loc, SourceMap};
 
 /// How deep an `extends` chain may go before it is taken for a mistake.
 pub const MAX_EXTENDS_DEPTH: usize = 32;
+/// The largest recipe file read, in bytes (a 10,000-node recipe is about 1 MB).
+pub const MAX_RECIPE_BYTES: u64 = 64 << 20;
 
 /// A TOML value with the position it was written at.
 #[derive(Clone, Debug, PartialEq)]
@@ -68,6 +70,9 @@ pub struct Recipe {
     pub files: Vec<PathBuf>,
     pub print: BTreeMap<String, (Loc, Item)>,
     pub print_loc: Option<Loc>,
+    /// The `[limits]` entries, merged over the chain (validated by `graph`).
+    pub limits: Entries,
+    pub limits_loc: Option<Loc>,
     pub nodes: BTreeMap<String, RawNode>,
     /// The text of every recipe file, for hashing and provenance.
     pub texts: Vec<(PathBuf, String)>,
@@ -171,7 +176,7 @@ fn parse_file(path: &Path, text: &str, diags: &mut Vec<Diagnostic>) -> Option<(S
 }
 
 /// `sweep` is read by `sweep::recipe_axes`; a plain run ignores it.
-const TOP_LEVEL: [&str; 4] = ["extends", "nodes", "print", "sweep"];
+const TOP_LEVEL: [&str; 5] = ["extends", "limits", "nodes", "print", "sweep"];
 
 /// Loads a recipe file with its `extends` chain and applies `--set` overrides.
 /// Problems are pushed to `diags`; the recipe returned is as complete as they allow.
@@ -205,7 +210,7 @@ pub fn load(path: &Path, overrides: &[Override], diags: &mut Vec<Diagnostic>) ->
             ));
             break;
         }
-        let text = match std::fs::read_to_string(&file) {
+        let text = match read_recipe(&file) {
             Ok(t) => t,
             Err(e) => {
                 let msg = format!("cannot read recipe {}: {}", file.display(), io_reason(&e));
@@ -224,7 +229,7 @@ pub fn load(path: &Path, overrides: &[Override], diags: &mut Vec<Diagnostic>) ->
                 diags.push(Diagnostic::new(
                     Some(loc.clone()),
                     None,
-                    format!("unknown top-level key {key:?}{hint}; a recipe has extends, [print], [sweep] and [nodes.<name>] tables"),
+                    format!("unknown top-level key {key:?}{hint}; a recipe has extends, [print], [limits], [sweep] and [nodes.<name>] tables"),
                 ));
             }
         }
@@ -253,6 +258,34 @@ pub fn load(path: &Path, overrides: &[Override], diags: &mut Vec<Diagnostic>) ->
     recipe
 }
 
+/// A recipe file's text: only a regular file (not a device or pipe, which could be endless)
+/// of at most [`MAX_RECIPE_BYTES`].
+fn read_recipe(file: &Path) -> std::io::Result<String> {
+    use std::io::{Error, ErrorKind, Read};
+    let meta = std::fs::metadata(file)?;
+    if !meta.is_file() {
+        return Err(Error::other("not a regular file"));
+    }
+    if meta.len() > MAX_RECIPE_BYTES {
+        return Err(Error::other(format!(
+            "{} bytes, more than the {} MiB a recipe may have",
+            meta.len(),
+            MAX_RECIPE_BYTES >> 20
+        )));
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(file)?
+        .take(MAX_RECIPE_BYTES + 1)
+        .read_to_end(&mut bytes)?;
+    if bytes.len() as u64 > MAX_RECIPE_BYTES {
+        return Err(Error::other(format!(
+            "more than the {} MiB a recipe may have",
+            MAX_RECIPE_BYTES >> 20
+        )));
+    }
+    String::from_utf8(bytes).map_err(|_| Error::new(ErrorKind::InvalidData, "not UTF-8 text"))
+}
+
 fn io_reason(e: &std::io::Error) -> String {
     match e.kind() {
         std::io::ErrorKind::NotFound => "no such file".to_string(),
@@ -274,6 +307,21 @@ fn merge_file(recipe: &mut Recipe, top: BTreeMap<String, (Loc, Item)>, diags: &m
                 Some(loc.clone()),
                 None,
                 format!("print must be a table, not {}", other.type_name()),
+            )),
+        }
+    }
+    if let Some((loc, item)) = top.get("limits") {
+        match &item.value {
+            Raw::Table(t) => {
+                recipe.limits_loc = Some(loc.clone());
+                for (k, v) in t {
+                    recipe.limits.insert(k.clone(), (v.loc.clone(), v.clone()));
+                }
+            }
+            other => diags.push(Diagnostic::new(
+                Some(loc.clone()),
+                None,
+                format!("limits must be a table, not {}", other.type_name()),
             )),
         }
     }

@@ -217,6 +217,7 @@ pub fn schema(kinds: &[NodeKind]) -> Value {
                 "additionalProperties": false,
                 "anyOf": [{"required": ["width_mm"]}, {"required": ["height_mm"]}]
             },
+            "limits": limits_schema(),
             "nodes": {
                 "type": "object",
                 "description": "the nodes by name (letters, digits, '-' and '_')",
@@ -231,6 +232,27 @@ pub fn schema(kinds: &[NodeKind]) -> Value {
             "properties": {"nodes": {"additionalProperties": {"$ref": "#/definitions/complete-node"}}}
         },
         "definitions": defs,
+    })
+}
+
+/// The `[limits]` table: each setting a positive integer, its default in the description.
+fn limits_schema() -> Value {
+    let defaults = serde_json::to_value(stylfab_nodes::api::Limits::DEFAULT).unwrap_or_default();
+    let properties: Map<String, Value> = crate::graph::LIMIT_SETTINGS
+        .iter()
+        .map(|(name, doc)| {
+            let desc = format!("{doc} (default {})", defaults[*name]);
+            (
+                name.to_string(),
+                json!({"type": "integer", "minimum": 1, "default": defaults[*name], "description": desc}),
+            )
+        })
+        .collect();
+    json!({
+        "type": "object",
+        "description": "resource limits: a node that would exceed one fails with the limit named; limits never change outputs",
+        "properties": properties,
+        "additionalProperties": false
     })
 }
 

@@ -1,6 +1,10 @@
 //! The live report page over HTTP for `stylfab watch --serve`: the page's files from memory
 //! (nothing else: no file system access, so no path traversal and no listing) and
 //! `/events`, a server-sent event stream that says the number of each new page.
+//!
+//! Bound to loopback (the default), it answers only requests whose `Host` names loopback
+//! (`127.0.0.1`, `localhost`, `[::1]`), so a web page elsewhere cannot read the report
+//! through DNS rebinding.
 
 use std::io::Write;
 use std::net::SocketAddr;
@@ -37,11 +41,12 @@ impl Server {
             clients: Mutex::new(Vec::new()),
         });
         let s = shared.clone();
+        let loopback = addr.ip().is_loopback();
         std::thread::Builder::new()
             .name("serve".into())
             .spawn(move || {
                 for request in http.incoming_requests() {
-                    handle(&s, request);
+                    handle(&s, request, loopback);
                 }
             })
             .map_err(|e| e.to_string())?;
@@ -82,8 +87,30 @@ fn header(name: &str, value: &str) -> tiny_http::Header {
     tiny_http::Header::from_bytes(name.as_bytes(), value.as_bytes()).expect("a valid header")
 }
 
-fn handle(shared: &Shared, request: tiny_http::Request) {
+/// Whether a `Host` header names this machine's loopback (any port).
+fn loopback_host(host: &str) -> bool {
+    let name = match host.strip_prefix('[') {
+        Some(rest) => rest.split(']').next().unwrap_or(""),
+        None => host.rsplit_once(':').map_or(host, |(h, _)| h),
+    };
+    name.eq_ignore_ascii_case("localhost")
+        || name.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+fn handle(shared: &Shared, request: tiny_http::Request, loopback: bool) {
     use tiny_http::{Method, Response};
+    if loopback {
+        let host = request
+            .headers()
+            .iter()
+            .find(|h| h.field.equiv("Host"))
+            .map(|h| h.value.as_str().to_string());
+        // HTTP/1.0 clients may send none; browsers always do
+        if host.is_some_and(|h| !loopback_host(&h)) {
+            let _ = request.respond(Response::from_string("wrong host\n").with_status_code(403));
+            return;
+        }
+    }
     let get = matches!(request.method(), Method::Get | Method::Head);
     if !get {
         let _ = request.respond(Response::from_string("only GET\n").with_status_code(405));
@@ -116,4 +143,33 @@ fn handle(shared: &Shared, request: tiny_http::Request) {
             .with_header(header("Content-Type", "text/plain; charset=utf-8")),
     };
     let _ = request.respond(response);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::loopback_host;
+
+    #[test]
+    fn only_loopback_host_names_pass() {
+        for ok in [
+            "127.0.0.1:8080",
+            "localhost",
+            "LOCALHOST:1",
+            "[::1]:99",
+            "127.0.0.1",
+            "[::1]",
+        ] {
+            assert!(loopback_host(ok), "{ok}");
+        }
+        for bad in [
+            "evil.example",
+            "evil.example:8080",
+            "10.0.0.1:80",
+            "localhost.evil.example",
+            "[::2]:1",
+            "",
+        ] {
+            assert!(!loopback_host(bad), "{bad}");
+        }
+    }
 }

@@ -4,13 +4,19 @@
 //! Layout under the store root:
 //! `objects/ab/<hash>` canonical value bytes; `nodes/ab/<key>` a record of a node's outputs;
 //! `files/ab/<path hash>` the size/mtime memo of input files; `runs/<recipe hash>.json` the
-//! keys of each recipe's last run, which `plan` compares against.
+//! keys of each recipe's last run, which `plan` compares against; `leases/` one locked file
+//! per live run (gc spares what was written since the oldest began); `locks/<key>` the
+//! lock of a key being computed, which other processes wait for. Temp files (`.tmp-*`) are
+//! locked by their writer until renamed, so gc removes exactly those a killed process left.
 
 use std::collections::{BTreeMap, BTreeSet};
-use std::io::Write;
+use std::fs::{File, OpenOptions};
+use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::{Duration, SystemTime, UNIX_EPOCH};
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// A store operation that failed.
@@ -34,28 +40,223 @@ fn io<'a>(op: &'static str, path: &'a Path) -> impl FnOnce(std::io::Error) -> St
 
 static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 const TMP_PREFIX: &str = ".tmp-";
+const LEASES: &str = "leases";
+const LOCKS: &str = "locks";
+const SUBDIRS: [&str; 6] = ["objects", "nodes", "files", "runs", LEASES, LOCKS];
 
-/// Writes `bytes` to `path` atomically: readers see the old file or the whole new one.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = path.parent().unwrap_or(Path::new("."));
-    std::fs::create_dir_all(dir)?;
+/// `cache gc` never removes objects younger than this unless told otherwise (`--grace`).
+pub const DEFAULT_GRACE: Duration = Duration::from_secs(600);
+/// File times come from a coarse kernel clock that may lag the real one by a tick.
+const CLOCK_SLACK: Duration = Duration::from_millis(20);
+/// Temp files and leases on a file system without locks are judged by age alone.
+const UNLOCKABLE_MAX_AGE: Duration = Duration::from_secs(3600);
+
+/// Set `STYLFAB_FSYNC=1` to flush objects and records to the disk before they are renamed
+/// into place (survives power loss without recomputation, at a few ms per file).
+pub const FSYNC_ENV: &str = "STYLFAB_FSYNC";
+
+/// A name no other writer uses: pid, counter and clock (unique across processes, and across
+/// machines sharing a store).
+fn unique_name(prefix: &str) -> String {
     let n = TMP_COUNTER.fetch_add(1, Ordering::Relaxed);
-    // pid, counter and clock: unique across processes, and across machines sharing a store
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
+    let nanos = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
         .map_or(0, |d| d.subsec_nanos());
-    let tmp = dir.join(format!("{TMP_PREFIX}{}-{n}-{nanos:09}", std::process::id()));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.flush()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
+    format!("{prefix}{}-{n}-{nanos:09}", std::process::id())
+}
+
+/// Whether `path` still names the file `f` is open on (it may have been removed or replaced).
+fn same_file(f: &File, path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        match (f.metadata(), std::fs::metadata(path)) {
+            (Ok(a), Ok(b)) => a.dev() == b.dev() && a.ino() == b.ino(),
+            _ => false,
+        }
     }
-    result
+    #[cfg(not(unix))]
+    {
+        let _ = f;
+        path.exists()
+    }
+}
+
+/// A new temp file in `dir`, exclusively locked for as long as it stays open, so that
+/// `gc` can tell a writer's file in flight (locked) from one a killed process left
+/// (unlocked; the kernel drops a dead process's locks). On a file system without locks
+/// the file is returned unlocked.
+fn create_locked_temp(dir: &Path) -> std::io::Result<(File, PathBuf)> {
+    let mut last = None;
+    for _ in 0..100 {
+        let tmp = dir.join(unique_name(TMP_PREFIX));
+        let f = match OpenOptions::new()
+            .read(true)
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+        {
+            Ok(f) => f,
+            Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => continue,
+            Err(e) => return Err(e),
+        };
+        // an unsupported lock is no lock: gc then goes by the file's age
+        let _ = f.lock();
+        // gc may have removed the file in the moment before it was locked
+        if same_file(&f, &tmp) {
+            return Ok((f, tmp));
+        }
+        last = Some(tmp);
+    }
+    Err(std::io::Error::other(format!(
+        "cannot create a temp file in {} (last tried {:?})",
+        dir.display(),
+        last
+    )))
+}
+
+fn sync_dir(dir: &Path) {
+    if let Ok(d) = File::open(dir) {
+        let _ = d.sync_all();
+    }
+}
+
+/// Writes `bytes` to `path` atomically: readers see the old file or the whole new one, and
+/// a process killed at any moment leaves at most a locked-then-abandoned temp file, which
+/// is never read as an entry (its name starts with `.tmp-`) and which `gc` removes.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_atomic_with(path, bytes, false)
+}
+
+fn write_atomic_with(path: &Path, bytes: &[u8], durable: bool) -> std::io::Result<()> {
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut attempt = 0;
+    loop {
+        attempt += 1;
+        std::fs::create_dir_all(dir)?;
+        let (mut f, tmp) = create_locked_temp(dir)?;
+        let result = (|| {
+            f.write_all(bytes)?;
+            f.flush()?;
+            if durable {
+                f.sync_data()?;
+            }
+            // renamed while still locked: an unlocked temp file is never one in flight
+            std::fs::rename(&tmp, path)
+        })();
+        drop(f);
+        match result {
+            Ok(()) => {
+                if durable {
+                    sync_dir(dir);
+                }
+                return Ok(());
+            }
+            // the folder was emptied (`cache clean`) under the write: write again
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound && attempt < 4 => {
+                let _ = std::fs::remove_file(&tmp);
+            }
+            Err(e) => {
+                let _ = std::fs::remove_file(&tmp);
+                return Err(e);
+            }
+        }
+    }
+}
+
+/// Whether a file's exclusive lock could be taken: `Some(true)` nobody holds it (its
+/// writer finished or died), `Some(false)` a live process holds it, `None` the file system
+/// cannot tell. A taken lock is kept by the returned file until it is dropped.
+fn probe_lock(path: &Path) -> (Option<bool>, Option<File>) {
+    let Ok(f) = OpenOptions::new().read(true).open(path) else {
+        return (None, None);
+    };
+    match f.try_lock() {
+        Ok(()) => (Some(true), Some(f)),
+        Err(std::fs::TryLockError::WouldBlock) => (Some(false), None),
+        Err(std::fs::TryLockError::Error(_)) => (None, None),
+    }
+}
+
+fn age(meta: &std::fs::Metadata, now: SystemTime) -> Duration {
+    meta.modified()
+        .ok()
+        .and_then(|m| now.duration_since(m).ok())
+        .unwrap_or_default()
+}
+
+fn unix_ms(t: SystemTime) -> u64 {
+    t.duration_since(UNIX_EPOCH).map_or(0, |d| d.as_millis() as u64)
+}
+
+/// Held by every run (`exec::run`) while it may write to the store: a locked file in
+/// `leases/` that says since when. `gc` never removes what was written since the oldest
+/// live lease began, so an object whose record has not landed yet survives. Dropping it
+/// (or the process dying) ends the lease.
+#[derive(Debug)]
+pub struct Lease {
+    path: PathBuf,
+    _file: File,
+}
+
+impl Drop for Lease {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// The lock on one cache key while its node computes: other processes wanting the same key
+/// wait for it and then read the stored result instead of computing it again. A process
+/// that dies drops its locks; a left-over lock file is only a name.
+#[derive(Debug)]
+pub struct KeyLock {
+    path: PathBuf,
+    _file: File,
+    /// Whether another process held the key when it was asked for.
+    pub waited: bool,
+}
+
+impl Drop for KeyLock {
+    fn drop(&mut self) {
+        // removed while held: a waiter that then gets the lock finds the name gone or
+        // replaced and locks afresh
+        let _ = std::fs::remove_file(&self.path);
+    }
+}
+
+/// When a gc began: nothing written after it (or after the start of any run live then)
+/// is removed.
+#[derive(Clone, Copy, Debug)]
+pub struct GcBegin {
+    since: SystemTime,
+    /// Live runs seen at the start.
+    pub live_runs: usize,
+}
+
+/// What `gc` removed and spared.
+#[derive(Debug, Default, Serialize)]
+pub struct GcReport {
+    pub removed_records: u64,
+    pub removed_objects: u64,
+    pub removed_bytes: u64,
+    /// Records and objects not removed because a live run or the grace period protects them.
+    pub spared: u64,
+    pub removed_temp_files: u64,
+    pub removed_stale_leases: u64,
+    pub removed_stale_locks: u64,
+    pub live_runs: usize,
+}
+
+/// What `verify` found.
+#[derive(Debug, Default, Serialize)]
+pub struct VerifyReport {
+    pub objects: u64,
+    pub records: u64,
+    pub memos: u64,
+    pub runs: u64,
+    pub temp_files: u64,
+    /// Every entry that does not verify, with the reason, sorted.
+    pub corrupt: Vec<String>,
 }
 
 /// What the store keeps about one computed node.
@@ -87,12 +288,18 @@ pub struct Stats {
     pub object_bytes: u64,
     pub records: u64,
     pub temp_files: u64,
+    /// Lease files of runs: live ones and those left by killed processes.
+    pub live_runs: u64,
+    pub stale_leases: u64,
+    /// Key lock files (held by computing processes, or left by killed ones).
+    pub locks: u64,
 }
 
 /// A store directory.
 #[derive(Clone, Debug)]
 pub struct Store {
     root: PathBuf,
+    durable: bool,
 }
 
 fn fan(dir: &Path, name: &str) -> PathBuf {
@@ -103,15 +310,29 @@ fn is_hex_hash(s: &str) -> bool {
     s.len() == 64 && s.bytes().all(|b| b.is_ascii_hexdigit())
 }
 
+fn file_name(p: &Path) -> &str {
+    p.file_name().and_then(|n| n.to_str()).unwrap_or("")
+}
+
+/// A record's bytes: its checksum line, then the JSON body the checksum covers.
+fn parse_record(text: &[u8]) -> Option<Record> {
+    let nl = text.iter().position(|&b| b == b'\n')?;
+    let (sum, body) = (&text[..nl], &text[nl + 1..]);
+    (blake3::hash(body).to_hex().as_bytes() == sum).then_some(())?;
+    serde_json::from_slice::<Record>(body).ok()
+}
+
 impl Store {
     /// Opens (and creates) a store at `root`.
     pub fn open(root: &Path) -> Result<Store, StoreError> {
-        for sub in ["objects", "nodes", "files", "runs"] {
+        for sub in SUBDIRS {
             let d = root.join(sub);
             std::fs::create_dir_all(&d).map_err(io("create", &d))?;
         }
+        let durable = std::env::var_os(FSYNC_ENV).is_some_and(|v| !v.is_empty() && v != "0");
         Ok(Store {
             root: root.to_path_buf(),
+            durable,
         })
     }
 
@@ -131,15 +352,27 @@ impl Store {
         fan(&self.root.join("nodes"), key)
     }
 
-    /// Stores bytes under their hash and returns it.
+    /// Stores bytes under their hash and returns it. An object already present is touched
+    /// instead, so that a running `gc` sees it as freshly used.
     pub fn put_object(&self, bytes: &[u8]) -> Result<String, StoreError> {
         let hash = blake3::hash(bytes).to_hex().to_string();
         let path = self.object_path(&hash);
-        let present = std::fs::metadata(&path).map(|m| m.len() == bytes.len() as u64);
-        if !matches!(present, Ok(true)) {
-            write_atomic(&path, bytes).map_err(io("write", &path))?;
+        let present = std::fs::metadata(&path).is_ok_and(|m| m.len() == bytes.len() as u64);
+        let touched = present
+            && OpenOptions::new()
+                .write(true)
+                .open(&path)
+                .and_then(|f| f.set_modified(SystemTime::now()))
+                .is_ok();
+        if !touched {
+            write_atomic_with(&path, bytes, self.durable).map_err(io("write", &path))?;
         }
         Ok(hash)
+    }
+
+    /// Whether an object is present with the given size.
+    pub fn has_object(&self, hash: &str, size: u64) -> bool {
+        std::fs::metadata(self.object_path(hash)).is_ok_and(|m| m.len() == size)
     }
 
     /// Reads an object and checks it against its hash; a corrupt entry is removed.
@@ -164,7 +397,7 @@ impl Store {
         text.push(b'\n');
         text.extend(body);
         let path = self.record_path(key);
-        write_atomic(&path, &text).map_err(io("write", &path))
+        write_atomic_with(&path, &text, self.durable).map_err(io("write", &path))
     }
 
     /// The record for a key, if it is intact and all its objects are present with the right
@@ -176,15 +409,7 @@ impl Store {
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Ok(None)),
             Err(e) => return Err(io("read", &path)(e)),
         };
-        let parsed = text
-            .iter()
-            .position(|&b| b == b'\n')
-            .and_then(|nl| {
-                let (sum, body) = (&text[..nl], &text[nl + 1..]);
-                (blake3::hash(body).to_hex().as_bytes() == sum).then_some(body)
-            })
-            .and_then(|body| serde_json::from_slice::<Record>(body).ok());
-        let Some(record) = parsed else {
+        let Some(record) = parse_record(&text) else {
             let _ = std::fs::remove_file(&path);
             return Ok(Err(path));
         };
@@ -229,6 +454,112 @@ impl Store {
             .unwrap_or_default()
     }
 
+    /// Starts a lease: until it is dropped, `gc` removes nothing written since now.
+    pub fn lease(&self) -> Result<Lease, StoreError> {
+        let dir = self.root.join(LEASES);
+        std::fs::create_dir_all(&dir).map_err(io("create", &dir))?;
+        let mut attempt = 0;
+        loop {
+            attempt += 1;
+            let (mut f, tmp) = create_locked_temp(&dir).map_err(io("create a lease in", &dir))?;
+            let started = unix_ms(SystemTime::now());
+            writeln!(f, "{} {started}", std::process::id()).map_err(io("write", &tmp))?;
+            let path = dir.join(format!("{}.lease", unique_name("")));
+            // renamed while locked, so a lease under its final name is locked while it lives
+            match std::fs::rename(&tmp, &path) {
+                Ok(()) => return Ok(Lease { path, _file: f }),
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound && attempt < 4 => continue,
+                Err(e) => return Err(io("rename", &tmp)(e)),
+            }
+        }
+    }
+
+    /// Locks a cache key for computing it. With `wait`, blocks while another process (or
+    /// thread) holds it; without, returns `None` when it is held.
+    pub fn lock_key(&self, key: &str, wait: bool) -> Result<Option<KeyLock>, StoreError> {
+        let dir = self.root.join(LOCKS);
+        let path = dir.join(key);
+        let mut waited = false;
+        loop {
+            let f = match OpenOptions::new()
+                .read(true)
+                .write(true)
+                .create(true)
+                .truncate(false)
+                .open(&path)
+            {
+                Ok(f) => f,
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {
+                    std::fs::create_dir_all(&dir).map_err(io("create", &dir))?;
+                    continue;
+                }
+                Err(e) => return Err(io("open", &path)(e)),
+            };
+            match f.try_lock() {
+                Ok(()) => {}
+                Err(std::fs::TryLockError::WouldBlock) if !wait => return Ok(None),
+                Err(std::fs::TryLockError::WouldBlock) => {
+                    waited = true;
+                    f.lock().map_err(io("lock", &path))?;
+                }
+                // no locks on this file system: every process computes for itself
+                Err(std::fs::TryLockError::Error(_)) => {}
+            }
+            if same_file(&f, &path) {
+                let _ = f.set_len(0);
+                let _ = (&f).write_all(format!("{}\n", std::process::id()).as_bytes());
+                return Ok(Some(KeyLock {
+                    path,
+                    _file: f,
+                    waited,
+                }));
+            }
+            // the holder finished and removed the name: lock afresh
+        }
+    }
+
+    /// Live runs and the start of the oldest; stale leases are removed if `tidy`.
+    fn leases(&self, tidy: bool) -> (usize, Option<SystemTime>, u64) {
+        let now = SystemTime::now();
+        let (mut live, mut oldest, mut stale) = (0, None::<SystemTime>, 0);
+        let Ok(entries) = std::fs::read_dir(self.root.join(LEASES)) else {
+            return (0, None, 0);
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if file_name(&p).starts_with(TMP_PREFIX) {
+                // a lease being made: it is not live yet, its run writes nothing before
+                continue;
+            }
+            let Ok(meta) = e.metadata() else { continue };
+            let alive = match probe_lock(&p) {
+                (Some(free), _held) => {
+                    // a free lease's run is over (it died, or it is removing the file now)
+                    if free && (!tidy || std::fs::remove_file(&p).is_ok()) {
+                        stale += 1;
+                    }
+                    !free
+                }
+                (None, _) => age(&meta, now) < UNLOCKABLE_MAX_AGE * 24,
+            };
+            if alive {
+                live += 1;
+                let mut start = meta.modified().unwrap_or(now);
+                let mut text = String::new();
+                if File::open(&p)
+                    .and_then(|mut f| f.read_to_string(&mut text))
+                    .is_ok()
+                {
+                    if let Some(ms) = text.split_whitespace().nth(1).and_then(|m| m.parse::<u64>().ok()) {
+                        start = start.min(UNIX_EPOCH + Duration::from_millis(ms));
+                    }
+                }
+                oldest = Some(oldest.map_or(start, |o| o.min(start)));
+            }
+        }
+        (live, oldest, stale)
+    }
+
     fn walk(dir: &Path, f: &mut dyn FnMut(&Path, &std::fs::Metadata)) {
         let Ok(entries) = std::fs::read_dir(dir) else {
             return;
@@ -246,81 +577,221 @@ impl Store {
         }
     }
 
-    /// Counts objects, records and stray temp files.
+    /// Counts objects, records, stray temp files, leases and locks.
     pub fn stats(&self) -> Stats {
         let mut s = Stats::default();
         Self::walk(&self.root, &mut |p, meta| {
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
-            if name.starts_with(TMP_PREFIX) {
+            if file_name(p).starts_with(TMP_PREFIX) {
                 s.temp_files += 1;
             } else if p.starts_with(self.root.join("objects")) {
                 s.objects += 1;
                 s.object_bytes += meta.len();
             } else if p.starts_with(self.root.join("nodes")) {
                 s.records += 1;
+            } else if p.starts_with(self.root.join(LOCKS)) {
+                s.locks += 1;
             }
         });
+        let (live, _, stale) = self.leases(false);
+        s.live_runs = live as u64;
+        s.stale_leases = stale;
         s
     }
 
-    /// Removes every record whose key is not in `keep_keys`, then every object no kept
-    /// record refers to, and temp files older than an hour (younger ones may be in flight).
-    pub fn gc(&self, keep_keys: &BTreeSet<String>) -> Result<(u64, u64), StoreError> {
-        let mut keep_objects = BTreeSet::new();
-        let mut removed_records = 0;
-        let mut removed_bytes = 0;
-        let now = std::time::SystemTime::now();
-        let old = |meta: &std::fs::Metadata| {
-            meta.modified()
-                .ok()
-                .and_then(|m| now.duration_since(m).ok())
-                .is_some_and(|age| age.as_secs() > 3600)
+    /// Notes the start of a gc, before the recipes it keeps are planned: nothing written
+    /// after this moment or since the start of any run live now is removed.
+    pub fn gc_begin(&self) -> GcBegin {
+        let now = SystemTime::now();
+        let (live_runs, oldest, _) = self.leases(false);
+        GcBegin {
+            since: oldest.map_or(now, |o| o.min(now)),
+            live_runs,
+        }
+    }
+
+    /// Removes every record whose key is not in `keep_keys`, then every object no remaining
+    /// record refers to, and the temp files, leases and key locks that killed processes
+    /// left (their locks are gone). Safe beside live runs: records and objects written
+    /// since `begin` or since the oldest live run began are spared, and objects younger
+    /// than `grace` too.
+    pub fn gc(&self, keep_keys: &BTreeSet<String>, begin: GcBegin, grace: Duration) -> GcReport {
+        let now = SystemTime::now();
+        let (live, oldest, stale_leases) = self.leases(true);
+        let since = oldest.map_or(begin.since, |o| o.min(begin.since)) - CLOCK_SLACK;
+        let object_since = since.min(now.checked_sub(grace).unwrap_or(UNIX_EPOCH));
+        let mut report = GcReport {
+            removed_stale_leases: stale_leases,
+            live_runs: live.max(begin.live_runs),
+            ..Default::default()
         };
-        let mut stale_tmp = Vec::new();
+        let young = |p: &Path, cutoff: SystemTime| {
+            std::fs::metadata(p)
+                .ok()
+                .and_then(|m| m.modified().ok())
+                .is_none_or(|m| m >= cutoff)
+        };
+        let mut temps = Vec::new();
         let mut records = Vec::new();
-        Self::walk(&self.root.join("nodes"), &mut |p, meta| {
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
-            if name.starts_with(TMP_PREFIX) {
-                if old(meta) {
-                    stale_tmp.push(p.to_path_buf());
-                }
-            } else {
-                records.push((name, p.to_path_buf(), meta.len()));
+        Self::walk(&self.root, &mut |p, meta| {
+            if file_name(p).starts_with(TMP_PREFIX) {
+                temps.push((p.to_path_buf(), meta.clone()));
+            } else if p.starts_with(self.root.join("nodes")) {
+                records.push((file_name(p).to_string(), p.to_path_buf(), meta.len()));
             }
         });
+        let mut keep_objects = BTreeSet::new();
         for (key, path, len) in records {
-            if keep_keys.contains(&key) {
+            let spared = young(&path, since);
+            if keep_keys.contains(&key) || spared {
                 if let Ok(Ok(Some(r))) = self.get_record(&key) {
                     keep_objects.extend(r.outputs.into_values());
                 }
+                if spared && !keep_keys.contains(&key) {
+                    report.spared += 1;
+                }
             } else if std::fs::remove_file(&path).is_ok() {
-                removed_records += 1;
-                removed_bytes += len;
+                report.removed_records += 1;
+                report.removed_bytes += len;
             }
         }
         let mut objects = Vec::new();
         Self::walk(&self.root.join("objects"), &mut |p, meta| {
-            let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("").to_string();
-            if name.starts_with(TMP_PREFIX) {
-                if old(meta) {
-                    stale_tmp.push(p.to_path_buf());
-                }
-            } else if !is_hex_hash(&name) || !keep_objects.contains(&name) {
+            let name = file_name(p);
+            if !name.starts_with(TMP_PREFIX) && (!is_hex_hash(name) || !keep_objects.contains(name)) {
                 objects.push((p.to_path_buf(), meta.len()));
             }
         });
         for (path, len) in objects {
-            if std::fs::remove_file(&path).is_ok() {
-                removed_bytes += len;
+            // looked at again just before: a run may have touched it meanwhile
+            if young(&path, object_since) {
+                report.spared += 1;
+            } else if std::fs::remove_file(&path).is_ok() {
+                report.removed_objects += 1;
+                report.removed_bytes += len;
             }
         }
-        for p in stale_tmp {
-            let _ = std::fs::remove_file(p);
+        for (path, meta) in temps {
+            let stale = match probe_lock(&path) {
+                (Some(free), _) => free,
+                (None, _) => age(&meta, now) > UNLOCKABLE_MAX_AGE,
+            };
+            // removed while our probe holds the lock, so no writer can be using it
+            if stale && std::fs::remove_file(&path).is_ok() {
+                report.removed_temp_files += 1;
+            }
         }
-        Ok((removed_records, removed_bytes))
+        if let Ok(entries) = std::fs::read_dir(self.root.join(LOCKS)) {
+            for e in entries.flatten() {
+                let p = e.path();
+                if let (Some(true), _held) = probe_lock(&p) {
+                    if std::fs::remove_file(&p).is_ok() {
+                        report.removed_stale_locks += 1;
+                    }
+                }
+            }
+        }
+        report
     }
 
-    /// Removes everything the store holds.
+    /// Checks every entry without changing any: each object against its hash, each record
+    /// against its checksum and the objects it names (present, of the recorded size and
+    /// intact), each memo's and run file's format. Temp files are counted, not judged: they
+    /// are never read as entries.
+    pub fn verify(&self) -> VerifyReport {
+        let mut r = VerifyReport::default();
+        let mut objects = Vec::new();
+        let mut records = Vec::new();
+        let mut others = Vec::new();
+        Self::walk(&self.root, &mut |p, _| {
+            if file_name(p).starts_with(TMP_PREFIX) {
+                r.temp_files += 1;
+            } else if p.starts_with(self.root.join("objects")) {
+                objects.push(p.to_path_buf());
+            } else if p.starts_with(self.root.join("nodes")) {
+                records.push(p.to_path_buf());
+            } else {
+                others.push(p.to_path_buf());
+            }
+        });
+        let rel = |p: &Path| p.strip_prefix(&self.root).unwrap_or(p).display().to_string();
+        // objects, in parallel: hashing dominates
+        let checked: Vec<(String, Option<u64>, Option<String>)> = objects
+            .par_iter()
+            .map(|p| {
+                let name = file_name(p).to_string();
+                let expected = is_hex_hash(&name) && *p == self.object_path(&name);
+                match std::fs::read(p) {
+                    Err(e) => (name, None, Some(format!("{}: unreadable: {e}", rel(p)))),
+                    Ok(_) if !expected => (name, None, Some(format!("{}: not an object name", rel(p)))),
+                    Ok(b) => {
+                        let h = blake3::hash(&b).to_hex().to_string();
+                        let problem =
+                            (h != name).then(|| format!("{}: content hash is {h}, not its name", rel(p)));
+                        (name, Some(b.len() as u64), problem)
+                    }
+                }
+            })
+            .collect();
+        let mut intact: BTreeMap<String, u64> = BTreeMap::new();
+        for (name, size, problem) in checked {
+            r.objects += 1;
+            match problem {
+                Some(p) => r.corrupt.push(p),
+                None => {
+                    intact.insert(name, size.unwrap_or(0));
+                }
+            }
+        }
+        for p in records {
+            r.records += 1;
+            let key = file_name(&p).to_string();
+            if !is_hex_hash(&key) || p != self.record_path(&key) {
+                r.corrupt.push(format!("{}: not a record name", rel(&p)));
+                continue;
+            }
+            let Some(record) = std::fs::read(&p).ok().and_then(|t| parse_record(&t)) else {
+                r.corrupt.push(format!("{}: record fails its checksum", rel(&p)));
+                continue;
+            };
+            for (port, hash) in &record.outputs {
+                let want = record.sizes.get(port).copied();
+                match intact.get(hash) {
+                    Some(&size) if Some(size) == want => {}
+                    Some(&size) => r.corrupt.push(format!(
+                        "{}: output {port:?} object {hash} has {size} bytes, the record says {want:?}",
+                        rel(&p)
+                    )),
+                    None => r.corrupt.push(format!(
+                        "{}: output {port:?} names object {hash}, which is missing or corrupt",
+                        rel(&p)
+                    )),
+                }
+            }
+        }
+        for p in others {
+            let text = std::fs::read(&p).unwrap_or_default();
+            if p.starts_with(self.root.join("files")) {
+                r.memos += 1;
+                let t = String::from_utf8_lossy(&text);
+                let fields: Vec<&str> = t.split(' ').collect();
+                let ok = fields.len() == 4
+                    && fields[..3].iter().all(|f| f.parse::<u128>().is_ok())
+                    && is_hex_hash(fields[3]);
+                if !ok {
+                    r.corrupt.push(format!("{}: not a file memo", rel(&p)));
+                }
+            } else if p.starts_with(self.root.join("runs")) {
+                r.runs += 1;
+                if serde_json::from_slice::<BTreeMap<String, serde_json::Value>>(&text).is_err() {
+                    r.corrupt.push(format!("{}: not a run file", rel(&p)));
+                }
+            }
+        }
+        r.corrupt.sort();
+        r
+    }
+
+    /// Removes everything the store holds (live runs' leases and locks stay).
     pub fn clean(&self) -> Result<(), StoreError> {
         for sub in ["objects", "nodes", "files", "runs"] {
             let d = self.root.join(sub);
@@ -374,5 +845,81 @@ mod tests {
         store.put_record(&key, &record).unwrap();
         std::fs::write(store.object_path(&hash), b"ab").unwrap();
         assert_eq!(store.get_record(&key).unwrap().unwrap(), None);
+    }
+
+    #[test]
+    fn gc_spares_what_a_live_run_writes_and_removes_what_dead_ones_left() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let old = store.put_object(b"no record refers to me").unwrap();
+        std::thread::sleep(Duration::from_millis(60));
+        // a live run writes an object whose record has not landed yet
+        let lease = store.lease().unwrap();
+        let fresh = store.put_object(b"my record comes later").unwrap();
+        // a killed writer's temp file (unlocked) and one in flight (locked)
+        let dead = dir.path().join("objects").join(format!("{TMP_PREFIX}dead"));
+        std::fs::write(&dead, b"half").unwrap();
+        let (_held, live_tmp) = create_locked_temp(&dir.path().join("objects")).unwrap();
+        let begin = store.gc_begin();
+        assert_eq!(begin.live_runs, 1);
+        let g = store.gc(&BTreeSet::new(), begin, Duration::ZERO);
+        assert_eq!((g.removed_objects, g.removed_temp_files, g.live_runs), (1, 1, 1));
+        assert!(matches!(store.get_object(&old).unwrap(), Fetch::Missing));
+        assert!(matches!(store.get_object(&fresh).unwrap(), Fetch::Found(_)));
+        assert!(!dead.exists() && live_tmp.exists());
+        // once the run is over (or dead), its lease no longer protects anything
+        drop(lease);
+        std::thread::sleep(Duration::from_millis(60));
+        let g = store.gc(&BTreeSet::new(), store.gc_begin(), Duration::ZERO);
+        assert_eq!(g.removed_objects, 1);
+    }
+
+    #[test]
+    fn a_held_key_lock_is_waited_for_and_a_stale_one_is_not() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let key = "cd".repeat(32);
+        let held = store.lock_key(&key, true).unwrap().unwrap();
+        assert!(!held.waited);
+        assert!(store.lock_key(&key, false).unwrap().is_none());
+        let s2 = store.clone();
+        let k2 = key.clone();
+        let waiter = std::thread::spawn(move || s2.lock_key(&k2, true).unwrap().unwrap().waited);
+        std::thread::sleep(Duration::from_millis(50));
+        drop(held);
+        assert!(waiter.join().unwrap());
+        // a lock file nobody holds (its process died) is taken at once and tidied by gc
+        std::fs::write(dir.path().join(LOCKS).join(&key), b"12345\n").unwrap();
+        assert!(!store.lock_key(&key, true).unwrap().unwrap().waited);
+        std::fs::write(dir.path().join(LOCKS).join(&key), b"12345\n").unwrap();
+        let g = store.gc(&BTreeSet::new(), store.gc_begin(), Duration::ZERO);
+        assert_eq!(g.removed_stale_locks, 1);
+    }
+
+    #[test]
+    fn verify_names_every_corrupt_entry() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let hash = store.put_object(b"abc").unwrap();
+        let record = Record {
+            kind: "k".into(),
+            version: 1,
+            outputs: [("out".to_string(), hash.clone())].into(),
+            sizes: [("out".to_string(), 3)].into(),
+            ms: 1.0,
+        };
+        let key = "ef".repeat(32);
+        store.put_record(&key, &record).unwrap();
+        assert!(store.verify().corrupt.is_empty());
+        std::fs::write(store.object_path(&hash), b"abd").unwrap();
+        let other = "01".repeat(32);
+        let text = std::fs::read(store.record_path(&key)).unwrap();
+        std::fs::create_dir_all(store.record_path(&other).parent().unwrap()).unwrap();
+        std::fs::write(store.record_path(&other), &text[..text.len() - 1]).unwrap();
+        let v = store.verify();
+        assert_eq!(v.corrupt.len(), 3, "{:?}", v.corrupt);
+        assert!(v.corrupt.iter().any(|c| c.contains("content hash is")));
+        assert!(v.corrupt.iter().any(|c| c.contains("fails its checksum")));
+        assert!(v.corrupt.iter().any(|c| c.contains("missing or corrupt")));
     }
 }

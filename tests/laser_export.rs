@@ -151,6 +151,7 @@ fn export_fine(extra: &[(&str, ParamValue)]) -> Export {
             height_mm: None,
         }),
         seed: 0,
+        ..Context::default()
     };
     let mut out = (kind.run)(&inputs, &Params::new(params), &ctx).unwrap();
     let (Some(Value::Vector(svg)), Some(Value::Document(pdf)), Some(Value::Document(png))) =

@@ -144,6 +144,22 @@ impl Value {
         }
     }
 
+    /// The approximate memory the value holds, in bytes.
+    pub fn approx_bytes(&self) -> u64 {
+        let n = match self {
+            Value::Image(i) => i.rgb.len() * 4 + i.alpha.as_ref().map_or(0, |a| a.len() * 4),
+            Value::Map(m) => m.len() * 4,
+            Value::Mask(m) => m.len(),
+            Value::Labels(l) => l.labels.len() * 4,
+            Value::Data(_) => 0,
+            Value::Vector(s) => s.len(),
+            Value::Document(d) => d.bytes.len(),
+            Value::Mesh(m) => m.vertices.len() * 12 + m.triangles.len() * 16,
+            Value::Layers(l) => l.iter().map(|l| l.mask.len()).sum(),
+        };
+        n as u64
+    }
+
     /// Width and height in pixels of a raster value.
     pub fn raster_size(&self) -> Option<(usize, usize)> {
         match self {
@@ -485,6 +501,107 @@ impl PixelScale {
     }
 }
 
+/// Resource limits of a run (the recipe's `[limits]` table): a node that would exceed one
+/// fails with the limit named instead of exhausting the machine. Limits never change an
+/// output, only whether it is computed, so they are not part of cache keys.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Limits {
+    /// The most pixels (width x height) of any raster a node reads, makes or outputs.
+    pub max_image_pixels: u64,
+    /// The most triangles of a mesh.
+    pub max_mesh_faces: u64,
+    /// The most vertices of a mesh.
+    pub max_mesh_vertices: u64,
+    /// The most named parts of a mesh (or objects in a mesh file).
+    pub max_parts: u64,
+    /// The most memory, in MiB, a node may allocate for its large buffers (estimated before
+    /// they are allocated).
+    pub max_node_memory_mb: u64,
+}
+
+impl Limits {
+    /// The defaults: 100 megapixels, 20 million faces and vertices, 10,000 parts, 4 GiB.
+    pub const DEFAULT: Limits = Limits {
+        max_image_pixels: 100_000_000,
+        max_mesh_faces: 20_000_000,
+        max_mesh_vertices: 20_000_000,
+        max_parts: 10_000,
+        max_node_memory_mb: 4096,
+    };
+
+    /// The memory limit in bytes.
+    pub fn max_node_bytes(&self) -> u64 {
+        self.max_node_memory_mb.saturating_mul(1 << 20)
+    }
+
+    /// Checks a `width` x `height` px raster about to be made (`what` names it) against
+    /// `max_image_pixels`, and its `bytes_per_pixel` (all buffers together) against
+    /// `max_node_memory_mb`.
+    pub fn check_raster(
+        &self,
+        what: &str,
+        width: u64,
+        height: u64,
+        bytes_per_pixel: u64,
+    ) -> Result<(), NodeError> {
+        let pixels = width.saturating_mul(height);
+        if pixels > self.max_image_pixels {
+            return Err(NodeError::new(format!(
+                "{what} is {width} x {height} px ({pixels} pixels), more than limits.max_image_pixels ({})",
+                self.max_image_pixels
+            )));
+        }
+        self.check_memory(what, pixels.saturating_mul(bytes_per_pixel))
+    }
+
+    /// Checks an allocation of `bytes` (`what` names it) against `max_node_memory_mb`.
+    pub fn check_memory(&self, what: &str, bytes: u64) -> Result<(), NodeError> {
+        if bytes > self.max_node_bytes() {
+            return Err(NodeError::new(format!(
+                "{what} would need about {} MiB of memory, more than limits.max_node_memory_mb ({})",
+                bytes.div_ceil(1 << 20),
+                self.max_node_memory_mb
+            )));
+        }
+        Ok(())
+    }
+
+    /// Checks a mesh's size (`what` names it) against the mesh limits.
+    pub fn check_mesh(&self, what: &str, faces: u64, vertices: u64, parts: u64) -> Result<(), NodeError> {
+        for (n, limit, name, unit) in [
+            (faces, self.max_mesh_faces, "max_mesh_faces", "faces"),
+            (vertices, self.max_mesh_vertices, "max_mesh_vertices", "vertices"),
+            (parts, self.max_parts, "max_parts", "parts"),
+        ] {
+            if n > limit {
+                return Err(NodeError::new(format!(
+                    "{what} has {n} {unit}, more than limits.{name} ({limit})"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks a value a node produced against the limits (`what` names it): raster sizes,
+    /// mesh sizes and the value's approximate memory.
+    pub fn check_value(&self, what: &str, value: &Value) -> Result<(), NodeError> {
+        if let Some((w, h)) = value.raster_size() {
+            self.check_raster(what, w as u64, h as u64, 0)?;
+        }
+        if let Value::Mesh(m) = value {
+            let parts = m.part_names.len() as u64;
+            self.check_mesh(what, m.triangles.len() as u64, m.vertices.len() as u64, parts)?;
+        }
+        self.check_memory(what, value.approx_bytes())
+    }
+}
+
+impl std::default::Default for Limits {
+    fn default() -> Self {
+        Limits::DEFAULT
+    }
+}
+
 /// What a node may know about the run besides its inputs and parameters.
 #[derive(Clone, Copy, Debug)]
 pub struct Context {
@@ -492,6 +609,19 @@ pub struct Context {
     pub print: Option<PrintSize>,
     /// A seed derived from the node's cache key, for any randomness the node needs.
     pub seed: u64,
+    /// The run's resource limits; a node checks large allocations against them.
+    pub limits: Limits,
+}
+
+impl std::default::Default for Context {
+    /// No print size, seed 0, the default limits.
+    fn default() -> Self {
+        Context {
+            print: None,
+            seed: 0,
+            limits: Limits::DEFAULT,
+        }
+    }
 }
 
 impl Context {

@@ -5,7 +5,11 @@ use ndarray::{Array2, Array3};
 
 use crate::api::{Document, Image, LabelMap, Layer, Mesh, Value};
 
-const MAGIC: &[u8; 4] = b"SFV1";
+const MAGIC: &[u8; 4] = b"SFV2";
+
+/// The largest mask the decoder accepts (pixels): a run-length header cannot make it
+/// allocate more than this.
+const MAX_MASK_PIXELS: u64 = 1 << 31;
 
 /// A stored value that cannot be decoded.
 #[derive(Debug, thiserror::Error)]
@@ -38,8 +42,7 @@ pub fn encode(value: &Value) -> Vec<u8> {
         }
         Value::Mask(m) => {
             out.push(3);
-            put_dims(&mut out, m.dim().0, m.dim().1);
-            out.extend(m.iter().map(|&b| b as u8));
+            put_mask(&mut out, m);
         }
         Value::Labels(l) => {
             out.push(4);
@@ -94,8 +97,7 @@ pub fn encode(value: &Value) -> Vec<u8> {
                 let meta = serde_json::to_vec(&l.meta).expect("json values always serialize");
                 out.extend_from_slice(&(meta.len() as u32).to_le_bytes());
                 out.extend_from_slice(&meta);
-                put_dims(&mut out, l.mask.dim().0, l.mask.dim().1);
-                out.extend(l.mask.iter().map(|&b| b as u8));
+                put_mask(&mut out, &l.mask);
             }
         }
     }
@@ -105,6 +107,37 @@ pub fn encode(value: &Value) -> Vec<u8> {
 fn put_dims(out: &mut Vec<u8>, h: usize, w: usize) {
     out.extend_from_slice(&(h as u64).to_le_bytes());
     out.extend_from_slice(&(w as u64).to_le_bytes());
+}
+
+/// A mask as its dimensions and the lengths of its alternating runs in row-major order,
+/// starting with a run of false (empty when the first pixel is true), as LEB128 varints.
+/// Tactile sheets and woodblocks are mostly long runs, so this is tens to thousands of
+/// times smaller than a byte per pixel.
+fn put_mask(out: &mut Vec<u8>, m: &Array2<bool>) {
+    put_dims(out, m.dim().0, m.dim().1);
+    let (mut current, mut run) = (false, 0u64);
+    for &b in m.iter() {
+        if b == current {
+            run += 1;
+        } else {
+            put_varint(out, run);
+            current = b;
+            run = 1;
+        }
+    }
+    put_varint(out, run);
+}
+
+fn put_varint(out: &mut Vec<u8>, mut v: u64) {
+    loop {
+        let byte = (v & 0x7f) as u8;
+        v >>= 7;
+        if v == 0 {
+            out.push(byte);
+            return;
+        }
+        out.push(byte | 0x80);
+    }
 }
 
 fn put_f32s<'a>(out: &mut Vec<u8>, values: impl Iterator<Item = &'a f32>) {
@@ -156,6 +189,41 @@ impl<'a> Reader<'a> {
         }
         Ok((h as usize, w as usize))
     }
+    fn varint(&mut self) -> Result<u64, DecodeError> {
+        let mut v = 0u64;
+        for shift in (0..64).step_by(7) {
+            let b = self.u8()?;
+            v |= u64::from(b & 0x7f) << shift;
+            if b & 0x80 == 0 {
+                return Ok(v);
+            }
+        }
+        Err(err("run length too long"))
+    }
+    /// A mask written by `put_mask`.
+    fn mask(&mut self) -> Result<Array2<bool>, DecodeError> {
+        let h = self.u64()?;
+        let w = self.u64()?;
+        let n = h.checked_mul(w).ok_or_else(|| err("dimensions overflow"))?;
+        if n > MAX_MASK_PIXELS {
+            return Err(err("mask larger than the decoder accepts"));
+        }
+        let mut pixels = Vec::with_capacity(n as usize);
+        let (mut current, mut first) = (false, true);
+        while first || (pixels.len() as u64) < n {
+            let run = self.varint()?;
+            if run == 0 && !first {
+                return Err(err("empty run in a mask"));
+            }
+            if pixels.len() as u64 + run > n {
+                return Err(err("mask runs longer than the mask"));
+            }
+            pixels.resize(pixels.len() + run as usize, current);
+            current = !current;
+            first = false;
+        }
+        Array2::from_shape_vec((h as usize, w as usize), pixels).map_err(|_| err("bad mask shape"))
+    }
     fn f32s(&mut self, n: usize) -> Result<Vec<f32>, DecodeError> {
         let raw = self.take(n.checked_mul(4).ok_or_else(|| err("size overflow"))?)?;
         Ok(raw
@@ -196,14 +264,7 @@ pub fn decode(bytes: &[u8]) -> Result<Value, DecodeError> {
             let (h, w) = r.dims()?;
             Value::Map(Array2::from_shape_vec((h, w), r.f32s(h * w)?).map_err(|_| err("bad map shape"))?)
         }
-        3 => {
-            let (h, w) = r.dims()?;
-            let raw = r.take(h * w)?;
-            Value::Mask(
-                Array2::from_shape_vec((h, w), raw.iter().map(|&b| b != 0).collect())
-                    .map_err(|_| err("bad mask shape"))?,
-            )
-        }
+        3 => Value::Mask(r.mask()?),
         4 => {
             let (h, w) = r.dims()?;
             let n = r.u32()? as usize;
@@ -278,10 +339,7 @@ pub fn decode(bytes: &[u8]) -> Result<Value, DecodeError> {
                 let meta_len = r.u32()? as usize;
                 let meta =
                     serde_json::from_slice(r.take(meta_len)?).map_err(|e| DecodeError(e.to_string()))?;
-                let (h, w) = r.dims()?;
-                let raw = r.take(h * w)?;
-                let mask = Array2::from_shape_vec((h, w), raw.iter().map(|&b| b != 0).collect())
-                    .map_err(|_| err("bad layer shape"))?;
+                let mask = r.mask()?;
                 layers.push(Layer { name, mask, meta });
             }
             Value::Layers(layers)
@@ -345,5 +403,43 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn masks_are_run_length_coded_and_checked() {
+        let cases = [
+            Array2::from_elem((0, 5), false),
+            Array2::from_elem((3, 4), true),
+            Array2::from_elem((3, 4), false),
+            Array2::from_shape_fn((7, 300), |(y, x)| (x * 7 + y * 13) % 97 < 40),
+        ];
+        for m in cases {
+            let v = Value::Mask(m.clone());
+            assert_eq!(decode(&encode(&v)).unwrap(), v);
+        }
+        // a 3000 x 3000 sheet with a few lines is a few kilobytes, not 9 MB
+        let sheet = Array2::from_shape_fn((3000, 3000), |(y, x)| y % 500 < 5 || x % 700 < 5);
+        let bytes = encode(&Value::Mask(sheet));
+        assert!(bytes.len() < 60_000, "{} bytes", bytes.len());
+        // a header claiming a huge mask is refused before allocating
+        let mut bomb = MAGIC.to_vec();
+        bomb.push(3);
+        bomb.extend_from_slice(&(1u64 << 20).to_le_bytes());
+        bomb.extend_from_slice(&(1u64 << 20).to_le_bytes());
+        bomb.push(0);
+        assert!(decode(&bomb).unwrap_err().to_string().contains("larger"));
+        // runs that overshoot the mask, or empty runs after the first, are refused
+        let mut long = MAGIC.to_vec();
+        long.push(3);
+        long.extend_from_slice(&2u64.to_le_bytes());
+        long.extend_from_slice(&2u64.to_le_bytes());
+        long.push(5);
+        assert!(decode(&long).is_err());
+        let mut empty = MAGIC.to_vec();
+        empty.push(3);
+        empty.extend_from_slice(&1u64.to_le_bytes());
+        empty.extend_from_slice(&2u64.to_le_bytes());
+        empty.extend_from_slice(&[1, 0, 1]);
+        assert!(decode(&empty).is_err());
     }
 }

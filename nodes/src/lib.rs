@@ -9,15 +9,21 @@ pub mod canny;
 pub mod codec;
 pub mod color;
 pub mod matting;
+pub mod ortho;
 pub mod permutohedral;
 pub mod raster;
+pub mod sheet;
+pub mod slice;
 pub mod sparse;
 pub mod superpixels;
 pub mod trace;
 
 mod kinds {
+    pub mod baseline;
     pub mod blocks;
+    pub mod cameras;
     pub mod color_map;
+    pub mod composite;
     pub mod crf;
     pub mod details;
     pub mod dilate;
@@ -25,6 +31,7 @@ mod kinds {
     pub mod gaussian_blur;
     pub mod grayscale;
     pub mod laser_export;
+    pub mod layout;
     pub mod load_image;
     pub mod load_mesh;
     pub mod morphology;
@@ -33,8 +40,11 @@ mod kinds {
     pub mod preview;
     pub mod print_plan;
     pub mod scribbles;
+    pub mod sections;
     pub mod shading;
+    pub mod skeleton;
     pub mod smoothness;
+    pub mod tactile_check;
     pub mod threshold;
     pub mod water_map;
 }
@@ -44,8 +54,11 @@ use api::NodeKind;
 /// All node kinds, sorted by name. Adding a kind: one file in `kinds/`, one line here, one
 /// golden folder in `tests/golden/<kind>/`.
 pub const ALL: &[NodeKind] = &[
+    kinds::baseline::KIND,
     kinds::blocks::KIND,
+    kinds::cameras::KIND,
     kinds::color_map::KIND,
+    kinds::composite::KIND,
     kinds::crf::KIND,
     kinds::details::KIND,
     kinds::dilate::KIND,
@@ -53,6 +66,7 @@ pub const ALL: &[NodeKind] = &[
     kinds::gaussian_blur::KIND,
     kinds::grayscale::KIND,
     kinds::laser_export::KIND,
+    kinds::layout::KIND,
     kinds::load_image::KIND,
     kinds::load_mesh::KIND,
     kinds::morphology::KIND,
@@ -61,8 +75,11 @@ pub const ALL: &[NodeKind] = &[
     kinds::preview::KIND,
     kinds::print_plan::KIND,
     kinds::scribbles::KIND,
+    kinds::sections::KIND,
     kinds::shading::KIND,
+    kinds::skeleton::KIND,
     kinds::smoothness::KIND,
+    kinds::tactile_check::KIND,
     kinds::threshold::KIND,
     kinds::water_map::KIND,
 ];

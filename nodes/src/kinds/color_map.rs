@@ -165,7 +165,7 @@ mod tests {
             ("image", Arc::new(Value::Image(image))),
             ("palette", Arc::new(Value::Data(palette))),
         ]));
-        let ctx = Context { print: None, seed: 0 };
+        let ctx = Context::default();
         match (KIND.run)(&inputs, &Params::default(), &ctx)?.remove("labels") {
             Some(Value::Labels(l)) => Ok(l),
             other => panic!("unexpected output {other:?}"),
@@ -263,7 +263,7 @@ mod tests {
                 .chain([("k".to_string(), ParamValue::Int(4))])
                 .collect(),
         );
-        let ctx = Context { print: None, seed: 0 };
+        let ctx = Context::default();
         let palette = match (super::super::palette::KIND.run)(&inputs, &params, &ctx)
             .unwrap()
             .remove("palette")

@@ -451,7 +451,7 @@ mod tests {
         for (k, v) in extra {
             values.insert(k.to_string(), v.clone());
         }
-        (KIND.run)(&inputs, &Params::new(values), &Context { print: None, seed: 0 })
+        (KIND.run)(&inputs, &Params::new(values), &Context::default())
     }
 
     fn labels_of(out: &Outputs) -> &LabelMap {

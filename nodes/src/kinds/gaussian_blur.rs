@@ -148,7 +148,10 @@ mod tests {
     fn run_blur(map: Array2<f32>, sigma: Length, print: Option<PrintSize>) -> Array2<f32> {
         let inputs = Inputs::new(BTreeMap::from([("map", Arc::new(Value::Map(map)))]));
         let params = Params::new(BTreeMap::from([("sigma".to_string(), ParamValue::Length(sigma))]));
-        let ctx = Context { print, seed: 0 };
+        let ctx = Context {
+            print,
+            ..Context::default()
+        };
         match (KIND.run)(&inputs, &params, &ctx).unwrap().remove("blurred") {
             Some(Value::Map(m)) => m,
             other => panic!("unexpected output {other:?}"),

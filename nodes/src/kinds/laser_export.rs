@@ -1273,6 +1273,7 @@ mod tests {
                 height_mm: None,
             }),
             seed: 0,
+            ..Context::default()
         }
     }
 

@@ -4,12 +4,15 @@
 //! distinct); gray is copied to R, G and B; the alpha plane is kept (straight, not
 //! premultiplied) only when the file has one. The EXIF orientation, in a JPEG's APP1 segment
 //! or a PNG's eXIf chunk, is applied so the image comes out upright. Embedded ICC profiles are
-//! not applied: values are taken as sRGB. Decoding stops with an error beyond 100 megapixels
-//! or 2 GiB of decoder memory, so a decompression bomb cannot exhaust the machine.
+//! not applied: values are taken as sRGB. The header's size is checked against the run's
+//! `limits.max_image_pixels` (100 megapixels by default) and the memory decoding and
+//! converting would take against `limits.max_node_memory_mb` (and at most 2 GiB for the
+//! decoder itself) before any pixel is decoded, so a decompression bomb cannot exhaust the
+//! machine.
 
 use std::io::Cursor;
 
-use image::{DynamicImage, ImageDecoder, ImageError, ImageFormat, ImageReader, Limits};
+use image::{DynamicImage, ImageDecoder, ImageError, ImageFormat, ImageReader, Limits as DecoderLimits};
 use ndarray::{Array2, Array3};
 
 use crate::api::*;
@@ -34,15 +37,13 @@ pub const KIND: NodeKind = NodeKind {
     run,
 };
 
-/// The largest photo decoded, in pixels.
-const MAX_PIXELS: u64 = 100_000_000;
-/// The most memory the decoder may allocate, in bytes.
+/// The most memory the decoder itself may allocate, in bytes, whatever the limits say.
 const MAX_DECODER_BYTES: u64 = 2 << 30;
 
-fn run(_inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
+fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
     let file = params.file("path")?;
-    let image =
-        decode(&file.bytes).map_err(|why| NodeError::new(format!("cannot decode {:?}: {why}", file.path)))?;
+    let image = decode(&file.bytes, &ctx.limits)
+        .map_err(|why| NodeError::new(format!("cannot decode {:?}: {why}", file.path)))?;
     Ok(Outputs::from([("image", Value::Image(image))]))
 }
 
@@ -59,7 +60,7 @@ fn format_name(format: ImageFormat) -> String {
 }
 
 /// The decoded, upright image, or why not (lower case, for after "cannot decode ...: ").
-fn decode(bytes: &[u8]) -> Result<Image, String> {
+fn decode(bytes: &[u8], limits: &Limits) -> Result<Image, String> {
     const SUPPORTED: &str = "load-image reads PNG and JPEG only";
     let mut reader = ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
@@ -70,27 +71,32 @@ fn decode(bytes: &[u8]) -> Result<Image, String> {
         None if bytes.is_empty() => return Err("the file is empty".into()),
         None => return Err(format!("it is not a PNG or JPEG file; {SUPPORTED}")),
     };
-    let mut limits = Limits::default();
-    limits.max_alloc = Some(MAX_DECODER_BYTES);
-    reader.limits(limits);
+    let max_decoder_bytes = MAX_DECODER_BYTES.min(limits.max_node_bytes());
+    let mut decoder_limits = DecoderLimits::default();
+    decoder_limits.max_alloc = Some(max_decoder_bytes);
+    // the widest a raster within max_image_pixels can be is max_image_pixels x 1
+    let side = u32::try_from(limits.max_image_pixels).unwrap_or(u32::MAX);
+    decoder_limits.max_image_width = Some(side);
+    decoder_limits.max_image_height = Some(side);
+    reader.limits(decoder_limits);
     if format == ImageFormat::Jpeg && !jpeg_is_complete(bytes) {
         // the JPEG decoder fills a cut-off scan with gray instead of failing
         return Err("the JPEG data is truncated (it ends before the end-of-image marker)".into());
     }
-    let explain = |e: ImageError| explain(e, format);
+    let explain = |e: ImageError| explain(e, format, limits);
     let mut decoder = reader.into_decoder().map_err(explain)?;
     let (w, h) = decoder.dimensions();
-    if u64::from(w) * u64::from(h) > MAX_PIXELS {
-        return Err(format!(
-            "the image is {w} x {h} px, more than the {} megapixels load-image accepts",
-            MAX_PIXELS / 1_000_000
-        ));
-    }
     if w == 0 || h == 0 {
         return Err(format!("the image is {w} x {h} px, it has no pixels"));
     }
-    if decoder.total_bytes() > MAX_DECODER_BYTES {
-        return Err(too_much_memory());
+    // the decoded buffer, up to four f32 samples per pixel while converting, then the image
+    // (three f32 planes and an f32 alpha)
+    let decoded_per_px = decoder.total_bytes() / (u64::from(w) * u64::from(h)).max(1);
+    limits
+        .check_raster("the image", w.into(), h.into(), decoded_per_px + 16 + 16)
+        .map_err(|e| e.message)?;
+    if decoder.total_bytes() > max_decoder_bytes {
+        return Err(too_much_memory(max_decoder_bytes));
     }
     let orientation = decoder.orientation().map_err(explain)?;
     let mut img = DynamicImage::from_decoder(decoder).map_err(explain)?;
@@ -98,10 +104,10 @@ fn decode(bytes: &[u8]) -> Result<Image, String> {
     Ok(to_image(img))
 }
 
-fn too_much_memory() -> String {
+fn too_much_memory(max_decoder_bytes: u64) -> String {
     format!(
-        "decoding would need more than {} GiB of memory, the limit against decompression bombs",
-        MAX_DECODER_BYTES >> 30
+        "decoding would need more than {} MiB of memory, the limit against decompression bombs",
+        max_decoder_bytes >> 20
     )
 }
 
@@ -153,7 +159,7 @@ fn jpeg_is_complete(b: &[u8]) -> bool {
 }
 
 /// An `image` error in words, with the decoder's own detail in lower case.
-fn explain(e: ImageError, format: ImageFormat) -> String {
+fn explain(e: ImageError, format: ImageFormat, limits: &Limits) -> String {
     let name = format_name(format);
     // lower-case the first letter unless it starts an acronym ("I/O", "CRC")
     let detail = |d: String| {
@@ -184,11 +190,11 @@ fn explain(e: ImageError, format: ImageFormat) -> String {
         ImageError::Limits(l) => match l.kind() {
             image::error::LimitErrorKind::DimensionError => {
                 format!(
-                    "the image is larger than load-image accepts ({} megapixels)",
-                    MAX_PIXELS / 1_000_000
+                    "the image is larger than limits.max_image_pixels ({}) allows",
+                    limits.max_image_pixels
                 )
             }
-            _ => too_much_memory(),
+            _ => too_much_memory(MAX_DECODER_BYTES.min(limits.max_node_bytes())),
         },
         ImageError::Unsupported(u) => {
             format!("this kind of {name} is not supported ({})", detail(u.to_string()))
@@ -255,7 +261,7 @@ mod tests {
                 hash: String::new(),
             }),
         )]));
-        let ctx = Context { print: None, seed: 0 };
+        let ctx = Context::default();
         match (KIND.run)(&Inputs::default(), &params, &ctx)?.remove("image") {
             Some(Value::Image(i)) => Ok(i),
             other => panic!("unexpected output {other:?}"),
@@ -472,7 +478,7 @@ mod tests {
         let err = load(bomb).unwrap_err();
         assert_eq!(
             err.message,
-            "cannot decode \"photos/x.png\": the image is 20000 x 20000 px, more than the 100 megapixels load-image accepts"
+            "cannot decode \"photos/x.png\": the image is 20000 x 20000 px (400000000 pixels), more than limits.max_image_pixels (100000000)"
         );
     }
 

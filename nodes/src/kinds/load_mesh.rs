@@ -13,6 +13,11 @@
 //! triangle; `merge` entries `"new=a+b+c"` join parts into one named `new` (at the place of
 //! the first); the y-up to z-up turn `(x, y, z) -> (x, -z, y)` (a rotation, so the frame
 //! stays right-handed); centring of the bounding box on the origin; uniform scaling.
+//!
+//! Hostile files fail with the file named: non-finite coordinates (also after the
+//! transforms), vertex indices out of range, no faces. Faces with a repeated vertex or zero
+//! area are dropped. The run's limits (`max_mesh_faces`, `max_mesh_vertices`, `max_parts`)
+//! are checked while reading, before the large buffers are built, and again after `split`.
 
 use std::collections::{BTreeMap, HashMap};
 
@@ -23,7 +28,7 @@ use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "load-mesh",
-    version: 1,
+    version: 2,
     doc: "read an OBJ or glTF/GLB file into a z-up triangle mesh split into named parts",
     inputs: &[],
     outputs: &[
@@ -100,7 +105,8 @@ struct Part {
     triangles: Vec<[u32; 3]>,
 }
 
-fn run(_inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
+fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
+    let limits = &ctx.limits;
     let file = params.file("path")?;
     let bytes: &[u8] = &file.bytes;
     if bytes.is_empty() {
@@ -114,12 +120,19 @@ fn run(_inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Nod
         "gltf" => true,
         _ => looks_like_gltf(bytes),
     };
-    let parts = if gltf { read_gltf(bytes) } else { read_obj(bytes) }
-        .map_err(|why| NodeError::new(format!("cannot read {:?}: {why}", file.path)))?;
+    let parts = if gltf {
+        read_gltf(bytes, limits)
+    } else {
+        read_obj(bytes, limits)
+    }
+    .map_err(|why| NodeError::new(format!("cannot read {:?}: {why}", file.path)))?;
     let mut parts = check(parts).map_err(|why| NodeError::new(format!("{:?}: {why}", file.path)))?;
     let split = params.names("split")?;
     if !split.is_empty() {
         parts = split_parts(parts, split)?;
+        limits
+            .check_mesh("after split the mesh", 0, 0, parts.len() as u64)
+            .map_err(|e| NodeError::new(format!("{:?}: {e}", file.path)))?;
     }
     let merge = params.names("merge")?;
     if !merge.is_empty() {
@@ -152,6 +165,16 @@ fn run(_inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Nod
             }
         }
     }
+    if let Some(i) = mesh
+        .vertices
+        .iter()
+        .position(|v| v.iter().any(|x| !x.is_finite()))
+    {
+        return Err(NodeError::new(format!(
+            "{:?}: vertex {i} is not finite after centring and scaling; the coordinates are too large",
+            file.path
+        )));
+    }
     let info = summary(&mesh);
     Ok(Outputs::from([
         ("mesh", Value::Mesh(mesh)),
@@ -168,7 +191,14 @@ fn looks_like_gltf(bytes: &[u8]) -> bool {
     body.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{')
 }
 
-fn read_obj(bytes: &[u8]) -> Result<Vec<Part>, String> {
+/// Checks the totals read so far against the limits, as "the file has ...".
+fn check_totals(limits: &Limits, faces: usize, vertices: usize, parts: usize) -> Result<(), String> {
+    limits
+        .check_mesh("the file", faces as u64, vertices as u64, parts as u64)
+        .map_err(|e| e.message)
+}
+
+fn read_obj(bytes: &[u8], limits: &Limits) -> Result<Vec<Part>, String> {
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: false,
@@ -179,6 +209,9 @@ fn read_obj(bytes: &[u8]) -> Result<Vec<Part>, String> {
     let (models, _materials) =
         tobj::load_obj_buf(&mut reader, &options, |_| Ok(std::default::Default::default()))
             .map_err(|e| format!("not a valid OBJ file ({e})"))?;
+    let faces: usize = models.iter().map(|m| m.mesh.indices.len() / 3).sum();
+    let vertices: usize = models.iter().map(|m| m.mesh.positions.len() / 3).sum();
+    check_totals(limits, faces, vertices, 0)?;
     let mut parts: Vec<Part> = Vec::new();
     let mut by_name: HashMap<String, usize> = HashMap::new();
     for (index, model) in models.into_iter().enumerate() {
@@ -197,6 +230,12 @@ fn read_obj(bytes: &[u8]) -> Result<Vec<Part>, String> {
             });
             parts.len() - 1
         });
+        if parts.len() as u64 > limits.max_parts {
+            return Err(format!(
+                "the file has more than {} parts (objects and groups), more than limits.max_parts",
+                limits.max_parts
+            ));
+        }
         let part = &mut parts[slot];
         let base = part.vertices.len() as u32;
         let n = (m.positions.len() / 3) as u32;
@@ -250,7 +289,53 @@ fn base64_decode(text: &str) -> Option<Vec<u8>> {
     Some(out)
 }
 
-fn read_gltf(bytes: &[u8]) -> Result<Vec<Part>, String> {
+/// The JSON document of a glTF: the first chunk of a GLB, else the whole file.
+fn gltf_json(bytes: &[u8]) -> Option<&[u8]> {
+    if !bytes.starts_with(b"glTF") {
+        return Some(bytes);
+    }
+    let len = u32::from_le_bytes(bytes.get(12..16)?.try_into().ok()?) as usize;
+    if bytes.get(16..20)? != b"JSON" {
+        return None;
+    }
+    bytes.get(20..20usize.checked_add(len)?)
+}
+
+/// Checks what the `gltf` crate's validation indexes without checking (found by fuzzing:
+/// a primitive's POSITION accessor index beyond the accessors panicked inside `gltf-json`).
+fn precheck_gltf(bytes: &[u8]) -> Result<(), String> {
+    let Some(doc) = gltf_json(bytes).and_then(|j| serde_json::from_slice::<serde_json::Value>(j).ok()) else {
+        return Ok(()); // not JSON: the gltf crate says why
+    };
+    let accessors = doc["accessors"].as_array().map_or(0, Vec::len) as u64;
+    for (m, mesh) in doc["meshes"].as_array().into_iter().flatten().enumerate() {
+        for (k, p) in mesh["primitives"].as_array().into_iter().flatten().enumerate() {
+            let attributes = p["attributes"].as_object().into_iter().flatten();
+            let named = attributes.map(|(n, i)| (n.as_str(), i));
+            for (name, index) in named.chain(p.get("indices").map(|i| ("indices", i))) {
+                if index.as_u64().is_some_and(|i| i >= accessors) {
+                    return Err(format!(
+                        "not a valid glTF file (primitive {k} of mesh {m}: {name} names accessor {index}, \
+                         but there are {accessors})"
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Reads a glTF/GLB file. The `gltf` crate still panics on some malformed documents that
+/// the pre-check does not see (one fuzz finding, `fuzz/regressions/gltf/`), so its panics
+/// are turned into a clear error about the file instead of a node failing with a panic.
+fn read_gltf(bytes: &[u8], limits: &Limits) -> Result<Vec<Part>, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read_gltf_checked(bytes, limits))).unwrap_or_else(
+        |_| Err("not a valid glTF file (the glTF reader rejected its structure: an index, accessor or reference is inconsistent)".to_string()),
+    )
+}
+
+fn read_gltf_checked(bytes: &[u8], limits: &Limits) -> Result<Vec<Part>, String> {
+    precheck_gltf(bytes)?;
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF file ({e})"))?;
     let mut buffers: Vec<Vec<u8>> = Vec::new();
     for buffer in gltf.document.buffers() {
@@ -293,6 +378,7 @@ fn read_gltf(bytes: &[u8]) -> Result<Vec<Part>, String> {
         .rev()
         .collect();
     let mut depth_guard = 0usize;
+    let (mut faces, mut vertices) = (0usize, 0usize);
     while let Some((node, parent)) = stack.pop() {
         depth_guard += 1;
         if depth_guard > 1_000_000 {
@@ -312,6 +398,14 @@ fn read_gltf(bytes: &[u8]) -> Result<Vec<Part>, String> {
             } else {
                 format!("{base}.{count}")
             };
+            // accessor counts bound what the part will hold: check before reading it
+            for p in mesh.primitives() {
+                let count = |a: Option<gltf::Accessor>| a.map_or(0, |a| a.count());
+                vertices = vertices.saturating_add(count(p.get(&gltf::Semantic::Positions)));
+                faces = faces
+                    .saturating_add(count(p.indices()).max(count(p.get(&gltf::Semantic::Positions))) / 3);
+            }
+            check_totals(limits, faces, vertices, parts.len() + 1)?;
             let part = read_gltf_mesh(&mesh, world, &buffers, &name)?;
             if !part.triangles.is_empty() {
                 parts.push(Part { name, ..part });
@@ -333,6 +427,28 @@ fn read_gltf_mesh(mesh: &gltf::Mesh, world: Mat4, buffers: &[Vec<u8>], name: &st
         let mode = primitive.mode();
         if !matches!(mode, Mode::Triangles | Mode::TriangleStrip | Mode::TriangleFan) {
             continue;
+        }
+        // the gltf crate's reader panics on other types (found by fuzzing): check them first
+        use gltf::accessor::{DataType, Dimensions};
+        if let Some(a) = primitive.indices() {
+            if !matches!(a.data_type(), DataType::U8 | DataType::U16 | DataType::U32)
+                || a.dimensions() != Dimensions::Scalar
+            {
+                return Err(format!(
+                    "primitive {k} of {name:?} has indices of type {:?} {:?}; glTF allows unsigned scalars",
+                    a.data_type(),
+                    a.dimensions()
+                ));
+            }
+        }
+        if let Some(a) = primitive.get(&gltf::Semantic::Positions) {
+            if a.data_type() != DataType::F32 || a.dimensions() != Dimensions::Vec3 {
+                return Err(format!(
+                    "primitive {k} of {name:?} has positions of type {:?} {:?}; glTF allows float VEC3",
+                    a.data_type(),
+                    a.dimensions()
+                ));
+            }
         }
         let reader = primitive.reader(|b| buffers.get(b.index()).map(|d| d.as_slice()));
         let positions: Vec<[f32; 3]> = reader
@@ -378,9 +494,25 @@ fn read_gltf_mesh(mesh: &gltf::Mesh, world: Mat4, buffers: &[Vec<u8>], name: &st
     Ok(part)
 }
 
-/// Drops degenerate index triples, rejects non-finite coordinates and empty meshes.
+/// Whether a triangle has area: three distinct vertices, not all on one line.
+fn has_area(v: &[[f32; 3]], t: [u32; 3]) -> bool {
+    if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+        return false;
+    }
+    let [a, b, c] = t.map(|i| v[i as usize].map(f64::from));
+    let (u, w) = ([0, 1, 2].map(|k| b[k] - a[k]), [0, 1, 2].map(|k| c[k] - a[k]));
+    let n = [
+        u[1] * w[2] - u[2] * w[1],
+        u[2] * w[0] - u[0] * w[2],
+        u[0] * w[1] - u[1] * w[0],
+    ];
+    n != [0.0; 3]
+}
+
+/// Drops faces without area, rejects non-finite coordinates and meshes left with no faces.
 fn check(parts: Vec<Part>) -> Result<Vec<Part>, String> {
     let mut out = Vec::with_capacity(parts.len());
+    let mut dropped = 0;
     for mut p in parts {
         if let Some(i) = p.vertices.iter().position(|v| v.iter().any(|x| !x.is_finite())) {
             return Err(format!(
@@ -388,14 +520,19 @@ fn check(parts: Vec<Part>) -> Result<Vec<Part>, String> {
                 p.name
             ));
         }
-        p.triangles
-            .retain(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2]);
+        let before = p.triangles.len();
+        p.triangles.retain(|&t| has_area(&p.vertices, t));
+        dropped += before - p.triangles.len();
         if !p.triangles.is_empty() {
             out.push(p);
         }
     }
     if out.is_empty() {
-        return Err("the mesh has no faces".into());
+        return Err(if dropped > 0 {
+            format!("the mesh has no faces with area (all {dropped} are degenerate)")
+        } else {
+            "the mesh has no faces".into()
+        });
     }
     Ok(out)
 }
@@ -658,7 +795,7 @@ mod tests {
     }
 
     fn load(bytes: &[u8], extra: &[(&str, ParamValue)]) -> Result<Mesh, NodeError> {
-        let ctx = Context { print: None, seed: 0 };
+        let ctx = Context::default();
         let mut out = run(&Inputs::default(), &params(bytes, extra), &ctx)?;
         match out.remove("mesh") {
             Some(Value::Mesh(m)) => Ok(m),

@@ -102,7 +102,7 @@ mod tests {
             ("operation".to_string(), ParamValue::Choice(operation.to_string())),
             ("radius".to_string(), ParamValue::Length(radius)),
         ]));
-        let ctx = Context { print: None, seed: 0 };
+        let ctx = Context::default();
         match (KIND.run)(&inputs, &params, &ctx).unwrap().remove("mask") {
             Some(Value::Mask(m)) => m,
             other => panic!("unexpected output {other:?}"),

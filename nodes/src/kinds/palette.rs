@@ -110,7 +110,7 @@ pub(crate) struct Clusters {
     pub converged: bool,
 }
 
-fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
+fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
     let image = inputs.image("image")?;
     let k = params.int("k")? as usize;
     let bins = params.int("bins")? as usize;
@@ -123,6 +123,9 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         )));
     }
 
+    let side = swatch_size as u64;
+    ctx.limits
+        .check_raster("the swatches image", side * k as u64, side, 12)?;
     let hist = histogram(image, bins);
     let total: u64 = hist.iter().map(|b| b.count).sum();
     if total == 0 {
@@ -393,7 +396,7 @@ mod tests {
 
     fn run_palette(image: Image, k: i64) -> Result<(serde_json::Value, Image), NodeError> {
         let inputs = Inputs::new(BTreeMap::from([("image", Arc::new(Value::Image(image)))]));
-        let ctx = Context { print: None, seed: 0 };
+        let ctx = Context::default();
         let mut out = (KIND.run)(&inputs, &params(k), &ctx)?;
         match (out.remove("palette"), out.remove("swatches")) {
             (Some(Value::Data(d)), Some(Value::Image(i))) => Ok((d, i)),

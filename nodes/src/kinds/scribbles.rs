@@ -12,13 +12,14 @@
 //! Regions are ordered by name: first the colours named in `regions`, sorted by name (byte
 //! order), then the unnamed colours sorted by their hex code; an unnamed region is named by
 //! its hex code (`"#rrggbb"`). The label map's colours are the scribble colours. JPEG is not
-//! accepted (its compression smears colours); decoding stops beyond 2 GiB of decoder memory,
-//! and the size is checked against the photo before any pixel is decoded.
+//! accepted (its compression smears colours); the size is checked against the photo and the
+//! memory decoding takes against `limits.max_node_memory_mb` (and at most 2 GiB for the
+//! decoder) before any pixel is decoded.
 
 use std::collections::{BTreeMap, HashMap};
 use std::io::Cursor;
 
-use image::{ImageDecoder, ImageFormat, ImageReader, Limits};
+use image::{ImageDecoder, ImageFormat, ImageReader, Limits as DecoderLimits};
 use ndarray::Array2;
 
 use crate::api::*;
@@ -75,13 +76,13 @@ const MAX_DECODER_BYTES: u64 = 2 << 30;
 /// Alpha (0-255) below which a pixel counts as not drawn.
 const OPAQUE_FROM: u8 = 128;
 
-fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
+fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
     let photo = inputs.image("image")?;
     let file = params.file("path")?;
     let named = params.color_table("regions")?;
     let blank = params.color("blank")?;
     let max_regions = params.int("max_regions")?.max(2) as usize;
-    let rgba = decode(&file.bytes, (photo.width(), photo.height()))
+    let rgba = decode(&file.bytes, (photo.width(), photo.height()), &ctx.limits)
         .map_err(|why| NodeError::new(format!("scribbles {:?}: {why}", file.path)))?;
     let labels = label(&rgba, named, blank, max_regions)
         .map_err(|why| NodeError::new(format!("scribbles {:?}: {why}", file.path)))?;
@@ -90,7 +91,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
 
 /// The decoded scribbles as (height, width) RGBA, after checking the size against `photo`
 /// (width, height); or why not (for after "scribbles \"file\": ").
-fn decode(bytes: &[u8], photo: (usize, usize)) -> Result<Array2<[u8; 4]>, String> {
+fn decode(bytes: &[u8], photo: (usize, usize), limits: &Limits) -> Result<Array2<[u8; 4]>, String> {
     let mut reader = ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| format!("cannot read the data ({e})"))?;
@@ -102,9 +103,10 @@ fn decode(bytes: &[u8], photo: (usize, usize)) -> Result<Array2<[u8; 4]>, String
         None if bytes.is_empty() => return Err("the file is empty".into()),
         _ => return Err("it is not a PNG file".into()),
     }
-    let mut limits = Limits::default();
-    limits.max_alloc = Some(MAX_DECODER_BYTES);
-    reader.limits(limits);
+    let max_decoder_bytes = MAX_DECODER_BYTES.min(limits.max_node_bytes());
+    let mut decoder_limits = DecoderLimits::default();
+    decoder_limits.max_alloc = Some(max_decoder_bytes);
+    reader.limits(decoder_limits);
     let decoder = reader
         .into_decoder()
         .map_err(|e| format!("cannot decode the PNG ({e})"))?;
@@ -116,10 +118,15 @@ fn decode(bytes: &[u8], photo: (usize, usize)) -> Result<Array2<[u8; 4]>, String
             photo.0, photo.1
         ));
     }
-    if decoder.total_bytes() > MAX_DECODER_BYTES {
+    // the decoded file, its RGBA copy, the pixel array and the label map
+    let decoded_per_px = decoder.total_bytes() / (w as u64 * h as u64).max(1);
+    limits
+        .check_raster("the scribbles", w as u64, h as u64, decoded_per_px + 12)
+        .map_err(|e| e.message)?;
+    if decoder.total_bytes() > max_decoder_bytes {
         return Err(format!(
-            "decoding would need more than {} GiB of memory",
-            MAX_DECODER_BYTES >> 30
+            "decoding would need more than {} MiB of memory",
+            max_decoder_bytes >> 20
         ));
     }
     let img = image::DynamicImage::from_decoder(decoder)
@@ -271,7 +278,7 @@ mod tests {
         for (k, v) in extra {
             values.insert(k.to_string(), v.clone());
         }
-        let out = (KIND.run)(&inputs, &Params::new(values), &Context { print: None, seed: 0 })?;
+        let out = (KIND.run)(&inputs, &Params::new(values), &Context::default())?;
         match out.get("scribbles") {
             Some(Value::Labels(l)) => Ok(l.clone()),
             other => panic!("unexpected output {other:?}"),

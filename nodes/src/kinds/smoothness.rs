@@ -448,7 +448,7 @@ mod tests {
     fn run_on(rgb: ndarray::Array3<f32>, params: &Params) -> Outputs {
         let image = Image { rgb, alpha: None };
         let inputs = Inputs::new(BTreeMap::from([("image", Arc::new(Value::Image(image)))]));
-        (KIND.run)(&inputs, params, &Context { print: None, seed: 0 }).unwrap()
+        (KIND.run)(&inputs, params, &Context::default()).unwrap()
     }
 
     fn map(out: &Outputs, port: &str) -> Array2<f32> {
@@ -630,7 +630,7 @@ mod tests {
             alpha: None,
         };
         let inputs = Inputs::new(BTreeMap::from([("image", Arc::new(Value::Image(image)))]));
-        let err = (KIND.run)(&inputs, &params, &Context { print: None, seed: 0 }).unwrap_err();
+        let err = (KIND.run)(&inputs, &params, &Context::default()).unwrap_err();
         assert!(err.message.contains("reblur_sigma"), "{}", err.message);
     }
 }

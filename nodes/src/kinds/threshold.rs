@@ -62,7 +62,7 @@ mod tests {
             ("level".to_string(), ParamValue::Float(level)),
             ("keep".to_string(), ParamValue::Choice(keep.to_string())),
         ]));
-        let ctx = Context { print: None, seed: 0 };
+        let ctx = Context::default();
         match (KIND.run)(&inputs, &params, &ctx)?.remove("mask") {
             Some(Value::Mask(m)) => Ok(m),
             other => panic!("unexpected output {other:?}"),

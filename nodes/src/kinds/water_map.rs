@@ -186,7 +186,7 @@ mod tests {
             ("wet".to_string(), names(wet)),
             ("dry".to_string(), names(dry)),
         ]));
-        let ctx = Context { print: None, seed: 0 };
+        let ctx = Context::default();
         let mut out = run(&inputs, &params, &ctx)?;
         let Some(Value::Mask(m)) = out.remove("water") else {
             panic!("no water")

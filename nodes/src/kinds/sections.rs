@@ -1,0 +1,1261 @@
+//! `sections`: flattened cross sections (thesis sec 4.3.4, algorithm 1), the texture lines of
+//! the tactile illustration.
+//!
+//! Per part, each skeleton polyline is sampled by arc length every `spacing` mm on paper
+//! (`spacing / layout.scale` mesh units), the samples centred on the polyline after skipping
+//! `end_skip` of its length at each end (a closed loop, last point = first, is sampled all
+//! round). Polylines are first turned to run from their far end to their near end (depth seen
+//! by the part camera), so the thesis' layering by sampling order agrees with depth. At each
+//! sample the part's own triangles are cut ([`crate::slice`]) by the plane through the sample
+//! normal to the local tangent (the chord over one spacing either side). Of the loops of a
+//! plane, specks under `min_loop` mm on paper are dropped; with `keep = "nearest"` the
+//! outermost loop around the sample (else the loop nearest it) is kept with the loops inside
+//! it (inner walls, holes), so a plane that also cuts another arm of a bent part draws only
+//! the arm being sectioned. Open chains (a plane through a hole of an open mesh) are closed by
+//! their implied straight segment. Each section is rotated about d_P × n_cs through its sample
+//! point by angle(d_P, n_cs) (with n_cs signed toward d_P: the smaller turn) so it lies in the
+//! view plane, offset by `small_step` · i · d_P toward the eye (i = sampling index in the part,
+//! `small_step` a share of the part's bounding-box diagonal), and projected with the part
+//! camera. Sections are listed in painting order: depth after the offset, farthest first
+//! (ties by sampling order), so nearer sections, painted later, hide the lines behind them.
+
+use std::fmt::Write;
+
+use glam::{DVec2, DVec3};
+use rayon::prelude::*;
+use serde_json::{json, Value as Json};
+
+use crate::api::*;
+use crate::ortho::View;
+use crate::slice::{weld, Slicer};
+
+pub const KIND: NodeKind = NodeKind {
+    name: "sections",
+    version: 1,
+    doc: "flattened cross sections (algorithm 1): cuts normal to each part's skeleton, turned to face its camera and layered by depth",
+    inputs: &[
+        PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
+        PortSpec::new("skeleton", PortType::Data, "per part: skeleton polylines"),
+        PortSpec::new("cameras", PortType::Data, "the part cameras"),
+        PortSpec::new("layout", PortType::Data, "the layout, for `scale` (mm on paper per mesh unit)"),
+    ],
+    outputs: &[
+        PortSpec::new(
+            "sections",
+            PortType::Data,
+            "per part: sections in painting order (sample point, normal, depth, loops in the camera plane)",
+        ),
+        PortSpec::new(
+            "picture",
+            PortType::Vector,
+            "each part's sections in its camera plane, white-filled in painting order, a grid of parts",
+        ),
+    ],
+    params: &[
+        ParamSpec {
+            name: "spacing",
+            ty: ParamType::Float { min: 0.2, max: 100.0 },
+            default: Default::Float(2.5),
+            unit: "mm",
+            doc: "distance between sections along the skeleton on paper (BANA: 2-3 mm gaps)",
+        },
+        ParamSpec {
+            name: "small_step",
+            ty: ParamType::Float { min: 0.0, max: 0.1 },
+            default: Default::Float(0.001),
+            unit: "",
+            doc: "SmallStep of algorithm 1: the offset toward the eye per section, as a share of the part's bounding-box diagonal",
+        },
+        ParamSpec {
+            name: "min_loop",
+            ty: ParamType::Float { min: 0.0, max: 50.0 },
+            default: Default::Float(1.0),
+            unit: "mm",
+            doc: "loops whose larger extent on paper is smaller than this are dropped (specks)",
+        },
+        ParamSpec {
+            name: "end_skip",
+            ty: ParamType::Float { min: 0.0, max: 0.45 },
+            default: Default::Float(0.02),
+            unit: "",
+            doc: "share of each open skeleton polyline's length left unsampled at each end",
+        },
+        ParamSpec {
+            name: "keep",
+            ty: ParamType::Choice(&["nearest", "all"]),
+            default: Default::Choice("nearest"),
+            unit: "",
+            doc: "nearest: the loop around (or nearest) the sample and the loops inside it; all: every loop of the plane",
+        },
+    ],
+    run,
+};
+
+/// The settings of one run.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Settings {
+    pub spacing_mm: f64,
+    pub small_step: f64,
+    pub min_loop_mm: f64,
+    pub end_skip: f64,
+    pub keep_all: bool,
+}
+
+/// One flattened section.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct Section {
+    /// The skeleton sample point (before the offset).
+    pub at: DVec3,
+    /// The cut plane's normal: the skeleton's tangent there.
+    pub normal: DVec3,
+    /// Depth seen by the part camera after the SmallStep offset.
+    pub depth: f64,
+    /// Loops in the camera plane (mesh units), the closing segment implied.
+    pub loops: Vec<Vec<DVec2>>,
+    /// Sampling index within the part.
+    pub index: usize,
+}
+
+/// A cut to make: where, which way, the sampling index.
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    at: DVec3,
+    normal: DVec3,
+    index: usize,
+}
+
+fn r6(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return 0.0;
+    }
+    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
+    (x * mag).round() / mag
+}
+
+/// The point at arc length `s` of a polyline with cumulative lengths `cum`.
+fn point_at(pts: &[DVec3], cum: &[f64], s: f64) -> DVec3 {
+    let s = s.clamp(0.0, cum[cum.len() - 1]);
+    let k = cum.partition_point(|&c| c <= s).clamp(1, pts.len() - 1);
+    let (a, b) = (cum[k - 1], cum[k]);
+    let t = if b > a { (s - a) / (b - a) } else { 0.0 };
+    pts[k - 1].lerp(pts[k], t)
+}
+
+/// Samples of one part's polylines, oriented far to near for `view`, every `step` mesh units.
+fn samples(polylines: &[Vec<DVec3>], view: &View, step: f64, end_skip: f64) -> Vec<Sample> {
+    let mut out = Vec::new();
+    for line in polylines {
+        if line.is_empty() {
+            continue;
+        }
+        let mut pts: Vec<DVec3> = line.clone();
+        let total: f64 = pts.windows(2).map(|w| w[0].distance(w[1])).sum();
+        let closed = pts.len() > 3 && pts[0].distance(pts[pts.len() - 1]) <= 1e-9 * total.max(1e-300);
+        if !closed && view.project(pts[pts.len() - 1]).z > view.project(pts[0]).z {
+            pts.reverse();
+        }
+        let mut cum = Vec::with_capacity(pts.len());
+        let mut acc = 0.0;
+        cum.push(0.0);
+        for w in pts.windows(2) {
+            acc += w[0].distance(w[1]);
+            cum.push(acc);
+        }
+        let len = acc;
+        if len <= 0.0 || !len.is_finite() {
+            // a point-like skeleton: one section already facing the camera
+            out.push(Sample {
+                at: pts[0],
+                normal: view.direction,
+                index: out.len(),
+            });
+            continue;
+        }
+        let (positions, wrap): (Vec<f64>, bool) = if closed {
+            let n = ((len / step).floor() as usize).max(1);
+            let h = len / n as f64;
+            ((0..n).map(|k| k as f64 * h).collect(), true)
+        } else {
+            let margin = end_skip * len;
+            let usable = (len - 2.0 * margin).max(0.0);
+            let n = (usable / step + 1e-9).floor() as usize + 1;
+            let s0 = margin + (usable - (n - 1) as f64 * step) / 2.0;
+            ((0..n).map(|k| s0 + k as f64 * step).collect(), false)
+        };
+        for s in positions {
+            let at = point_at(&pts, &cum, s);
+            let h = step.min(len / 2.0);
+            let (a, b) = if wrap {
+                (
+                    point_at(&pts, &cum, (s - h).rem_euclid(len)),
+                    point_at(&pts, &cum, (s + h).rem_euclid(len)),
+                )
+            } else {
+                (point_at(&pts, &cum, s - h), point_at(&pts, &cum, s + h))
+            };
+            let mut normal = (b - a).normalize_or_zero();
+            if normal == DVec3::ZERO {
+                let k = cum.partition_point(|&c| c <= s).clamp(1, pts.len() - 1);
+                normal = (pts[k] - pts[k - 1]).normalize_or_zero();
+            }
+            if normal == DVec3::ZERO {
+                normal = view.direction;
+            }
+            out.push(Sample {
+                at,
+                normal,
+                index: out.len(),
+            });
+        }
+    }
+    out
+}
+
+/// Twice the signed area of a polygon.
+fn area2(poly: &[DVec2]) -> f64 {
+    let n = poly.len();
+    (0..n).map(|i| poly[i].perp_dot(poly[(i + 1) % n])).sum()
+}
+
+/// Whether `p` is inside the polygon (crossing rule; the closing segment implied).
+fn inside(poly: &[DVec2], p: DVec2) -> bool {
+    let n = poly.len();
+    let mut c = false;
+    for i in 0..n {
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        if (a.y > p.y) != (b.y > p.y) {
+            let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
+            if p.x < x {
+                c = !c;
+            }
+        }
+    }
+    c
+}
+
+/// Distance from `p` to the polygon's boundary.
+fn boundary_distance(poly: &[DVec2], p: DVec2) -> f64 {
+    let n = poly.len();
+    (0..n)
+        .map(|i| segment_distance(p, poly[i], poly[(i + 1) % n]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The indices of the loops to keep (in-plane coordinates, sample at the origin): the
+/// outermost loop containing the origin, else the one nearest it, and the loops inside it.
+fn nearest_loops(loops: &[Vec<DVec2>]) -> Vec<usize> {
+    let origin = DVec2::ZERO;
+    let containing = (0..loops.len())
+        .filter(|&i| inside(&loops[i], origin))
+        .max_by(|&a, &b| {
+            area2(&loops[a])
+                .abs()
+                .total_cmp(&area2(&loops[b]).abs())
+                .then(b.cmp(&a))
+        });
+    let main = containing.or_else(|| {
+        (0..loops.len()).min_by(|&a, &b| {
+            boundary_distance(&loops[a], origin)
+                .total_cmp(&boundary_distance(&loops[b], origin))
+                .then(a.cmp(&b))
+        })
+    });
+    let Some(main) = main else { return Vec::new() };
+    (0..loops.len())
+        .filter(|&i| i == main || inside(&loops[main], loops[i][0]))
+        .collect()
+}
+
+/// A unit vector orthogonal to `n`.
+fn any_orthogonal(n: DVec3) -> DVec3 {
+    let a = if n.x.abs() < 0.9 { DVec3::X } else { DVec3::Y };
+    (a - n * a.dot(n)).normalize()
+}
+
+/// Rotates `v` by the smallest turn that takes unit `from` to unit `to` (Rodrigues).
+fn turn(v: DVec3, from: DVec3, to: DVec3) -> DVec3 {
+    let axis = from.cross(to);
+    let s = axis.length();
+    let c = from.dot(to);
+    if s < 1e-12 {
+        return v;
+    }
+    let k = axis / s;
+    v * c + k.cross(v) * s + k * k.dot(v) * (1.0 - c)
+}
+
+/// Loops are simplified (Douglas-Peucker) to this distance on paper: far below what a
+/// 0.5 mm raised line can show, it drops the many collinear points of fine meshes.
+pub(crate) const SIMPLIFY_MM: f64 = 0.01;
+
+/// Distance from `p` to the segment a-b.
+fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let ab = b - a;
+    let t = if ab.length_squared() > 0.0 {
+        ((p - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (a + ab * t).distance(p)
+}
+
+/// A closed polygon simplified by Douglas-Peucker within `eps`: split at the first point and
+/// the point farthest from it; the polygon itself when fewer than 3 points would remain.
+fn simplify(poly: &[DVec2], eps: f64) -> Vec<DVec2> {
+    let n = poly.len();
+    if n < 4 || eps <= 0.0 {
+        return poly.to_vec();
+    }
+    let far = (1..n)
+        .max_by(|&a, &b| {
+            poly[a]
+                .distance_squared(poly[0])
+                .total_cmp(&poly[b].distance_squared(poly[0]))
+                .then(b.cmp(&a))
+        })
+        .unwrap_or(n / 2);
+    let mut keep = vec![false; n];
+    keep[0] = true;
+    keep[far] = true;
+    // spans (i, j) of the ring, j possibly n meaning point 0 again
+    let mut stack = vec![(0usize, far), (far, n)];
+    while let Some((i, j)) = stack.pop() {
+        let (a, b) = (poly[i], poly[j % n]);
+        let mut best = (0.0, 0usize);
+        for (k, &p) in poly.iter().enumerate().take(j).skip(i + 1) {
+            let dist = segment_distance(p, a, b);
+            if dist > best.0 {
+                best = (dist, k);
+            }
+        }
+        if best.0 > eps {
+            keep[best.1] = true;
+            stack.push((i, best.1));
+            stack.push((best.1, j));
+        }
+    }
+    let out: Vec<DVec2> = (0..n).filter(|&k| keep[k]).map(|k| poly[k]).collect();
+    if out.len() >= 3 {
+        out
+    } else {
+        poly.to_vec()
+    }
+}
+
+/// The flattened section at one sample, if any loop survives.
+fn section(
+    slicer: &Slicer,
+    sample: Sample,
+    view: &View,
+    scale: f64,
+    set: &Settings,
+    gap: f64,
+    step_abs: f64,
+) -> Option<Section> {
+    let n = sample.normal;
+    let b = sample.at;
+    let cut = slicer.cut(b, n, gap);
+    let u = any_orthogonal(n);
+    let w = n.cross(u);
+    let plane: Vec<Vec<DVec2>> = cut
+        .iter()
+        .map(|l| {
+            l.points
+                .iter()
+                .map(|&p| DVec2::new((p - b).dot(u), (p - b).dot(w)))
+                .collect()
+        })
+        .collect();
+    // drop specks
+    let big: Vec<usize> = (0..plane.len())
+        .filter(|&i| {
+            let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+            for &p in &plane[i] {
+                lo = lo.min(p);
+                hi = hi.max(p);
+            }
+            (hi - lo).max_element() * scale >= set.min_loop_mm
+        })
+        .collect();
+    let kept: Vec<usize> = if set.keep_all {
+        big
+    } else {
+        let candidates: Vec<Vec<DVec2>> = big.iter().map(|&i| plane[i].clone()).collect();
+        nearest_loops(&candidates).into_iter().map(|k| big[k]).collect()
+    };
+    if kept.is_empty() {
+        return None;
+    }
+    // flatten: the smaller turn taking the plane's normal to the view direction
+    let d = view.direction;
+    let from = if n.dot(d) < 0.0 { -n } else { n };
+    let loops = kept
+        .iter()
+        .map(|&i| {
+            let flat: Vec<DVec2> = cut[i]
+                .points
+                .iter()
+                .map(|&p| {
+                    let q = view.project(b + turn(p - b, from, d));
+                    DVec2::new(q.x, q.y)
+                })
+                .collect();
+            simplify(&flat, SIMPLIFY_MM / scale)
+        })
+        .collect();
+    Some(Section {
+        at: b,
+        normal: n,
+        depth: view.project(b).z - step_abs * sample.index as f64,
+        loops,
+        index: sample.index,
+    })
+}
+
+/// One part's input: its triangles and polylines, with its camera.
+pub(crate) struct PartInput {
+    pub triangles: Vec<u32>,
+    pub polylines: Vec<Vec<DVec3>>,
+    pub view: View,
+}
+
+/// Sections of every part, each list in painting order.
+pub(crate) fn all_sections(
+    mesh: &Mesh,
+    parts: &[PartInput],
+    scale: f64,
+    set: &Settings,
+) -> Vec<Vec<Section>> {
+    let pos: Vec<DVec3> = mesh
+        .vertices
+        .iter()
+        .map(|v| DVec3::from(v.map(|x| x as f64)))
+        .collect();
+    let (mut lo, mut hi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+    for &p in &pos {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    let diag = if pos.is_empty() {
+        1.0
+    } else {
+        lo.distance(hi).max(1e-300)
+    };
+    let tol = 1e-6 * diag;
+    let canon = weld(mesh, tol);
+    let step = set.spacing_mm / scale;
+    struct Prepared<'a> {
+        slicer: Slicer<'a>,
+        samples: Vec<Sample>,
+        gap: f64,
+        step_abs: f64,
+    }
+    let prepared: Vec<Prepared> = parts
+        .par_iter()
+        .map(|p| {
+            let tris = p
+                .triangles
+                .iter()
+                .map(|&t| mesh.triangles[t as usize].map(|v| canon[v as usize]));
+            let slicer = Slicer::new(&pos, tris, tol);
+            let (mut plo, mut phi) = (DVec3::splat(f64::INFINITY), DVec3::splat(f64::NEG_INFINITY));
+            for &t in &p.triangles {
+                for v in mesh.triangles[t as usize] {
+                    plo = plo.min(pos[v as usize]);
+                    phi = phi.max(pos[v as usize]);
+                }
+            }
+            let pdiag = if p.triangles.is_empty() {
+                0.0
+            } else {
+                plo.distance(phi)
+            };
+            let samples = if slicer.is_empty() {
+                Vec::new()
+            } else {
+                samples(&p.polylines, &p.view, step, set.end_skip)
+            };
+            Prepared {
+                slicer,
+                samples,
+                gap: 1e-3 * pdiag,
+                step_abs: set.small_step * pdiag,
+            }
+        })
+        .collect();
+    let jobs: Vec<(usize, usize)> = prepared
+        .iter()
+        .enumerate()
+        .flat_map(|(p, prep)| (0..prep.samples.len()).map(move |k| (p, k)))
+        .collect();
+    let done: Vec<Option<Section>> = jobs
+        .par_iter()
+        .map(|&(p, k)| {
+            let prep = &prepared[p];
+            section(
+                &prep.slicer,
+                prep.samples[k],
+                &parts[p].view,
+                scale,
+                set,
+                prep.gap,
+                prep.step_abs,
+            )
+        })
+        .collect();
+    let mut out: Vec<Vec<Section>> = vec![Vec::new(); parts.len()];
+    for (&(p, _), s) in jobs.iter().zip(done) {
+        if let Some(s) = s {
+            out[p].push(s);
+        }
+    }
+    for list in &mut out {
+        list.sort_by(|a, b| b.depth.total_cmp(&a.depth).then(a.index.cmp(&b.index)));
+    }
+    out
+}
+
+fn vec3(v: &Json, what: &str) -> Result<DVec3, NodeError> {
+    let a = v
+        .as_array()
+        .filter(|a| a.len() == 3)
+        .ok_or_else(|| NodeError::new(format!("{what} is not a list of 3 numbers")))?;
+    let mut out = [0.0; 3];
+    for (o, x) in out.iter_mut().zip(a) {
+        *o = x
+            .as_f64()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| NodeError::new(format!("{what} holds a value that is not a finite number")))?;
+    }
+    Ok(DVec3::from_array(out))
+}
+
+/// The entry named `name` of `data.parts`.
+fn part_entry<'a>(data: &'a Json, input: &str, name: &str) -> Result<&'a Json, NodeError> {
+    let list = data
+        .get("parts")
+        .and_then(Json::as_array)
+        .ok_or_else(|| NodeError::new(format!("input {input:?} has no `parts` list")))?;
+    list.iter()
+        .find(|p| p.get("name").and_then(Json::as_str) == Some(name))
+        .ok_or_else(|| NodeError::new(format!("input {input:?} has no entry for part {name:?}")))
+}
+
+fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
+    let mesh = inputs.mesh("mesh")?;
+    let skeleton = inputs.data("skeleton")?;
+    let cameras = inputs.data("cameras")?;
+    let layout = inputs.data("layout")?;
+    let set = Settings {
+        spacing_mm: params.float("spacing")?,
+        small_step: params.float("small_step")?,
+        min_loop_mm: params.float("min_loop")?,
+        end_skip: params.float("end_skip")?,
+        keep_all: params.choice("keep")? == "all",
+    };
+    if mesh.triangle_parts.len() != mesh.triangles.len() {
+        return Err(NodeError::new(
+            "the mesh has a part index for fewer or more triangles than it has",
+        ));
+    }
+    let nv = mesh.vertices.len() as u32;
+    if mesh.triangles.iter().flatten().any(|&i| i >= nv) {
+        return Err(NodeError::new(
+            "a triangle of the mesh has a vertex index out of range",
+        ));
+    }
+    let scale = layout
+        .get("scale")
+        .and_then(Json::as_f64)
+        .filter(|s| s.is_finite() && *s > 0.0)
+        .ok_or_else(|| {
+            NodeError::new("input \"layout\" has no positive `scale` (mm on paper per mesh unit)")
+        })?;
+    let mut tris: Vec<Vec<u32>> = vec![Vec::new(); mesh.part_names.len()];
+    for (t, &p) in mesh.triangle_parts.iter().enumerate() {
+        tris.get_mut(p as usize)
+            .ok_or_else(|| {
+                NodeError::new(format!(
+                    "a triangle belongs to part {p}, which the mesh does not name"
+                ))
+            })?
+            .push(t as u32);
+    }
+    let mut parts = Vec::with_capacity(mesh.part_names.len());
+    for (name, triangles) in mesh.part_names.iter().zip(tris) {
+        let sk = part_entry(skeleton, "skeleton", name)?;
+        let lines = sk.get("polylines").and_then(Json::as_array).ok_or_else(|| {
+            NodeError::new(format!("the skeleton of part {name:?} has no `polylines` list"))
+        })?;
+        let mut polylines = Vec::with_capacity(lines.len());
+        for (k, line) in lines.iter().enumerate() {
+            let pts = line.as_array().ok_or_else(|| {
+                NodeError::new(format!(
+                    "polyline {k} of the skeleton of part {name:?} is not a list"
+                ))
+            })?;
+            let what = format!("a point of polyline {k} of the skeleton of part {name:?}");
+            polylines.push(
+                pts.iter()
+                    .map(|p| vec3(p, &what))
+                    .collect::<Result<Vec<_>, _>>()?,
+            );
+        }
+        let cam = part_entry(cameras, "cameras", name)?;
+        let view =
+            View::from_json(cam).map_err(|e| NodeError::new(format!("the camera of part {name:?}: {e}")))?;
+        parts.push(PartInput {
+            triangles,
+            polylines,
+            view,
+        });
+    }
+    let sections = all_sections(mesh, &parts, scale, &set);
+    let data = json!({
+        "spacing_mm": set.spacing_mm,
+        "small_step": set.small_step,
+        "parts": mesh.part_names.iter().zip(&sections).map(|(name, list)| json!({
+            "name": name,
+            "sections": list.iter().map(|s| json!({
+                "at": s.at.to_array().map(r6),
+                "normal": s.normal.to_array().map(r6),
+                "depth": r6(s.depth),
+                "loops": s.loops.iter().map(|l| rounded_loop(l)).collect::<Vec<_>>(),
+            })).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+    });
+    let svg = picture(&mesh.part_names, &sections, scale);
+    Ok(Outputs::from([
+        ("sections", Value::Data(data)),
+        ("picture", Value::Vector(svg)),
+    ]))
+}
+
+/// A loop rounded for JSON, with points that became equal to their predecessor (or, at the
+/// end, to the first point) left out.
+fn rounded_loop(l: &[DVec2]) -> Vec<[f64; 2]> {
+    let mut out: Vec<[f64; 2]> = Vec::with_capacity(l.len());
+    for p in l {
+        let q = [r6(p.x), r6(p.y)];
+        if out.last() != Some(&q) {
+            out.push(q);
+        }
+    }
+    while out.len() > 1 && out.first() == out.last() {
+        out.pop();
+    }
+    out
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// Each part's sections at paper scale in its camera plane (y up), white-filled in painting
+/// order with 0.5 mm lines; parts in a grid of rows, named above.
+fn picture(names: &[String], sections: &[Vec<Section>], scale: f64) -> String {
+    let (margin, gap, label) = (10.0, 10.0, 5.0);
+    let cols = (names.len() as f64).sqrt().ceil().max(1.0) as usize;
+    let bounds: Vec<[f64; 4]> = sections
+        .iter()
+        .map(|list| {
+            let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+            for p in list.iter().flat_map(|s| s.loops.iter().flatten()) {
+                b = [b[0].min(p.x), b[1].min(p.y), b[2].max(p.x), b[3].max(p.y)];
+            }
+            if b[0] > b[2] {
+                [0.0; 4]
+            } else {
+                b.map(|v| v * scale)
+            }
+        })
+        .collect();
+    let mut body = String::new();
+    let (mut y, mut width) = (margin, 0.0f64);
+    for (row, chunk) in bounds.chunks(cols).enumerate() {
+        let height = chunk.iter().map(|b| b[3] - b[1]).fold(0.0, f64::max) + label;
+        let mut x = margin;
+        for (c, b) in chunk.iter().enumerate() {
+            let p = row * cols + c;
+            let _ = writeln!(
+                body,
+                "<text x=\"{x:.2}\" y=\"{:.2}\" font-family=\"sans-serif\" font-size=\"3\">{}</text>",
+                y + 3.0,
+                escape(&names[p])
+            );
+            let (ox, oy) = (x - b[0], y + label + b[3]);
+            for s in &sections[p] {
+                let mut d = String::new();
+                for l in &s.loops {
+                    for (k, q) in l.iter().enumerate() {
+                        let _ = write!(
+                            d,
+                            "{}{:.2},{:.2} ",
+                            if k == 0 { "M" } else { "L" },
+                            ox + q.x * scale,
+                            oy - q.y * scale
+                        );
+                    }
+                    d.push_str("Z ");
+                }
+                let _ = writeln!(
+                    body,
+                    "<path d=\"{}\" fill=\"#ffffff\" fill-rule=\"evenodd\" stroke=\"#000000\" stroke-width=\"0.5\"/>",
+                    d.trim_end()
+                );
+            }
+            x += (b[2] - b[0]).max(3.0 * names[p].chars().count() as f64 * 0.6) + gap;
+        }
+        width = width.max(x - gap + margin);
+        y += height + gap;
+    }
+    let height = y - gap + margin;
+    let width = width.max(2.0 * margin);
+    format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{width:.2}mm\" height=\"{height:.2}mm\" viewBox=\"0 0 {width:.2} {height:.2}\">\n<rect x=\"0\" y=\"0\" width=\"{width:.2}\" height=\"{height:.2}\" fill=\"#ffffff\"/>\n{body}</svg>\n"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+    use std::sync::Arc;
+
+    /// A capped cylinder of radius `r` from `a` to `b` (n sides, `rings` rings) added to `m` as
+    /// part `part`.
+    fn cylinder(m: &mut Mesh, part: u32, a: DVec3, b: DVec3, r: f64, n: u32, rings: u32) {
+        let axis = (b - a).normalize();
+        let u = any_orthogonal(axis);
+        let w = axis.cross(u);
+        let base = m.vertices.len() as u32;
+        let put = |m: &mut Mesh, p: DVec3| m.vertices.push(p.as_vec3().to_array());
+        for k in 0..=rings {
+            let c = a.lerp(b, k as f64 / rings as f64);
+            for i in 0..n {
+                let t = i as f64 / n as f64 * std::f64::consts::TAU;
+                put(m, c + (u * t.cos() + w * t.sin()) * r);
+            }
+        }
+        put(m, a);
+        put(m, b);
+        let id = |k: u32, i: u32| base + k * n + i % n;
+        let (ca, cb) = (base + (rings + 1) * n, base + (rings + 1) * n + 1);
+        let mut tris = Vec::new();
+        for k in 0..rings {
+            for i in 0..n {
+                tris.push([id(k, i), id(k, i + 1), id(k + 1, i + 1)]);
+                tris.push([id(k, i), id(k + 1, i + 1), id(k + 1, i)]);
+            }
+        }
+        for i in 0..n {
+            tris.push([ca, id(0, i + 1), id(0, i)]);
+            tris.push([cb, id(rings, i), id(rings, i + 1)]);
+        }
+        for t in tris {
+            m.triangles.push(t);
+            m.triangle_parts.push(part);
+        }
+    }
+
+    fn empty() -> Mesh {
+        Mesh {
+            vertices: vec![],
+            triangles: vec![],
+            triangle_parts: vec![],
+            part_names: vec![],
+        }
+    }
+
+    fn settings() -> Settings {
+        Settings {
+            spacing_mm: 2.5,
+            small_step: 0.001,
+            min_loop_mm: 1.0,
+            end_skip: 0.02,
+            keep_all: false,
+        }
+    }
+
+    fn front() -> View {
+        // from +y toward -y, z up
+        View::new(DVec3::new(0.0, -1.0, 0.0), DVec3::Z, DVec3::ZERO)
+    }
+
+    fn run_one(m: &Mesh, polylines: Vec<Vec<DVec3>>, view: View, scale: f64, set: &Settings) -> Vec<Section> {
+        let parts = vec![PartInput {
+            triangles: (0..m.triangles.len() as u32).collect(),
+            polylines,
+            view,
+        }];
+        all_sections(m, &parts, scale, set).remove(0)
+    }
+
+    fn extent(loops: &[Vec<DVec2>]) -> [f64; 4] {
+        let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+        for p in loops.iter().flatten() {
+            b = [b[0].min(p.x), b[1].min(p.y), b[2].max(p.x), b[3].max(p.y)];
+        }
+        b
+    }
+
+    #[test]
+    fn cylinder_sections_face_the_camera_at_the_spacing() {
+        let mut m = empty();
+        m.part_names.push("c".into());
+        let (a, b, r) = (DVec3::new(0.0, 0.0, -2.0), DVec3::new(0.0, 0.0, 2.0), 1.0);
+        cylinder(&mut m, 0, a, b, r, 64, 8);
+        let scale = 10.0; // 4 units = 40 mm: 16 spacings of 2.5 mm
+        let set = settings();
+        let s = run_one(&m, vec![vec![a, b]], front(), scale, &set);
+        let want = 4.0 * scale / set.spacing_mm;
+        assert!((s.len() as f64 - want).abs() <= 1.0, "{} sections", s.len());
+        let mut by_index = s.clone();
+        by_index.sort_by_key(|x| x.index);
+        for w in by_index.windows(2) {
+            let d = w[0].at.distance(w[1].at);
+            assert!((d - set.spacing_mm / scale).abs() < 1e-9, "{d}");
+        }
+        let inscribed = r * (std::f64::consts::PI / 64.0).cos() - SIMPLIFY_MM / 10.0;
+        for sec in &s {
+            assert_eq!(sec.loops.len(), 1);
+            assert!(sec.normal.abs().abs_diff_eq(DVec3::Z, 1e-12));
+            // a circle of the cylinder's radius around the sample's projection
+            let e = extent(&sec.loops);
+            let c = front().project(sec.at);
+            for (lo, hi, mid) in [(e[0], e[2], c.x), (e[1], e[3], c.y)] {
+                assert!(
+                    (hi - lo) / 2.0 >= inscribed - 1e-6 && (hi - lo) / 2.0 <= r + 1e-6,
+                    "{e:?}"
+                );
+                assert!(((hi + lo) / 2.0 - mid).abs() < 1e-6, "{e:?} {c}");
+            }
+        }
+        // the sample run is centred: equal margins at both ends
+        let (first, last) = (by_index[0].at.z, by_index[by_index.len() - 1].at.z);
+        assert!((first - a.z - (b.z - last)).abs() < 1e-9, "{first} {last}");
+        // a wider spacing gives fewer sections
+        let wide = run_one(
+            &m,
+            vec![vec![a, b]],
+            front(),
+            scale,
+            &Settings {
+                spacing_mm: 5.0,
+                ..set
+            },
+        );
+        assert!((wide.len() as f64 - want / 2.0).abs() <= 1.0, "{}", wide.len());
+    }
+
+    #[test]
+    fn tilted_part_is_flattened_and_layered_by_depth() {
+        // a cylinder leaning toward the camera (its axis in the y-z plane): the cuts are circles
+        // in 3D that a plain projection would flatten to ellipses; after the turn they are
+        // circles again, and the nearer ones (smaller depth) come later
+        let mut m = empty();
+        m.part_names.push("c".into());
+        let axis = DVec3::new(0.0, -1.0, 1.0).normalize();
+        let (a, b, r) = (-axis * 2.0, axis * 2.0, 0.5);
+        cylinder(&mut m, 0, a, b, r, 64, 8);
+        let view = front();
+        let s = run_one(&m, vec![vec![a, b]], view, 10.0, &settings());
+        assert!(s.len() > 10);
+        let inscribed = r * (std::f64::consts::PI / 64.0).cos() - SIMPLIFY_MM / 10.0;
+        for sec in &s {
+            let e = extent(&sec.loops);
+            assert!((e[2] - e[0]) / 2.0 >= inscribed - 1e-6 && (e[2] - e[0]) / 2.0 <= r + 1e-6);
+            assert!(
+                (e[3] - e[1]) / 2.0 >= inscribed - 1e-6 && (e[3] - e[1]) / 2.0 <= r + 1e-6,
+                "{e:?}"
+            );
+        }
+        for w in s.windows(2) {
+            assert!(w[0].depth >= w[1].depth, "painting order must go far to near");
+        }
+        // the skeleton was given near-to-far: it was turned so index order is far to near too
+        assert!(s.windows(2).all(|w| w[0].index < w[1].index));
+        assert!(view.project(s[0].at).z > view.project(s[s.len() - 1].at).z);
+        // without the turn the loop would be squashed: check against a plain projection
+        let sec = &s[s.len() / 2];
+        let squashed = (axis.dot(DVec3::Z)).abs() * r; // the y-extent of the projected circle
+        let e = extent(&sec.loops);
+        assert!((e[3] - e[1]) / 2.0 > squashed * 1.3, "{e:?}");
+    }
+
+    #[test]
+    fn only_the_arm_being_cut_is_kept() {
+        // two parallel bars of one part (a U without its bottom): planes normal to one arm's
+        // skeleton also cut the other arm
+        let mut m = empty();
+        m.part_names.push("u".into());
+        let (a, b) = (DVec3::new(-3.0, 0.0, -2.0), DVec3::new(-3.0, 0.0, 2.0));
+        cylinder(&mut m, 0, a, b, 1.0, 32, 4);
+        cylinder(
+            &mut m,
+            0,
+            DVec3::new(3.0, 0.0, -2.0),
+            DVec3::new(3.0, 0.0, 2.0),
+            1.0,
+            32,
+            4,
+        );
+        let near = run_one(&m, vec![vec![a, b]], front(), 10.0, &settings());
+        assert!(!near.is_empty());
+        for sec in &near {
+            assert_eq!(sec.loops.len(), 1);
+            // the camera's right is -x: the arm at x = -3 is seen at +3
+            let e = extent(&sec.loops);
+            assert!(e[0] > 1.5 && e[2] < 4.5, "the loop is the skeleton's arm: {e:?}");
+        }
+        let all = run_one(
+            &m,
+            vec![vec![a, b]],
+            front(),
+            10.0,
+            &Settings {
+                keep_all: true,
+                ..settings()
+            },
+        );
+        assert!(all.iter().all(|s| s.loops.len() == 2));
+        // a tube inside a tube (a cup wall): both walls are kept
+        let mut cup = empty();
+        cup.part_names.push("cup".into());
+        cylinder(&mut cup, 0, a, b, 1.0, 32, 4);
+        let inner_start = cup.triangles.len();
+        cylinder(&mut cup, 0, a, b, 0.8, 32, 4);
+        for t in &mut cup.triangles[inner_start..] {
+            t.swap(1, 2);
+        }
+        let s = run_one(&cup, vec![vec![a, b]], front(), 10.0, &settings());
+        assert!(s.iter().all(|x| x.loops.len() == 2));
+        // specks smaller than min_loop on paper are dropped: at scale 0.3 the 1.6-unit inner
+        // loop is 0.48 mm, the outer 0.6 mm
+        let s = run_one(
+            &cup,
+            vec![vec![a, b]],
+            front(),
+            0.3,
+            &Settings {
+                spacing_mm: 0.3,
+                ..settings()
+            },
+        );
+        assert!(s.is_empty(), "{}", s.len());
+    }
+
+    #[test]
+    fn simplification_stays_within_its_distance() {
+        // a square with 100 collinear points per side and a finely sampled circle
+        let mut sq = Vec::new();
+        for side in 0..4 {
+            for k in 0..100 {
+                let t = k as f64 / 100.0;
+                let p = [
+                    DVec2::new(t, 0.0),
+                    DVec2::new(1.0, t),
+                    DVec2::new(1.0 - t, 1.0),
+                    DVec2::new(0.0, 1.0 - t),
+                ];
+                sq.push(p[side]);
+            }
+        }
+        assert_eq!(simplify(&sq, 1e-6).len(), 4);
+        let circle: Vec<DVec2> = (0..2000)
+            .map(|k| {
+                let t = k as f64 / 2000.0 * std::f64::consts::TAU;
+                DVec2::new(t.cos(), t.sin())
+            })
+            .collect();
+        let eps = 1e-3;
+        let s = simplify(&circle, eps);
+        assert!(s.len() < 200 && s.len() > 10, "{}", s.len());
+        for p in &circle {
+            assert!(boundary_distance(&s, *p) <= eps + 1e-12);
+        }
+    }
+
+    fn data(v: Json) -> Arc<Value> {
+        Arc::new(Value::Data(v))
+    }
+
+    fn inputs(m: &Mesh, skeleton: Json, cameras: Json, scale: f64) -> Inputs {
+        Inputs::new(BTreeMap::from([
+            ("mesh", Arc::new(Value::Mesh(m.clone()))),
+            ("skeleton", data(skeleton)),
+            ("cameras", data(cameras)),
+            ("layout", data(json!({ "scale": scale, "parts": [] }))),
+        ]))
+    }
+
+    fn two_parts() -> (Mesh, Json, Json) {
+        let mut m = empty();
+        m.part_names = vec!["body".into(), "arm".into()];
+        cylinder(
+            &mut m,
+            0,
+            DVec3::new(0.0, 0.0, -2.0),
+            DVec3::new(0.0, 0.0, 2.0),
+            1.0,
+            48,
+            6,
+        );
+        cylinder(
+            &mut m,
+            1,
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(3.0, 0.0, 1.0),
+            0.3,
+            24,
+            4,
+        );
+        let skeleton = json!({ "parts": [
+            { "name": "body", "polylines": [[[0, 0, -2], [0, 0, 0], [0, 0, 2]]], "length": 4.0 },
+            { "name": "arm", "polylines": [[[1, 0, 0], [3, 0, 1]]], "length": 2.236 },
+        ]});
+        let cam = |name: &str, c: [f64; 3]| json!({ "name": name, "direction": [0, -1, 0], "up": [0, 0, 1], "right": [-1, 0, 0], "center": c });
+        let cameras = json!({ "master": cam("master", [0.0, 0.0, 0.0]),
+                              "parts": [cam("arm", [2.0, 0.0, 0.5]), cam("body", [0.0, 0.0, 0.0])] });
+        (m, skeleton, cameras)
+    }
+
+    fn params() -> Params {
+        Params::new(KIND.default_params())
+    }
+
+    #[test]
+    fn run_writes_the_interface_format_deterministically() {
+        let (m, skeleton, cameras) = two_parts();
+        let inp = inputs(&m, skeleton, cameras, 8.0);
+        let out = run(&inp, &params(), &Context::default()).unwrap();
+        let Value::Data(d) = &out["sections"] else {
+            panic!()
+        };
+        assert_eq!(d["spacing_mm"], 2.5);
+        let parts = d["parts"].as_array().unwrap();
+        assert_eq!(parts[0]["name"], "body");
+        assert_eq!(parts[1]["name"], "arm");
+        for p in parts {
+            let secs = p["sections"].as_array().unwrap();
+            assert!(!secs.is_empty());
+            let depths: Vec<f64> = secs.iter().map(|s| s["depth"].as_f64().unwrap()).collect();
+            assert!(depths.windows(2).all(|w| w[0] >= w[1]));
+            for s in secs {
+                let l = &s["loops"][0];
+                assert!(l.as_array().unwrap().len() >= 3);
+                assert_ne!(
+                    l[0],
+                    l[l.as_array().unwrap().len() - 1],
+                    "closing point is implied"
+                );
+            }
+        }
+        // arm: length sqrt(5) at 8 mm per unit, 2.5 mm apart
+        let want = 5f64.sqrt() * 8.0 / 2.5;
+        let n = parts[1]["sections"].as_array().unwrap().len() as f64;
+        assert!((n - want).abs() <= 1.0, "{n} vs {want}");
+        let Value::Vector(svg) = &out["picture"] else {
+            panic!()
+        };
+        let count: usize = parts
+            .iter()
+            .map(|p| p["sections"].as_array().unwrap().len())
+            .sum();
+        assert_eq!(svg.matches("<path").count(), count);
+        assert!(svg.contains(">arm</text>"));
+        // same bytes on one thread and on many
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
+        let again = one.install(|| run(&inp, &params(), &Context::default()).unwrap());
+        assert_eq!(again, out);
+    }
+
+    #[test]
+    fn clear_errors() {
+        let (m, skeleton, cameras) = two_parts();
+        let no_arm = json!({ "parts": [skeleton["parts"][0].clone()] });
+        let e = run(
+            &inputs(&m, no_arm, cameras.clone(), 8.0),
+            &params(),
+            &Context::default(),
+        )
+        .unwrap_err();
+        assert!(
+            e.message.contains("\"arm\"") && e.message.contains("skeleton"),
+            "{e}"
+        );
+        let e = run(
+            &inputs(&m, skeleton.clone(), json!({ "parts": [] }), 8.0),
+            &params(),
+            &Context::default(),
+        )
+        .unwrap_err();
+        assert!(e.message.contains("cameras"), "{e}");
+        let e = run(
+            &inputs(&m, skeleton, cameras, 0.0),
+            &params(),
+            &Context::default(),
+        )
+        .unwrap_err();
+        assert!(e.message.contains("scale"), "{e}");
+    }
+
+    #[test]
+    fn a_closed_skeleton_loop_is_sampled_all_round() {
+        // a torus in the x-z plane (major radius 3, minor 0.4) with a closed skeleton: every
+        // plane normal to the ring goes through its axis and cuts it twice; only the circle
+        // around the sample is kept
+        let mut m = empty();
+        m.part_names.push("ring".into());
+        let (big, small, nu, nw) = (3.0, 0.4, 64u32, 24u32);
+        for i in 0..nu {
+            let u = i as f64 / nu as f64 * std::f64::consts::TAU;
+            for j in 0..nw {
+                let w = j as f64 / nw as f64 * std::f64::consts::TAU;
+                let p =
+                    DVec3::new(u.cos(), 0.0, u.sin()) * (big + small * w.cos()) + DVec3::Y * small * w.sin();
+                m.vertices.push(p.as_vec3().to_array());
+            }
+        }
+        let id = |i: u32, j: u32| (i % nu) * nw + j % nw;
+        for i in 0..nu {
+            for j in 0..nw {
+                for t in [
+                    [id(i, j), id(i + 1, j), id(i + 1, j + 1)],
+                    [id(i, j), id(i + 1, j + 1), id(i, j + 1)],
+                ] {
+                    m.triangles.push(t);
+                    m.triangle_parts.push(0);
+                }
+            }
+        }
+        let k = 48;
+        let line: Vec<DVec3> = (0..=k)
+            .map(|i| {
+                let t = i as f64 / k as f64 * std::f64::consts::TAU;
+                DVec3::new(big * t.cos(), 0.0, big * t.sin())
+            })
+            .collect();
+        let len: f64 = line.windows(2).map(|w| w[0].distance(w[1])).sum();
+        let s = run_one(&m, vec![line], front(), 10.0, &settings());
+        assert_eq!(s.len(), (len / 0.25).floor() as usize);
+        for sec in &s {
+            assert_eq!(sec.loops.len(), 1);
+            let e = extent(&sec.loops);
+            let c = front().project(sec.at);
+            assert!(
+                ((e[0] + e[2]) / 2.0 - c.x).abs() < 0.02 && ((e[1] + e[3]) / 2.0 - c.y).abs() < 0.02,
+                "{e:?} {c}"
+            );
+            assert!(((e[2] - e[0]) / 2.0 - small).abs() < 0.02, "{e:?}");
+        }
+    }
+
+    /// Runs `kind` (from the registry) with its defaults on `values`, adding its outputs.
+    fn chain(kind: &str, values: &mut BTreeMap<&'static str, Arc<Value>>, set: &[(&str, ParamValue)]) {
+        let k = crate::find(kind).unwrap_or_else(|| panic!("no kind {kind}"));
+        let mut p = k.default_params();
+        for (n, v) in set {
+            p.insert(n.to_string(), v.clone());
+        }
+        let ins: BTreeMap<&'static str, Arc<Value>> = k
+            .inputs
+            .iter()
+            .filter_map(|port| Some((port.name, values.get(port.name)?.clone())))
+            .collect();
+        let out = (k.run)(&Inputs::new(ins), &Params::new(p), &Context::default())
+            .unwrap_or_else(|e| panic!("{kind}: {e}"));
+        for (port, v) in out {
+            values.insert(port, Arc::new(v));
+        }
+    }
+
+    #[test]
+    #[ignore = "real meshes from /work/shared/data/meshes: run with --ignored --nocapture"]
+    fn real_meshes() {
+        let dir = std::path::Path::new("/work/shared/data/meshes");
+        let Ok(list) = std::fs::read_dir(dir) else {
+            println!("skipped: {} is absent", dir.display());
+            return;
+        };
+        let mut files: Vec<_> = list
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.extension().is_some_and(|x| x == "obj" || x == "glb"))
+            .collect();
+        files.sort();
+        for f in files {
+            let bytes = std::fs::read(&f).unwrap();
+            let file = FileInput {
+                path: f.display().to_string(),
+                hash: String::new(),
+                bytes: Arc::new(bytes),
+            };
+            let mut v = BTreeMap::new();
+            chain("load-mesh", &mut v, &[("path", ParamValue::File(file))]);
+            chain("parts", &mut v, &[]);
+            chain("skeleton", &mut v, &[]);
+            chain("cameras", &mut v, &[]);
+            chain("layout", &mut v, &[]);
+            v.remove("picture");
+            let t = std::time::Instant::now();
+            chain("sections", &mut v, &[]);
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            let Value::Mesh(m) = v["mesh"].as_ref() else {
+                panic!()
+            };
+            let Value::Data(d) = v["sections"].as_ref() else {
+                panic!()
+            };
+            let (mut nsec, mut nloops, mut empty) = (0, 0, 0);
+            for p in d["parts"].as_array().unwrap() {
+                let secs = p["sections"].as_array().unwrap();
+                empty += secs.is_empty() as usize;
+                nsec += secs.len();
+                let depths: Vec<f64> = secs.iter().map(|s| s["depth"].as_f64().unwrap()).collect();
+                assert!(depths.windows(2).all(|w| w[0] >= w[1]));
+                for s in secs {
+                    for l in s["loops"].as_array().unwrap() {
+                        nloops += 1;
+                        assert!(l.as_array().unwrap().len() >= 3);
+                    }
+                }
+            }
+            println!(
+                "{}: {} faces, {} parts ({} without sections), {} sections, {} loops, {:.1} ms",
+                f.file_name().unwrap().to_string_lossy(),
+                m.triangles.len(),
+                m.part_names.len(),
+                empty,
+                nsec,
+                nloops,
+                ms
+            );
+        }
+    }
+
+    #[test]
+    #[ignore = "timing: run with --ignored --nocapture"]
+    fn timing_20_parts_50k_faces() {
+        let mut m = empty();
+        let mut parts = Vec::new();
+        for p in 0..20u32 {
+            m.part_names.push(format!("p{p}"));
+            let x = p as f64 * 3.0;
+            let (a, b) = (DVec3::new(x, 0.0, -5.0), DVec3::new(x + 1.0, 0.5, 5.0));
+            let start = m.triangles.len() as u32;
+            cylinder(&mut m, p, a, b, 1.0, 62, 20);
+            parts.push(PartInput {
+                triangles: (start..m.triangles.len() as u32).collect(),
+                polylines: vec![vec![a, b]],
+                view: front(),
+            });
+        }
+        let t = std::time::Instant::now();
+        let s = all_sections(&m, &parts, 10.0, &settings());
+        let n: usize = s.iter().map(|x| x.len()).sum();
+        println!("{} faces, {} sections in {:?}", m.triangles.len(), n, t.elapsed());
+    }
+}

@@ -1,0 +1,1585 @@
+//! `skeleton`: a 1D curve skeleton per part (thesis sec 4.1.1, 4.3.3), from the level sets of
+//! the geodesic distance (a Reeb graph, after Verroust & Lazarus 2000) instead of CGAL's mean
+//! curvature skeleton.
+//!
+//! Per part: vertices closer than `weld` (a share of the part's bounding-box diagonal) are
+//! made one, so meshes split per face normal hold together; triangles that collapse are
+//! dropped. Each connected component (triangles sharing a welded vertex) no smaller than
+//! `min_component` of the part's diagonal gets its own skeleton: the source is the end of a
+//! double sweep (the vertex farthest along the edge graph from the vertex farthest from the
+//! component's centre), the function f is the Dijkstra distance from it over the edges. The
+//! range of f is cut into slabs `spacing` x the component's diagonal wide; every triangle is
+//! clipped exactly to each slab it spans, and the clipped pieces of one slab that share a
+//! vertex or an edge segment inside the slab form one node at their area-weighted centroid.
+//! Pieces of one triangle in consecutive slabs join their nodes. The resulting graph (splits
+//! and merges of the level sets: branches and loops) is cut into branches between nodes of
+//! degree other than 2; end branches shorter than `prune` x the diagonal (shortest first) and
+//! loops of less than twice that are removed, branches meeting at what becomes a degree-2 node
+//! are joined, then each branch is smoothed with `smoothing` passes of a (1, 2, 1)/4 filter,
+//! its ends fixed. A closed loop is written as a polyline whose last point equals its first.
+
+use std::cmp::Ordering;
+use std::collections::{BinaryHeap, HashMap, HashSet};
+use std::fmt::Write;
+
+use rayon::prelude::*;
+use serde_json::json;
+
+use crate::api::*;
+
+pub const KIND: NodeKind = NodeKind {
+    name: "skeleton",
+    version: 1,
+    doc: "a curve skeleton per part: level sets of the geodesic distance from an end (Reeb graph), pruned and smoothed",
+    inputs: &[PortSpec::new(
+        "mesh",
+        PortType::Mesh,
+        "the mesh with its named parts",
+    )],
+    outputs: &[
+        PortSpec::new(
+            "skeleton",
+            PortType::Data,
+            "per part: polylines (branches; a loop ends where it starts) and their total length",
+        ),
+        PortSpec::new(
+            "picture",
+            PortType::Vector,
+            "the parts in light grey and their skeletons, front view (x right, z up)",
+        ),
+    ],
+    params: &[
+        ParamSpec {
+            name: "spacing",
+            ty: ParamType::Float { min: 0.002, max: 0.5 },
+            default: Default::Float(0.02),
+            unit: "",
+            doc: "level-set spacing as a share of each connected component's bounding-box diagonal",
+        },
+        ParamSpec {
+            name: "prune",
+            ty: ParamType::Float { min: 0.0, max: 1.0 },
+            default: Default::Float(0.1),
+            unit: "",
+            doc: "end branches shorter than this share of the component's diagonal are removed, loops shorter than twice it too",
+        },
+        ParamSpec {
+            name: "smoothing",
+            ty: ParamType::Int { min: 0, max: 100 },
+            default: Default::Int(4),
+            unit: "",
+            doc: "passes of (1, 2, 1)/4 smoothing along each branch, its ends fixed",
+        },
+        ParamSpec {
+            name: "weld",
+            ty: ParamType::Float { min: 0.0, max: 0.05 },
+            default: Default::Float(0.001),
+            unit: "",
+            doc: "vertices closer than this share of the part's bounding-box diagonal are welded into one",
+        },
+        ParamSpec {
+            name: "min_component",
+            ty: ParamType::Float { min: 0.0, max: 1.0 },
+            default: Default::Float(0.05),
+            unit: "",
+            doc: "connected components smaller than this share of the part's diagonal get no skeleton (the largest always does)",
+        },
+    ],
+    run,
+};
+
+type V3 = [f64; 3];
+
+fn sub(a: V3, b: V3) -> V3 {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: V3, b: V3) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+fn cross(a: V3, b: V3) -> V3 {
+    [
+        a[1] * b[2] - a[2] * b[1],
+        a[2] * b[0] - a[0] * b[2],
+        a[0] * b[1] - a[1] * b[0],
+    ]
+}
+fn dist(a: V3, b: V3) -> f64 {
+    let d = sub(a, b);
+    dot(d, d).sqrt()
+}
+fn lerp(a: V3, b: V3, t: f64) -> V3 {
+    [0, 1, 2].map(|k| a[k] + t * (b[k] - a[k]))
+}
+
+/// The skeleton's parameters, shares of the sizes they name.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Settings {
+    pub spacing: f64,
+    pub prune: f64,
+    pub smoothing: usize,
+    pub weld: f64,
+    pub min_component: f64,
+}
+
+impl std::default::Default for Settings {
+    fn default() -> Self {
+        Settings {
+            spacing: 0.02,
+            prune: 0.1,
+            smoothing: 4,
+            weld: 0.001,
+            min_component: 0.05,
+        }
+    }
+}
+
+/// The skeleton of one part: its branches (a loop's last point is its first) and total length.
+#[derive(Clone, Debug, PartialEq)]
+pub(crate) struct PartSkeleton {
+    pub polylines: Vec<Vec<V3>>,
+    pub length: f64,
+}
+
+fn bbox(points: impl IntoIterator<Item = V3>) -> (V3, V3) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
+}
+
+fn polyline_length(line: &[V3]) -> f64 {
+    line.windows(2).map(|w| dist(w[0], w[1])).sum()
+}
+
+struct UnionFind(Vec<u32>);
+
+impl UnionFind {
+    fn new(n: usize) -> Self {
+        UnionFind((0..n as u32).collect())
+    }
+    fn find(&mut self, mut x: u32) -> u32 {
+        while self.0[x as usize] != x {
+            let up = self.0[self.0[x as usize] as usize];
+            self.0[x as usize] = up;
+            x = up;
+        }
+        x
+    }
+    /// Joins the sets of a and b; the smaller root becomes the root (deterministic).
+    fn union(&mut self, a: u32, b: u32) {
+        let (ra, rb) = (self.find(a), self.find(b));
+        match ra.cmp(&rb) {
+            Ordering::Less => self.0[rb as usize] = ra,
+            Ordering::Greater => self.0[ra as usize] = rb,
+            Ordering::Equal => {}
+        }
+    }
+}
+
+/// Welds points closer than `tol` (greedy in index order: a point joins the lowest-numbered
+/// earlier representative within `tol`, else becomes one). Returns per point its
+/// representative's number (0.. in order of first appearance) and the representatives.
+fn weld(points: &[V3], tol: f64) -> (Vec<u32>, Vec<V3>) {
+    let mut map = Vec::with_capacity(points.len());
+    let mut reps: Vec<V3> = Vec::new();
+    if tol <= 0.0 {
+        let mut seen: HashMap<[u64; 3], u32> = HashMap::new();
+        for p in points {
+            let key = p.map(|x| (x + 0.0).to_bits());
+            let id = *seen.entry(key).or_insert_with(|| {
+                reps.push(*p);
+                reps.len() as u32 - 1
+            });
+            map.push(id);
+        }
+        return (map, reps);
+    }
+    // cells twice the tolerance wide: a point within tol lies in the point's cell or in the
+    // neighbour on the nearer side along each axis (8 cells)
+    let cell = 2.0 * tol;
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    for p in points {
+        let f = p.map(|x| x / cell);
+        let base = f.map(|x| x.floor() as i64);
+        let side = [0, 1, 2].map(|k| if f[k] - (base[k] as f64) < 0.5 { -1 } else { 1 });
+        let mut best = u32::MAX;
+        for m in 0..8 {
+            let key = [0, 1, 2].map(|k| base[k] + if m >> k & 1 == 1 { side[k] } else { 0 });
+            if let Some(list) = grid.get(&key) {
+                for &r in list {
+                    if r < best && dist(reps[r as usize], *p) <= tol {
+                        best = r;
+                    }
+                }
+            }
+        }
+        if best == u32::MAX {
+            best = reps.len() as u32;
+            reps.push(*p);
+            grid.entry(base).or_default().push(best);
+        }
+        map.push(best);
+    }
+    (map, reps)
+}
+
+#[derive(Clone, Copy, PartialEq)]
+struct Item(f64, u32);
+impl Eq for Item {}
+impl PartialOrd for Item {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Item {
+    // a min-heap on (distance, vertex)
+    fn cmp(&self, other: &Self) -> Ordering {
+        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
+    }
+}
+
+/// Edge-graph distances from `source` over a CSR adjacency (neighbour, length).
+fn dijkstra(start: &[usize], adj: &[(u32, f64)], source: usize) -> Vec<f64> {
+    let n = start.len() - 1;
+    let mut d = vec![f64::INFINITY; n];
+    let mut heap = BinaryHeap::new();
+    d[source] = 0.0;
+    heap.push(Item(0.0, source as u32));
+    while let Some(Item(du, u)) = heap.pop() {
+        let u = u as usize;
+        if du > d[u] {
+            continue;
+        }
+        for &(v, w) in &adj[start[u]..start[u + 1]] {
+            let dv = du + w;
+            if dv < d[v as usize] {
+                d[v as usize] = dv;
+                heap.push(Item(dv, v));
+            }
+        }
+    }
+    d
+}
+
+/// The index of the largest value (the first of equals).
+fn argmax(values: impl IntoIterator<Item = f64>) -> usize {
+    let mut best = (0, f64::NEG_INFINITY);
+    for (i, v) in values.into_iter().enumerate() {
+        if v > best.1 {
+            best = (i, v);
+        }
+    }
+    best.0
+}
+
+/// A convex polygon of at most 5 corners (a triangle cut by two parallel planes), each corner
+/// with its function value.
+#[derive(Clone, Copy)]
+struct Poly {
+    n: usize,
+    p: [V3; 5],
+    f: [f64; 5],
+}
+
+impl Poly {
+    /// Keeps the side where `sign * (f - level) >= 0`.
+    fn clip(&self, level: f64, sign: f64) -> Poly {
+        let mut out = Poly {
+            n: 0,
+            p: [[0.0; 3]; 5],
+            f: [0.0; 5],
+        };
+        let mut push = |p: V3, f: f64| {
+            if out.n < 5 {
+                out.p[out.n] = p;
+                out.f[out.n] = f;
+                out.n += 1;
+            }
+        };
+        for i in 0..self.n {
+            let j = (i + 1) % self.n;
+            let (si, sj) = (sign * (self.f[i] - level), sign * (self.f[j] - level));
+            if si >= 0.0 {
+                push(self.p[i], self.f[i]);
+            }
+            if (si >= 0.0) != (sj >= 0.0) {
+                let t = si / (si - sj);
+                push(lerp(self.p[i], self.p[j], t), level);
+            }
+        }
+        out
+    }
+    /// Area and area-weighted centroid sum (fan from the first corner), and the corner mean.
+    fn moments(&self) -> (f64, V3, V3) {
+        let (mut area, mut sum) = (0.0, [0.0; 3]);
+        for i in 1..self.n.saturating_sub(1) {
+            let (a, b, c) = (self.p[0], self.p[i], self.p[i + 1]);
+            let w = 0.5 * dot(cross(sub(b, a), sub(c, a)), cross(sub(b, a), sub(c, a))).sqrt();
+            area += w;
+            for k in 0..3 {
+                sum[k] += w * (a[k] + b[k] + c[k]) / 3.0;
+            }
+        }
+        let mut mean = [0.0; 3];
+        for i in 0..self.n {
+            for (m, x) in mean.iter_mut().zip(self.p[i]) {
+                *m += x / self.n as f64;
+            }
+        }
+        (area, sum, mean)
+    }
+}
+
+/// A branch of the skeleton graph: node indices from end `a` to end `b`.
+#[derive(Clone, Debug)]
+struct Branch {
+    nodes: Vec<usize>,
+    length: f64,
+    /// A loop through no junction.
+    cycle: bool,
+}
+
+impl Branch {
+    fn a(&self) -> usize {
+        self.nodes[0]
+    }
+    fn b(&self) -> usize {
+        self.nodes[self.nodes.len() - 1]
+    }
+}
+
+/// The skeleton of one connected component given as triangles over `points` (all used).
+fn component_skeleton(points: &[V3], tris: &[[u32; 3]], s: &Settings) -> Vec<Vec<V3>> {
+    let n = points.len();
+    let (lo, hi) = bbox(points.iter().copied());
+    let diag = dist(lo, hi);
+    let centre = lerp(lo, hi, 0.5);
+    // edges (a < b) with their triangles, sorted
+    let mut edges: Vec<(u32, u32, u32)> = Vec::with_capacity(3 * tris.len());
+    for (t, tri) in tris.iter().enumerate() {
+        for k in 0..3 {
+            let (a, b) = (tri[k], tri[(k + 1) % 3]);
+            edges.push((a.min(b), a.max(b), t as u32));
+        }
+    }
+    edges.sort_unstable();
+    // CSR adjacency with lengths
+    let mut start = vec![0usize; n + 1];
+    let mut uniq: Vec<(u32, u32)> = Vec::new();
+    for e in &edges {
+        if uniq.last() != Some(&(e.0, e.1)) {
+            uniq.push((e.0, e.1));
+            start[e.0 as usize + 1] += 1;
+            start[e.1 as usize + 1] += 1;
+        }
+    }
+    for i in 0..n {
+        start[i + 1] += start[i];
+    }
+    let mut fill = start.clone();
+    let mut adj = vec![(0u32, 0.0f64); start[n]];
+    for &(a, b) in &uniq {
+        let w = dist(points[a as usize], points[b as usize]);
+        adj[fill[a as usize]] = (b, w);
+        fill[a as usize] += 1;
+        adj[fill[b as usize]] = (a, w);
+        fill[b as usize] += 1;
+    }
+    // double sweep for the source
+    let first = argmax(points.iter().map(|&p| dist(p, centre)));
+    let d0 = dijkstra(&start, &adj, first);
+    let source = argmax(d0.iter().map(|&d| if d.is_finite() { d } else { -1.0 }));
+    let f = dijkstra(&start, &adj, source);
+    let fmax = f.iter().copied().filter(|d| d.is_finite()).fold(0.0, f64::max);
+    if diag.partial_cmp(&0.0) != Some(Ordering::Greater) || fmax.partial_cmp(&0.0) != Some(Ordering::Greater)
+    {
+        return Vec::new();
+    }
+    let h = (s.spacing * diag).max(fmax / 4096.0);
+    let nslab = (fmax / h).floor() as usize + 1;
+    let slab = |x: f64| ((x / h).floor().max(0.0) as usize).min(nslab - 1);
+    let fv = |v: u32| {
+        let x = f[v as usize];
+        if x.is_finite() {
+            x
+        } else {
+            fmax
+        }
+    };
+
+    // pieces: triangle t in slabs range[t].0 ..= range[t].1, numbered from offset[t]
+    let mut offset = Vec::with_capacity(tris.len() + 1);
+    let mut range = Vec::with_capacity(tris.len());
+    let mut total = 0usize;
+    for tri in tris {
+        let fs = tri.map(fv);
+        let (b0, b1) = (
+            slab(fs[0].min(fs[1]).min(fs[2])),
+            slab(fs[0].max(fs[1]).max(fs[2])),
+        );
+        offset.push(total);
+        range.push((b0, b1));
+        total += b1 - b0 + 1;
+    }
+    offset.push(total);
+    let piece = |t: usize, b: usize| (offset[t] + b - range[t].0) as u32;
+    // geometry of each piece
+    let mut moments: Vec<(f64, V3, V3)> = Vec::with_capacity(total);
+    for (t, tri) in tris.iter().enumerate() {
+        let whole = Poly {
+            n: 3,
+            p: [
+                points[tri[0] as usize],
+                points[tri[1] as usize],
+                points[tri[2] as usize],
+                [0.0; 3],
+                [0.0; 3],
+            ],
+            f: [fv(tri[0]), fv(tri[1]), fv(tri[2]), 0.0, 0.0],
+        };
+        let (b0, b1) = range[t];
+        for b in b0..=b1 {
+            let mut p = whole;
+            if b > b0 {
+                p = p.clip(b as f64 * h, 1.0);
+            }
+            if b < b1 {
+                p = p.clip((b + 1) as f64 * h, -1.0);
+            }
+            moments.push(p.moments());
+        }
+    }
+    // connectivity of the pieces inside each slab: through shared vertices ...
+    let mut uf = UnionFind::new(total);
+    let mut vertex_piece = vec![u32::MAX; n];
+    for (t, tri) in tris.iter().enumerate() {
+        for &v in tri {
+            let p = piece(t, slab(fv(v)));
+            match vertex_piece[v as usize] {
+                u32::MAX => vertex_piece[v as usize] = p,
+                q => uf.union(q, p),
+            }
+        }
+    }
+    // ... and through shared edges in the slabs strictly between their ends
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && (edges[j].0, edges[j].1) == (edges[i].0, edges[i].1) {
+            j += 1;
+        }
+        let (fa, fb) = (fv(edges[i].0), fv(edges[i].1));
+        let (ba, bb) = (slab(fa.min(fb)), slab(fa.max(fb)));
+        if j - i > 1 && bb > ba + 1 {
+            for b in ba + 1..bb {
+                let p0 = piece(edges[i].2 as usize, b);
+                for e in &edges[i + 1..j] {
+                    uf.union(p0, piece(e.2 as usize, b));
+                }
+            }
+        }
+        i = j;
+    }
+    // nodes: one per connected set of pieces, numbered by their smallest piece
+    let mut node_of = vec![u32::MAX; total];
+    let mut acc: Vec<(f64, V3, V3, usize)> = Vec::new();
+    for p in 0..total {
+        let r = uf.find(p as u32) as usize;
+        if node_of[r] == u32::MAX {
+            node_of[r] = acc.len() as u32;
+            acc.push((0.0, [0.0; 3], [0.0; 3], 0));
+        }
+        let id = node_of[r] as usize;
+        node_of[p] = id as u32;
+        let (a, sum, mean) = moments[p];
+        let e = &mut acc[id];
+        e.0 += a;
+        e.3 += 1;
+        for k in 0..3 {
+            e.1[k] += sum[k];
+            e.2[k] += mean[k];
+        }
+    }
+    let pos: Vec<V3> = acc
+        .iter()
+        .map(|&(a, sum, mean, c)| {
+            if a > 0.0 {
+                sum.map(|x| x / a)
+            } else {
+                mean.map(|x| x / c as f64)
+            }
+        })
+        .collect();
+    let nn = pos.len();
+    // graph edges: pieces of one triangle in consecutive slabs
+    let mut links: Vec<(u32, u32)> = Vec::new();
+    for (t, &(b0, b1)) in range.iter().enumerate() {
+        for b in b0..b1 {
+            let (x, y) = (node_of[piece(t, b) as usize], node_of[piece(t, b + 1) as usize]);
+            if x != y {
+                links.push((x.min(y), x.max(y)));
+            }
+        }
+    }
+    links.sort_unstable();
+    links.dedup();
+    let mut nbrs: Vec<Vec<usize>> = vec![Vec::new(); nn];
+    for &(x, y) in &links {
+        nbrs[x as usize].push(y as usize);
+        nbrs[y as usize].push(x as usize);
+    }
+    if nn < 2 || links.is_empty() {
+        return Vec::new();
+    }
+    let branches = extract_branches(&nbrs, &pos);
+    let branches = prune(branches, &pos, s.prune * diag);
+    // each node's radius: the area-weighted mean distance of its pieces from its centroid
+    let mut radius = vec![0.0; nn];
+    for (p, &(a, sum, _)) in moments.iter().enumerate() {
+        if a > 0.0 {
+            let id = node_of[p] as usize;
+            radius[id] += a * dist(sum.map(|x| x / a), pos[id]);
+        }
+    }
+    for (r, e) in radius.iter_mut().zip(&acc) {
+        *r = if e.0 > 0.0 { *r / e.0 } else { 0.0 };
+    }
+    let mut ends: HashMap<usize, usize> = HashMap::new();
+    for b in branches.iter().filter(|b| !b.cycle) {
+        *ends.entry(b.a()).or_default() += 1;
+        *ends.entry(b.b()).or_default() += 1;
+    }
+    branches
+        .into_iter()
+        .map(|b| {
+            let mut line: Vec<V3> = b.nodes.iter().map(|&i| pos[i]).collect();
+            if !b.cycle {
+                let mut r: Vec<f64> = b.nodes.iter().map(|&i| radius[i]).collect();
+                r.sort_by(f64::total_cmp);
+                let rho = r[r.len() / 2];
+                if ends[&b.a()] == 1 {
+                    straighten_end(&mut line, rho, (lo, hi));
+                }
+                if ends[&b.b()] == 1 {
+                    line.reverse();
+                    straighten_end(&mut line, rho, (lo, hi));
+                    line.reverse();
+                }
+            }
+            smooth(&mut line, s.smoothing, b.cycle);
+            line
+        })
+        .collect()
+}
+
+/// The point at arc length `at` along a polyline (its last point beyond its length).
+fn point_at(line: &[V3], at: f64) -> V3 {
+    let mut run = 0.0;
+    for w in line.windows(2) {
+        let l = dist(w[0], w[1]);
+        if run + l >= at && l > 0.0 {
+            return lerp(w[0], w[1], (at - run) / l);
+        }
+        run += l;
+    }
+    line[line.len() - 1]
+}
+
+/// A level set near the source (or the last point) is a cap on the surface, not a ring, so
+/// the first nodes of an end branch bend out to the surface. The points within two radii of
+/// the start are projected onto the line the branch follows from two to three radii in (and
+/// kept inside the component's bounding box).
+fn straighten_end(line: &mut [V3], rho: f64, (lo, hi): (V3, V3)) {
+    if rho.is_nan() || rho <= 0.0 || polyline_length(line) < 5.0 * rho {
+        return;
+    }
+    let q = point_at(line, 2.0 * rho);
+    let u = sub(point_at(line, 3.0 * rho), q);
+    let lu = dot(u, u).sqrt();
+    if lu.is_nan() || lu <= 0.0 {
+        return;
+    }
+    let u = u.map(|x| x / lu);
+    let mut run = 0.0;
+    for i in 0..line.len() {
+        if i > 0 {
+            run += dist(line[i - 1], line[i]);
+        }
+        if run >= 2.0 * rho {
+            break;
+        }
+        let t = dot(sub(line[i], q), u);
+        line[i] = [0, 1, 2].map(|k| (q[k] + t * u[k]).clamp(lo[k], hi[k]));
+    }
+}
+
+fn branch_length(nodes: &[usize], pos: &[V3]) -> f64 {
+    nodes.windows(2).map(|w| dist(pos[w[0]], pos[w[1]])).sum()
+}
+
+/// Splits the graph into branches between nodes of degree other than 2, and loops.
+fn extract_branches(nbrs: &[Vec<usize>], pos: &[V3]) -> Vec<Branch> {
+    let nn = nbrs.len();
+    let key = |i: usize| nbrs[i].len() != 2;
+    let mut used: HashSet<(usize, usize)> = HashSet::new();
+    let ekey = |a: usize, b: usize| (a.min(b), a.max(b));
+    // follows degree-2 nodes from i through j to the next key node (or back to i)
+    let walk = |i: usize, j: usize, used: &mut HashSet<(usize, usize)>| {
+        let mut nodes = vec![i];
+        let (mut prev, mut cur) = (i, j);
+        used.insert(ekey(prev, cur));
+        while !key(cur) && cur != i {
+            nodes.push(cur);
+            let next = if nbrs[cur][0] == prev {
+                nbrs[cur][1]
+            } else {
+                nbrs[cur][0]
+            };
+            if !used.insert(ekey(cur, next)) {
+                break;
+            }
+            prev = cur;
+            cur = next;
+        }
+        nodes.push(cur);
+        nodes
+    };
+    let mut out = Vec::new();
+    for i in (0..nn).filter(|&i| key(i)) {
+        for &j in &nbrs[i] {
+            if used.contains(&ekey(i, j)) {
+                continue;
+            }
+            let nodes = walk(i, j, &mut used);
+            out.push(Branch {
+                length: branch_length(&nodes, pos),
+                nodes,
+                cycle: false,
+            });
+        }
+    }
+    // what is left are loops through degree-2 nodes only
+    for i in (0..nn).filter(|&i| !key(i)) {
+        if used.contains(&ekey(i, nbrs[i][0])) {
+            continue;
+        }
+        let nodes = walk(i, nbrs[i][0], &mut used);
+        out.push(Branch {
+            length: branch_length(&nodes, pos),
+            nodes,
+            cycle: true,
+        });
+    }
+    out
+}
+
+/// Removes short end branches (shortest first) and short loops, joining branches that meet
+/// at a node left with two of them, until nothing changes; never removes the last branch.
+fn prune(mut branches: Vec<Branch>, pos: &[V3], min_len: f64) -> Vec<Branch> {
+    loop {
+        let mut degree: HashMap<usize, usize> = HashMap::new();
+        for b in branches.iter().filter(|b| !b.cycle) {
+            *degree.entry(b.a()).or_default() += 1;
+            *degree.entry(b.b()).or_default() += 1;
+        }
+        if branches.len() <= 1 {
+            break;
+        }
+        let deg = |i: usize| degree.get(&i).copied().unwrap_or(0);
+        let mut remove: Option<usize> = None;
+        // end branches
+        let mut best = f64::INFINITY;
+        for (k, b) in branches.iter().enumerate() {
+            if b.cycle || b.a() == b.b() {
+                continue;
+            }
+            let (da, db) = (deg(b.a()), deg(b.b()));
+            if (da == 1) != (db == 1) && b.length < min_len && b.length < best {
+                best = b.length;
+                remove = Some(k);
+            }
+        }
+        // small loops: a loop at one node, or two branches between the same two nodes
+        if remove.is_none() {
+            for (k, b) in branches.iter().enumerate() {
+                if !b.cycle && b.a() == b.b() && b.length < 2.0 * min_len {
+                    remove = Some(k);
+                    break;
+                }
+            }
+        }
+        if remove.is_none() {
+            'pairs: for k in 0..branches.len() {
+                for m in k + 1..branches.len() {
+                    let (x, y) = (&branches[k], &branches[m]);
+                    if x.cycle || y.cycle || x.a() == x.b() {
+                        continue;
+                    }
+                    let same = (x.a(), x.b()) == (y.a(), y.b()) || (x.a(), x.b()) == (y.b(), y.a());
+                    if same && x.length + y.length < 2.0 * min_len {
+                        remove = Some(if y.length >= x.length { m } else { k });
+                        break 'pairs;
+                    }
+                }
+            }
+        }
+        let Some(k) = remove else { break };
+        branches.remove(k);
+        join_at_degree_two(&mut branches, pos);
+    }
+    branches
+}
+
+/// Joins the two branches meeting at each node that has exactly two branch ends.
+fn join_at_degree_two(branches: &mut Vec<Branch>, pos: &[V3]) {
+    loop {
+        let mut ends: HashMap<usize, Vec<usize>> = HashMap::new();
+        for (k, b) in branches.iter().enumerate().filter(|(_, b)| !b.cycle) {
+            ends.entry(b.a()).or_default().push(k);
+            ends.entry(b.b()).or_default().push(k);
+        }
+        let mut nodes: Vec<_> = ends.into_iter().filter(|(_, v)| v.len() == 2).collect();
+        nodes.sort_unstable();
+        let Some((x, pair)) = nodes.into_iter().next() else {
+            return;
+        };
+        let (k, m) = (pair[0], pair[1]);
+        if k == m {
+            // a loop at x with nothing else: a cycle
+            branches[k].cycle = true;
+            continue;
+        }
+        let mut first = branches[k].nodes.clone();
+        if first[first.len() - 1] != x {
+            first.reverse();
+        }
+        let mut second = branches[m].nodes.clone();
+        if second[0] != x {
+            second.reverse();
+        }
+        first.extend_from_slice(&second[1..]);
+        // a loop back to a junction stays a branch there (it is a cycle only once nothing
+        // else meets it, see above)
+        branches[k] = Branch {
+            length: branch_length(&first, pos),
+            nodes: first,
+            cycle: false,
+        };
+        branches.remove(m);
+    }
+}
+
+/// (1, 2, 1)/4 smoothing passes, ends fixed unless the line is a cycle (last = first).
+fn smooth(line: &mut [V3], passes: usize, cycle: bool) {
+    let n = line.len();
+    if n < 3 {
+        return;
+    }
+    for _ in 0..passes {
+        let old = line.to_vec();
+        if cycle {
+            // the last point repeats the first
+            let m = n - 1;
+            for i in 0..m {
+                let (a, b) = (old[(i + m - 1) % m], old[(i + 1) % m]);
+                line[i] = [0, 1, 2].map(|k| 0.25 * a[k] + 0.5 * old[i][k] + 0.25 * b[k]);
+            }
+            line[m] = line[0];
+        } else {
+            for i in 1..n - 1 {
+                line[i] = [0, 1, 2].map(|k| 0.25 * old[i - 1][k] + 0.5 * old[i][k] + 0.25 * old[i + 1][k]);
+            }
+        }
+    }
+}
+
+/// The skeleton of one part given as triangles over the mesh's vertices.
+pub(crate) fn part_skeleton(vertices: &[[f32; 3]], triangles: &[[u32; 3]], s: &Settings) -> PartSkeleton {
+    // the part's own vertices, in order of first use
+    let mut local: HashMap<u32, u32> = HashMap::new();
+    let mut points: Vec<V3> = Vec::new();
+    let tris: Vec<[u32; 3]> = triangles
+        .iter()
+        .map(|t| {
+            t.map(|v| {
+                *local.entry(v).or_insert_with(|| {
+                    points.push(vertices[v as usize].map(|x| x as f64));
+                    points.len() as u32 - 1
+                })
+            })
+        })
+        .collect();
+    let (lo, hi) = bbox(points.iter().copied());
+    let diag = if points.is_empty() { 0.0 } else { dist(lo, hi) };
+    let (map, reps) = weld(&points, s.weld * diag);
+    let tris: Vec<[u32; 3]> = tris
+        .iter()
+        .map(|t| t.map(|v| map[v as usize]))
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .collect();
+    // connected components, in order of their first triangle
+    let mut uf = UnionFind::new(reps.len());
+    for t in &tris {
+        uf.union(t[0], t[1]);
+        uf.union(t[0], t[2]);
+    }
+    let mut comp_of_root: HashMap<u32, usize> = HashMap::new();
+    let mut comps: Vec<Vec<usize>> = Vec::new();
+    for (k, t) in tris.iter().enumerate() {
+        let r = uf.find(t[0]);
+        let c = *comp_of_root.entry(r).or_insert_with(|| {
+            comps.push(Vec::new());
+            comps.len() - 1
+        });
+        comps[c].push(k);
+    }
+    // each component with its own vertex numbering
+    let mut index = vec![u32::MAX; reps.len()];
+    let pieces: Vec<(Vec<V3>, Vec<[u32; 3]>, f64)> = comps
+        .iter()
+        .map(|ts| {
+            let mut pts = Vec::new();
+            let ct: Vec<[u32; 3]> = ts
+                .iter()
+                .map(|&k| {
+                    tris[k].map(|v| {
+                        if index[v as usize] == u32::MAX {
+                            index[v as usize] = pts.len() as u32;
+                            pts.push(reps[v as usize]);
+                        }
+                        index[v as usize]
+                    })
+                })
+                .collect();
+            let (l, h) = bbox(pts.iter().copied());
+            (pts, ct, dist(l, h))
+        })
+        .collect();
+    let largest = argmax(pieces.iter().map(|p| p.2));
+    let lines: Vec<Vec<Vec<V3>>> = pieces
+        .par_iter()
+        .enumerate()
+        .map(|(c, (pts, ct, size))| {
+            if c != largest && *size < s.min_component * diag {
+                return Vec::new();
+            }
+            let mut lines = component_skeleton(pts, ct, s);
+            if lines.is_empty() && *size > 0.0 {
+                lines.push(fallback(pts));
+            }
+            lines
+        })
+        .collect();
+    let polylines: Vec<Vec<V3>> = lines.into_iter().flatten().collect();
+    let length = polylines.iter().map(|l| polyline_length(l)).sum();
+    PartSkeleton { polylines, length }
+}
+
+/// A segment through the centre of a component's bounding box along its longest side.
+fn fallback(pts: &[V3]) -> Vec<V3> {
+    let (lo, hi) = bbox(pts.iter().copied());
+    let k = argmax((0..3).map(|k| hi[k] - lo[k]));
+    let c = lerp(lo, hi, 0.5);
+    let (mut a, mut b) = (c, c);
+    a[k] = lo[k];
+    b[k] = hi[k];
+    vec![a, b]
+}
+
+/// Rounds to 6 significant digits for the JSON output.
+fn r6(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return 0.0;
+    }
+    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
+    (x * mag).round() / mag
+}
+
+fn check(mesh: &Mesh) -> Result<(), NodeError> {
+    if mesh.triangle_parts.len() != mesh.triangles.len() {
+        return Err(NodeError::new(
+            "the mesh has a part index for fewer or more triangles than it has",
+        ));
+    }
+    let nv = mesh.vertices.len() as u32;
+    if mesh.triangles.iter().flatten().any(|&i| i >= nv) {
+        return Err(NodeError::new(
+            "a triangle of the mesh has a vertex index out of range",
+        ));
+    }
+    if let Some(&p) = mesh
+        .triangle_parts
+        .iter()
+        .find(|&&p| p as usize >= mesh.part_names.len())
+    {
+        return Err(NodeError::new(format!(
+            "a triangle belongs to part {p}, which the mesh does not name"
+        )));
+    }
+    if let Some(v) = mesh.vertices.iter().find(|v| v.iter().any(|x| !x.is_finite())) {
+        return Err(NodeError::new(format!("the mesh has a non-finite vertex {v:?}")));
+    }
+    Ok(())
+}
+
+/// Every part's skeleton, in `part_names` order.
+pub(crate) fn skeletons(mesh: &Mesh, s: &Settings) -> Result<Vec<PartSkeleton>, NodeError> {
+    check(mesh)?;
+    let mut per_part: Vec<Vec<[u32; 3]>> = vec![Vec::new(); mesh.part_names.len()];
+    for (t, &p) in mesh.triangles.iter().zip(&mesh.triangle_parts) {
+        per_part[p as usize].push(*t);
+    }
+    Ok(per_part
+        .par_iter()
+        .map(|tris| part_skeleton(&mesh.vertices, tris, s))
+        .collect())
+}
+
+fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
+    let mesh = inputs.mesh("mesh")?;
+    let s = Settings {
+        spacing: params.float("spacing")?,
+        prune: params.float("prune")?,
+        smoothing: params.int("smoothing")?.max(0) as usize,
+        weld: params.float("weld")?,
+        min_component: params.float("min_component")?,
+    };
+    if mesh.triangles.is_empty() {
+        return Err(NodeError::new("the mesh has no triangles"));
+    }
+    let sk = skeletons(mesh, &s)?;
+    let parts: Vec<_> = mesh
+        .part_names
+        .iter()
+        .zip(&sk)
+        .map(|(name, p)| {
+            let lines: Vec<Vec<[f64; 3]>> = p
+                .polylines
+                .iter()
+                .map(|l| l.iter().map(|q| q.map(r6)).collect())
+                .collect();
+            json!({ "name": name, "polylines": lines, "length": r6(p.length) })
+        })
+        .collect();
+    let svg = picture(mesh, &sk);
+    Ok(Outputs::from([
+        ("skeleton", Value::Data(json!({ "parts": parts }))),
+        ("picture", Value::Vector(svg)),
+    ]))
+}
+
+/// The front view (x right, z up): each part's coverage (0.5 mm cells, light grey, drawn
+/// translucent so overlaps read darker) and its skeleton over it; the mesh's extent fitted in
+/// 120 mm.
+fn picture(mesh: &Mesh, sk: &[PartSkeleton]) -> String {
+    let (lo3, hi3) = bbox(mesh.vertices.iter().map(|v| v.map(|x| x as f64)));
+    let (lo, hi) = ([lo3[0], lo3[2]], [hi3[0], hi3[2]]);
+    let (margin, size, cellmm) = (10.0, 120.0, 0.5);
+    let span = (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1e-12);
+    let s = size / span;
+    let (w, h) = (
+        (hi[0] - lo[0]) * s + 2.0 * margin,
+        (hi[1] - lo[1]) * s + 2.0 * margin,
+    );
+    let at = |p: V3| (margin + (p[0] - lo[0]) * s, margin + (hi[1] - p[2]) * s);
+    let (cols, rows) = ((w / cellmm).ceil() as usize, (h / cellmm).ceil() as usize);
+    let mut out = format!(
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w:.2}mm\" height=\"{h:.2}mm\" viewBox=\"0 0 {w:.2} {h:.2}\">\n"
+    );
+    let mut per_part: Vec<Vec<usize>> = vec![Vec::new(); mesh.part_names.len()];
+    for (t, &p) in mesh.triangle_parts.iter().enumerate() {
+        per_part[p as usize].push(t);
+    }
+    let mut grid = vec![false; cols * rows];
+    for (name, tris) in mesh.part_names.iter().zip(&per_part) {
+        grid.iter_mut().for_each(|g| *g = false);
+        for &t in tris {
+            let q = mesh.triangles[t].map(|i| {
+                let (x, y) = at(mesh.vertices[i as usize].map(|x| x as f64));
+                (x / cellmm, y / cellmm)
+            });
+            cover_triangle(&mut grid, cols, rows, q);
+        }
+        let _ = writeln!(
+            out,
+            "<g fill=\"#b8b8b8\" fill-opacity=\"0.45\" shape-rendering=\"crispEdges\"><title>{}</title>",
+            escape(name)
+        );
+        for r in 0..rows {
+            let mut c = 0;
+            while c < cols {
+                if !grid[r * cols + c] {
+                    c += 1;
+                    continue;
+                }
+                let c0 = c;
+                while c < cols && grid[r * cols + c] {
+                    c += 1;
+                }
+                let _ = writeln!(
+                    out,
+                    "<rect x=\"{:.2}\" y=\"{:.2}\" width=\"{:.2}\" height=\"{:.2}\"/>",
+                    c0 as f64 * cellmm,
+                    r as f64 * cellmm,
+                    (c - c0) as f64 * cellmm,
+                    cellmm
+                );
+            }
+        }
+        out.push_str("</g>\n");
+    }
+    for (name, p) in mesh.part_names.iter().zip(sk) {
+        let _ = writeln!(out, "<g fill=\"none\" stroke=\"#c03030\" stroke-width=\"0.5\" stroke-linejoin=\"round\"><title>{}</title>", escape(name));
+        for line in &p.polylines {
+            let pts: Vec<String> = line
+                .iter()
+                .map(|&q| {
+                    let (x, y) = at(q);
+                    format!("{x:.2},{y:.2}")
+                })
+                .collect();
+            let _ = writeln!(out, "<polyline points=\"{}\"/>", pts.join(" "));
+        }
+        out.push_str("</g>\n");
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// Marks the cells (column, row) of a `cols` x `rows` grid whose centres a triangle (in cell
+/// units) covers, and the cell of its centroid (so slivers leave a trace).
+fn cover_triangle(grid: &mut [bool], cols: usize, rows: usize, q: [(f64, f64); 3]) {
+    let mut set = |c: f64, r: f64| {
+        if c >= 0.0 && r >= 0.0 && (c as usize) < cols && (r as usize) < rows {
+            grid[r as usize * cols + c as usize] = true;
+        }
+    };
+    set((q[0].0 + q[1].0 + q[2].0) / 3.0, (q[0].1 + q[1].1 + q[2].1) / 3.0);
+    let lo = (q[0].0.min(q[1].0).min(q[2].0), q[0].1.min(q[1].1).min(q[2].1));
+    let hi = (q[0].0.max(q[1].0).max(q[2].0), q[0].1.max(q[1].1).max(q[2].1));
+    if hi.0 < 0.0 || hi.1 < 0.0 {
+        return;
+    }
+    let cells =
+        |a: f64, b: f64, n: usize| (a.floor().max(0.0) as usize)..=(b.floor().max(0.0) as usize).min(n - 1);
+    for r in cells(lo.1, hi.1, rows) {
+        for c in cells(lo.0, hi.0, cols) {
+            let (x, y) = (c as f64 + 0.5, r as f64 + 0.5);
+            let e = |a: (f64, f64), b: (f64, f64)| (b.0 - a.0) * (y - a.1) - (b.1 - a.1) * (x - a.0);
+            let (e0, e1, e2) = (e(q[0], q[1]), e(q[1], q[2]), e(q[2], q[0]));
+            if (e0 >= 0.0 && e1 >= 0.0 && e2 >= 0.0) || (e0 <= 0.0 && e1 <= 0.0 && e2 <= 0.0) {
+                set(x, y);
+            }
+        }
+    }
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+    use std::sync::Arc;
+
+    type Part<'a> = (&'a str, Vec<V3>, Vec<[u32; 3]>);
+
+    fn mesh(parts: &[Part]) -> Mesh {
+        let mut m = Mesh {
+            vertices: vec![],
+            triangles: vec![],
+            triangle_parts: vec![],
+            part_names: vec![],
+        };
+        for (p, (name, v, t)) in parts.iter().enumerate() {
+            let base = m.vertices.len() as u32;
+            m.vertices.extend(v.iter().map(|q| q.map(|x| x as f32)));
+            m.triangles.extend(t.iter().map(|t| t.map(|i| i + base)));
+            m.triangle_parts.extend(std::iter::repeat_n(p as u32, t.len()));
+            m.part_names.push(name.to_string());
+        }
+        m
+    }
+
+    fn normalize(a: V3) -> V3 {
+        let l = dot(a, a).sqrt();
+        a.map(|x| x / l)
+    }
+
+    /// A tube of radius r around a path (k vertices per ring, frames by parallel transport);
+    /// a closed path joins its last ring to its first, an open one gets flat end caps.
+    fn tube(path: &[V3], r: f64, k: usize, closed: bool) -> (Vec<V3>, Vec<[u32; 3]>) {
+        let n = path.len();
+        let tangent = |i: usize| {
+            let (a, b) = if closed {
+                (path[(i + n - 1) % n], path[(i + 1) % n])
+            } else {
+                (path[i.saturating_sub(1)], path[(i + 1).min(n - 1)])
+            };
+            normalize(sub(b, a))
+        };
+        let t0 = tangent(0);
+        let helper = if t0[0].abs() < 0.9 {
+            [1.0, 0.0, 0.0]
+        } else {
+            [0.0, 1.0, 0.0]
+        };
+        let mut normal = normalize(cross(cross(t0, helper), t0));
+        let (mut v, mut t) = (Vec::new(), Vec::new());
+        for (i, &c) in path.iter().enumerate() {
+            let tg = tangent(i);
+            normal = normalize(sub(normal, tg.map(|x| x * dot(normal, tg))));
+            let b = cross(tg, normal);
+            for j in 0..k {
+                let a = 2.0 * PI * j as f64 / k as f64;
+                v.push([0, 1, 2].map(|d| c[d] + r * (a.cos() * normal[d] + a.sin() * b[d])));
+            }
+        }
+        let rings = if closed { n } else { n - 1 };
+        for i in 0..rings {
+            let i1 = (i + 1) % n;
+            for j in 0..k {
+                let j1 = (j + 1) % k;
+                let (a, b, c, d) = (i * k + j, i * k + j1, i1 * k + j1, i1 * k + j);
+                t.push([a, b, c].map(|x| x as u32));
+                t.push([a, c, d].map(|x| x as u32));
+            }
+        }
+        if !closed {
+            for (ring, c) in [(0, path[0]), (n - 1, path[n - 1])] {
+                let centre = v.len() as u32;
+                v.push(c);
+                for j in 0..k {
+                    let (a, b) = ((ring * k + j) as u32, (ring * k + (j + 1) % k) as u32);
+                    t.push(if ring == 0 { [centre, b, a] } else { [centre, a, b] });
+                }
+            }
+        }
+        (v, t)
+    }
+
+    fn line(a: V3, b: V3, n: usize) -> Vec<V3> {
+        (0..=n).map(|i| lerp(a, b, i as f64 / n as f64)).collect()
+    }
+
+    fn arc(radius: f64, from: f64, to: f64, n: usize) -> Vec<V3> {
+        (0..=n)
+            .map(|i| {
+                let a = from + (to - from) * i as f64 / n as f64;
+                [radius * a.cos(), radius * a.sin(), 0.0]
+            })
+            .collect()
+    }
+
+    fn all_points(sk: &PartSkeleton) -> Vec<V3> {
+        sk.polylines.iter().flatten().copied().collect()
+    }
+
+    fn one(m: &Mesh) -> PartSkeleton {
+        skeletons(m, &Settings::default()).unwrap().remove(0)
+    }
+
+    #[test]
+    fn straight_cylinder_follows_its_axis() {
+        let (r, len) = (0.1, 2.0);
+        let (v, t) = tube(&line([0.0, 0.0, 0.0], [0.0, 0.0, len], 40), r, 24, false);
+        let sk = one(&mesh(&[("rod", v, t)]));
+        assert_eq!(sk.polylines.len(), 1, "{:?}", sk.polylines);
+        for p in all_points(&sk) {
+            let off = (p[0] * p[0] + p[1] * p[1]).sqrt();
+            // Dijkstra distances along the edges of this mesh (one diagonal per quad) tilt the
+            // level sets a little: within 10% of the radius up to the caps, 15% at them
+            if p[2] > 2.0 * r && p[2] < len - 2.0 * r {
+                assert!(off < 0.1 * r, "{p:?} is {off} off the axis");
+            }
+            assert!(off < 0.15 * r, "{p:?}");
+        }
+        assert!(sk.length > 0.9 * len && sk.length < 1.02 * len, "{}", sk.length);
+    }
+
+    #[test]
+    fn bent_tube_follows_its_centre_curve() {
+        // a half torus (a handle): centre circle of radius 1 from 0 to 180 degrees
+        let (big, r) = (1.0, 0.15);
+        let (v, t) = tube(&arc(big, 0.0, PI, 60), r, 20, false);
+        let sk = one(&mesh(&[("handle", v, t)]));
+        assert_eq!(sk.polylines.len(), 1);
+        let off = |p: V3| ((p[0].hypot(p[1]) - big).powi(2) + p[2] * p[2]).sqrt();
+        let mut worst: f64 = 0.0;
+        for p in all_points(&sk) {
+            let angle = p[1].atan2(p[0]);
+            if angle > 0.3 && angle < PI - 0.3 {
+                worst = worst.max(off(p));
+            }
+            assert!(off(p) < 0.6 * r, "{p:?}");
+        }
+        assert!(worst < 0.1 * r, "{worst}");
+        // from one end to the other: the ends sit near (1, 0, 0) and (-1, 0, 0)
+        let l = &sk.polylines[0];
+        let ends = [l[0], l[l.len() - 1]];
+        assert!(
+            ends.iter().any(|e| dist(*e, [big, 0.0, 0.0]) < 2.0 * r),
+            "{ends:?}"
+        );
+        assert!(
+            ends.iter().any(|e| dist(*e, [-big, 0.0, 0.0]) < 2.0 * r),
+            "{ends:?}"
+        );
+        assert!((sk.length - PI * big).abs() < 0.1 * PI * big, "{}", sk.length);
+    }
+
+    #[test]
+    fn ring_is_a_loop() {
+        let (big, r) = (1.0, 0.12);
+        let mut path = arc(big, 0.0, 2.0 * PI, 72);
+        path.pop();
+        let (v, t) = tube(&path, r, 16, true);
+        let sk = one(&mesh(&[("ring", v, t)]));
+        // one closed polyline, or two branches between the same two ends
+        let closed = sk.polylines.len() == 1 && {
+            let l = &sk.polylines[0];
+            l[0] == l[l.len() - 1]
+        };
+        let two = sk.polylines.len() == 2 && {
+            let (a, b) = (&sk.polylines[0], &sk.polylines[1]);
+            let (a0, a1, b0, b1) = (a[0], a[a.len() - 1], b[0], b[b.len() - 1]);
+            (a0 == b0 && a1 == b1) || (a0 == b1 && a1 == b0)
+        };
+        assert!(closed || two, "{} polylines", sk.polylines.len());
+        for p in all_points(&sk) {
+            let off = ((p[0].hypot(p[1]) - big).powi(2) + p[2] * p[2]).sqrt();
+            assert!(off < r, "{p:?}");
+        }
+        assert!(
+            (sk.length - 2.0 * PI * big).abs() < 0.1 * 2.0 * PI * big,
+            "{}",
+            sk.length
+        );
+    }
+
+    fn box_mesh(lo: V3, hi: V3) -> (Vec<V3>, Vec<[u32; 3]>) {
+        let v = (0..8)
+            .map(|k| {
+                [
+                    if [1, 2, 5, 6].contains(&k) { hi[0] } else { lo[0] },
+                    if [2, 3, 6, 7].contains(&k) { hi[1] } else { lo[1] },
+                    if k >= 4 { hi[2] } else { lo[2] },
+                ]
+            })
+            .collect();
+        let mut t = Vec::new();
+        for f in [
+            [0, 3, 2, 1],
+            [4, 5, 6, 7],
+            [0, 1, 5, 4],
+            [2, 3, 7, 6],
+            [1, 2, 6, 5],
+            [0, 4, 7, 3],
+        ] {
+            t.push([f[0], f[1], f[2]]);
+            t.push([f[0], f[2], f[3]]);
+        }
+        (v, t)
+    }
+
+    #[test]
+    fn thin_plate_skeleton_lies_in_its_mid_plane() {
+        // 12 triangles only: the level sets cut across the big faces
+        let (v, t) = box_mesh([0.0, 0.0, 0.0], [1.0, 0.6, 0.02]);
+        let sk = one(&mesh(&[("plate", v, t)]));
+        assert!(!sk.polylines.is_empty());
+        for p in all_points(&sk) {
+            assert!(
+                (-1e-9..=1.0 + 1e-9).contains(&p[0]) && (-1e-9..=0.6 + 1e-9).contains(&p[1]),
+                "{p:?}"
+            );
+            assert!((p[2] - 0.01).abs() < 0.005, "{p:?} off the mid-plane");
+        }
+        let diag = (1.0f64 + 0.36).sqrt();
+        assert!(sk.length > 0.5 && sk.length < 1.3 * diag, "{}", sk.length);
+    }
+
+    #[test]
+    fn each_component_gets_its_own_skeleton() {
+        let (mut v, mut t) = tube(&line([0.0, 0.0, 0.0], [0.0, 0.0, 1.0], 20), 0.05, 12, false);
+        let (v2, t2) = tube(&line([1.0, 0.0, 0.0], [1.0, 0.0, 0.6], 12), 0.05, 12, false);
+        let base = v.len() as u32;
+        v.extend(v2);
+        t.extend(t2.iter().map(|x| x.map(|i| i + base)));
+        let sk = one(&mesh(&[("pair", v, t)]));
+        assert_eq!(sk.polylines.len(), 2);
+        for (x, len) in [(0.0, 1.0), (1.0, 0.6)] {
+            let l = sk
+                .polylines
+                .iter()
+                .find(|l| l.iter().all(|p| (p[0] - x).abs() < 0.03 && p[1].abs() < 0.03))
+                .unwrap_or_else(|| panic!("no polyline along x = {x}"));
+            assert!(
+                (polyline_length(l) - len).abs() < 0.1 * len,
+                "{}",
+                polyline_length(l)
+            );
+        }
+    }
+
+    #[test]
+    fn duplicated_vertices_are_welded() {
+        // every triangle with its own three vertices, moved by up to 1e-5 of the size (as an
+        // OBJ split per face normal, written with few digits)
+        let (v, t) = tube(&arc(1.0, 0.0, PI, 40), 0.15, 16, false);
+        let shared = one(&mesh(&[("h", v.clone(), t.clone())]));
+        let mut v2 = Vec::new();
+        let mut t2 = Vec::new();
+        for (k, tri) in t.iter().enumerate() {
+            let base = v2.len() as u32;
+            for (j, &i) in tri.iter().enumerate() {
+                let jitter = ((k * 7 + j * 3) % 11) as f64 / 11.0 - 0.5;
+                v2.push(v[i as usize].map(|x| x + 2e-5 * jitter));
+            }
+            t2.push([base, base + 1, base + 2]);
+        }
+        let m = mesh(&[("h", v2, t2)]);
+        let split = one(&m);
+        assert_eq!(split.polylines.len(), shared.polylines.len());
+        assert!((split.length - shared.length).abs() < 0.01 * shared.length);
+        for p in all_points(&split) {
+            let near = all_points(&shared)
+                .into_iter()
+                .map(|q| dist(p, q))
+                .fold(f64::INFINITY, f64::min);
+            assert!(near < 0.05, "{p:?}");
+        }
+        // without welding every triangle is its own component: the skeleton falls apart into
+        // bits across single triangles
+        let s = Settings {
+            weld: 0.0,
+            ..Settings::default()
+        };
+        let apart = skeletons(&m, &s).unwrap().remove(0);
+        assert!(
+            apart.polylines.len() > 20 * shared.polylines.len(),
+            "{}",
+            apart.polylines.len()
+        );
+    }
+
+    #[test]
+    fn small_side_branches_are_pruned_and_loops_closed() {
+        // a path graph with a short spur: the spur goes, the rest joins into one branch
+        let pos: Vec<V3> = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [3.0, 0.0, 0.0],
+            [2.0, 0.05, 0.0],
+        ];
+        let nbrs = vec![vec![1], vec![0, 2], vec![1, 3, 4], vec![2], vec![2]];
+        let b = prune(extract_branches(&nbrs, &pos), &pos, 0.2);
+        assert_eq!(b.len(), 1);
+        assert_eq!(b[0].nodes.len(), 4);
+        assert!((b[0].length - 3.0).abs() < 1e-12);
+        // a square loop with a tail: two branches (tail, loop at the junction)
+        let pos: Vec<V3> = vec![
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [-1.0, 0.0, 0.0],
+        ];
+        let nbrs = vec![vec![1, 3, 4], vec![0, 2], vec![1, 3], vec![2, 0], vec![0]];
+        let b = prune(extract_branches(&nbrs, &pos), &pos, 0.2);
+        assert_eq!(b.len(), 2);
+        assert!(b.iter().any(|x| x.a() == x.b() && x.nodes.len() == 5));
+        // a pure cycle
+        let nbrs = vec![vec![1, 3], vec![0, 2], vec![1, 3], vec![2, 0]];
+        let b = extract_branches(&nbrs, &pos[..4]);
+        assert_eq!(b.len(), 1);
+        assert!(b[0].cycle && b[0].nodes.len() == 5 && (b[0].length - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn deterministic_and_every_part_listed() {
+        let (v, t) = tube(&arc(1.0, 0.0, PI, 30), 0.15, 12, false);
+        let (bv, bt) = box_mesh([-1.0, -1.0, -1.0], [1.0, 1.0, -0.8]);
+        let m = mesh(&[("handle", v, t), ("base", bv, bt), ("empty", vec![], vec![])]);
+        let params = Params::new(KIND.default_params());
+        let inputs = Inputs::new([("mesh", Arc::new(Value::Mesh(m)))].into_iter().collect());
+        let ctx: Context = std::default::Default::default();
+        let a = run(&inputs, &params, &ctx).unwrap();
+        let b = run(&inputs, &params, &ctx).unwrap();
+        assert_eq!(a, b);
+        let Value::Data(d) = &a["skeleton"] else { panic!() };
+        let parts = d["parts"].as_array().unwrap();
+        assert_eq!(parts.len(), 3);
+        assert_eq!(parts[2]["polylines"].as_array().unwrap().len(), 0);
+        assert!(parts[0]["length"].as_f64().unwrap() > 2.5);
+        let Value::Vector(svg) = &a["picture"] else {
+            panic!()
+        };
+        assert_eq!(
+            svg.matches("<polyline").count(),
+            2 + parts[1]["polylines"].as_array().unwrap().len() - 1
+        );
+        assert!(svg.contains("<title>handle</title>"));
+    }
+
+    #[test]
+    fn bad_meshes_are_reported() {
+        let (v, mut t) = box_mesh([0.0; 3], [1.0; 3]);
+        t[0][0] = 99;
+        let e = skeletons(&mesh(&[("b", v, t)]), &Settings::default()).unwrap_err();
+        assert!(e.message.contains("out of range"), "{}", e.message);
+    }
+
+    // real meshes, read through the load-mesh kind
+
+    fn load_real(name: &str) -> Option<Mesh> {
+        let path = std::path::Path::new("/work/shared/data/meshes").join(name);
+        let Ok(bytes) = std::fs::read(&path) else {
+            eprintln!("skipping: {} is absent", path.display());
+            return None;
+        };
+        let kind = crate::find("load-mesh").expect("load-mesh is registered");
+        let mut values = kind.default_params();
+        values.insert(
+            "path".into(),
+            ParamValue::File(FileInput {
+                path: name.into(),
+                bytes: Arc::new(bytes),
+                hash: String::new(),
+            }),
+        );
+        let ctx: Context = std::default::Default::default();
+        let mut out = (kind.run)(&Inputs::default(), &Params::new(values), &ctx).unwrap();
+        match out.remove("mesh") {
+            Some(Value::Mesh(m)) => Some(m),
+            _ => panic!("load-mesh gave no mesh"),
+        }
+    }
+
+    fn check_real(file: &str) -> Option<(Mesh, Vec<PartSkeleton>)> {
+        let m = load_real(file)?;
+        let sk = skeletons(&m, &Settings::default()).unwrap();
+        assert_eq!(sk.len(), m.part_names.len());
+        for (p, s) in sk.iter().enumerate() {
+            let name = &m.part_names[p];
+            let verts: Vec<V3> = m
+                .triangles
+                .iter()
+                .zip(&m.triangle_parts)
+                .filter(|(_, &q)| q as usize == p)
+                .flat_map(|(t, _)| t.map(|i| m.vertices[i as usize].map(|x| x as f64)))
+                .collect();
+            if verts.is_empty() {
+                continue;
+            }
+            let (lo, hi) = bbox(verts.iter().copied());
+            let diag = dist(lo, hi);
+            assert!(!s.polylines.is_empty(), "{file}: part {name} has no skeleton");
+            assert!(s.polylines.iter().all(|l| l.len() >= 2), "{file}: {name}");
+            for q in s.polylines.iter().flatten() {
+                for k in 0..3 {
+                    assert!(
+                        q[k] >= lo[k] - 1e-6 * diag && q[k] <= hi[k] + 1e-6 * diag,
+                        "{file}: {name}: {q:?} outside {lo:?} {hi:?}"
+                    );
+                }
+            }
+            assert!(
+                s.length > 0.2 * diag && s.length < 30.0 * diag,
+                "{file}: {name}: length {} for diagonal {diag}",
+                s.length
+            );
+            eprintln!(
+                "{file}: {name}: {} polylines, length {:.4} (diagonal {:.4})",
+                s.polylines.len(),
+                s.length,
+                diag
+            );
+        }
+        Some((m, sk))
+    }
+
+    #[test]
+    fn real_kitchen_blender() {
+        let Some((m, sk)) = check_real("kenney_kitchenBlender.obj") else {
+            return;
+        };
+        // the jug (with its handle) is skeletonised over most of its height
+        let p = m
+            .part_names
+            .iter()
+            .position(|n| n == "blenderCup")
+            .expect("blenderCup part");
+        let zs: Vec<f64> = m
+            .triangles
+            .iter()
+            .zip(&m.triangle_parts)
+            .filter(|(_, &q)| q as usize == p)
+            .flat_map(|(t, _)| t.map(|i| m.vertices[i as usize][2] as f64))
+            .collect();
+        let (lo, hi) = zs.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &z| {
+            (a.min(z), b.max(z))
+        });
+        let (slo, shi) = all_points(&sk[p])
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), q| {
+                (a.min(q[2]), b.max(q[2]))
+            });
+        assert!(
+            shi - slo > 0.6 * (hi - lo),
+            "skeleton spans {slo}..{shi} of {lo}..{hi}"
+        );
+    }
+
+    #[test]
+    fn real_tea_set() {
+        let Some((m, _)) = check_real("polyhaven_tea_set_01.glb") else {
+            return;
+        };
+        eprintln!("{:?}", m.part_names);
+    }
+
+    #[test]
+    fn real_sunglasses() {
+        let Some((m, _)) = check_real("khronos_SunglassesKhronos.glb") else {
+            return;
+        };
+        eprintln!("{:?}", m.part_names);
+    }
+
+    #[test]
+    #[ignore = "timing on a 179k-triangle mesh; run with --release -- --ignored"]
+    fn timing_chess_board() {
+        let Some(m) = load_real("sketchfab_chess_board_179k.glb") else {
+            return;
+        };
+        let t0 = std::time::Instant::now();
+        let sk = skeletons(&m, &Settings::default()).unwrap();
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        let t1 = std::time::Instant::now();
+        let svg = picture(&m, &sk);
+        eprintln!(
+            "chess board: picture ({} bytes) in {:.0} ms",
+            svg.len(),
+            t1.elapsed().as_secs_f64() * 1e3
+        );
+        let lines: usize = sk.iter().map(|s| s.polylines.len()).sum();
+        eprintln!(
+            "chess board: {} triangles, {} parts, {lines} polylines, skeleton in {ms:.0} ms on {} threads",
+            m.triangles.len(),
+            m.part_names.len(),
+            rayon::current_num_threads()
+        );
+        assert!(sk.iter().all(|s| !s.polylines.is_empty()));
+    }
+}

@@ -1,0 +1,1707 @@
+//! `tactile-check`: measures a finished tactile sheet against the BANA-derived rules the thesis
+//! draws with (sec 4.3.4, 4.3.6, 4.5): the thinnest raised line, the smallest gap between
+//! distinct elements and the spacing of texture lines, each with its worst place in mm.
+//!
+//! **Where the limits come from.** The thesis cites the BANA *Guidelines and Standards for
+//! Tactile Graphics* (2010) [315] without quoting its numbers; the numbers are the ones it
+//! says it followed. `min_line` 0.5 mm: the texture line thickness, the thinnest line the
+//! thesis draws ("We set the texture line thickness at 0.5 mm", sec 4.5). `min_gap` 3 mm:
+//! "enforce a 3 mm wide gap between each part ... following BANA guidelines" (sec 4.3.6, and
+//! "3 mm wide gaps between different object parts", sec 4.5). Texture spacing 2-3 mm: "We
+//! follow recommendations from the BANA guidelines [315] of 2 mm to 3 mm gaps between
+//! elements to be distinguishable by hand" (sec 4.3.4, for the cross-section lines). The BANA
+//! section numbers the thesis names (3.6.2, 7.1.1.5, 10.1.4 on multiple views, 6.11 on the
+//! top-to-bottom layout) are about views, not sizes, and are not checked here.
+//!
+//! **How it measures.** Everything on the output raster, at the print scale from the
+//! recipe's `[print]` (the px/mm `laser-export` maps the sheet with); the sheet is the
+//! `sheet` mask, or the union of `layers` when only they are connected. Distances are between
+//! pixel centres, so a straight line `n` px across is `n` px wide and `n` white pixels
+//! between two regions are a gap of `n` px; slanted shapes are measured to within a pixel.
+//! - *Line width*: the exact EDT of the background gives every raised pixel its distance `a`
+//!   to the nearest background pixel and that pixel's direction (the line's normal). Ridge
+//!   (skeleton) pixels are local maxima of `a` along the neighbour direction closest to the
+//!   normal; a ridge pixel's width is `a(p) + max(a(p ± d)) + |d·n| - 1` (exact for straight
+//!   lines on the pixel grid, both central pixels of an even width included). Each ridge
+//!   pixel's disc of that width is spread over the pixels it covers (the *local thickness*:
+//!   the widest disc that fits in the shape and covers a pixel), so the corners and ends of a
+//!   line take the line's width. Ends are ignored: a ridge pixel within its own width plus
+//!   2 px of a pixel at least one pixel wider is the tapering tip of something wider (a
+//!   rounded end, a corner of about 30 degrees or more) and does not count. The thinnest line is the least width over the
+//!   ridge pixels that count; widths of `wide_cap` and more are areas and reported as such.
+//! - *Gaps*: the distinct elements are the parts (layers grouped by `meta.part`), the layers,
+//!   or the connected parts (8-connected) of the sheet. A nearest-element transform gives every
+//!   pixel its nearest raised pixel; where two neighbouring pixels' nearest pixels belong to
+//!   different elements, the two are a candidate closest pair (the closest pair of any two
+//!   elements always shows up so). A gap is their centre distance minus one pixel (the white
+//!   pixels between them); overlapping or touching elements have gap 0.
+//! - *Texture spacing*: in each layer with `meta.role = "texture"`, from every ridge pixel of
+//!   a line (crossings excluded: ridge widths above 1.25 times the layer's median) the line's
+//!   own centre and the centre of the next line along the normal, both ways, are found by
+//!   marching in quarter-pixel steps (up to twice `texture_spacing_max`); the centre distance
+//!   is one sample. Components no longer than twice their width are dots: their sample is
+//!   the distance to the nearest other dot's centroid. A layer's spacing is the median of its
+//!   samples (clipped line ends and crossings give a few odd samples); the layer passes when
+//!   the median lies within the limits. The dominant line orientations are reported too.
+//!
+//! Every limit is applied with `tolerance` (half a pixel by default) in the sheet's favour:
+//! a width, gap or spacing fails when it is beyond its limit by more than that.
+
+use std::collections::BTreeMap;
+
+use ndarray::{Array2, Array3};
+use rayon::prelude::*;
+use serde_json::{json, Value as Json};
+
+use crate::api::*;
+
+pub const KIND: NodeKind = NodeKind {
+    name: "tactile-check",
+    version: 1,
+    doc: "measures a tactile sheet: thinnest raised line, smallest gap between elements, texture line spacing, against the BANA limits",
+    inputs: &[
+        PortSpec::optional("sheet", PortType::Mask, "the tactile sheet, true = raised"),
+        PortSpec::optional(
+            "layers",
+            PortType::Layers,
+            "its elements (meta part and role; role texture for textures); the sheet is their union when no sheet is connected",
+        ),
+    ],
+    outputs: &[
+        PortSpec::new(
+            "report",
+            PortType::Data,
+            "per rule: limit, measured value, worst places in mm, pass; overall pass",
+        ),
+        PortSpec::new("picture", PortType::Image, "the sheet, black on white, with the violations in red"),
+    ],
+    params: &[
+        ParamSpec {
+            name: "min_line",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(0.5)),
+            unit: "mm",
+            doc: "raised lines thinner than this fail (the thesis' 0.5 mm texture lines, sec 4.5)",
+        },
+        ParamSpec {
+            name: "min_gap",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(3.0)),
+            unit: "mm",
+            doc: "distinct elements closer than this fail (the thesis' 3 mm gap between parts, BANA, sec 4.3.6)",
+        },
+        ParamSpec {
+            name: "texture_spacing_min",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(2.0)),
+            unit: "mm",
+            doc: "texture lines closer than this (centre to centre) fail (BANA 2-3 mm, sec 4.3.4)",
+        },
+        ParamSpec {
+            name: "texture_spacing_max",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(3.0)),
+            unit: "mm",
+            doc: "texture lines farther apart than this fail (BANA 2-3 mm, sec 4.3.4)",
+        },
+        ParamSpec {
+            name: "tolerance",
+            ty: ParamType::Length { min: 0.0, max: 10.0 },
+            default: Default::Length(Length::px(0.5)),
+            unit: "mm",
+            doc: "measurement slack in the sheet's favour (raster measures are good to about a pixel)",
+        },
+        ParamSpec {
+            name: "wide_cap",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(2.0)),
+            unit: "mm",
+            doc: "raised regions at least this wide are areas, not lines (widths are measured up to it)",
+        },
+        ParamSpec {
+            name: "elements",
+            ty: ParamType::Choice(&["parts", "layers", "components"]),
+            default: Default::Choice("parts"),
+            unit: "",
+            doc: "what counts as distinct for gaps: layers grouped by meta.part, each layer, or the sheet's connected parts",
+        },
+        ParamSpec {
+            name: "max_listed",
+            ty: ParamType::Int { min: 1, max: 100000 },
+            default: Default::Int(50),
+            unit: "",
+            doc: "at most this many violations are listed per rule (all are counted)",
+        },
+    ],
+    run,
+};
+
+const NONE: u32 = u32::MAX;
+
+/// Where the thesis takes each limit from, for the report.
+const SOURCE_LINE: &str =
+    "thesis sec 4.5: texture line thickness 0.5 mm, the thinnest line drawn (outlines are 1 mm)";
+const SOURCE_GAP: &str = "thesis sec 4.3.6 and 4.5: 3 mm wide gap between parts, following BANA [315]";
+const SOURCE_TEXTURE: &str =
+    "thesis sec 4.3.4: BANA [315] recommends 2 mm to 3 mm between elements to be distinguishable by hand";
+
+fn r6(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return 0.0;
+    }
+    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
+    (x * mag).round() / mag
+}
+
+// ---------------------------------------------------------------------------------------
+// Transforms
+
+/// For every pixel the flat index (`row * width + column`) of the nearest `true` pixel of
+/// `features` (exact Euclidean distance between pixel centres; ties to the smaller column,
+/// then the upper row), [`NONE`] everywhere when there is none.
+///
+/// Separable like [`crate::raster::squared_edt`]: the nearest feature row down every column,
+/// then the lower envelope of parabolas along every row, in exact integer arithmetic.
+pub(crate) fn nearest_feature(features: &Array2<bool>) -> Array2<u32> {
+    let (h, w) = features.dim();
+    if h == 0 || w == 0 {
+        return Array2::from_elem((h, w), NONE);
+    }
+    let columns = features.t().as_standard_layout().into_owned();
+    let columns = columns.as_slice().expect("standard layout");
+    // per column (contiguous), the nearest feature row of every pixel
+    let mut near_row = vec![NONE; w * h];
+    near_row
+        .par_chunks_mut(h)
+        .zip(columns.par_chunks(h))
+        .for_each(|(out, col)| {
+            let mut last: Option<usize> = None;
+            for y in 0..h {
+                if col[y] {
+                    last = Some(y);
+                }
+                if let Some(l) = last {
+                    out[y] = l as u32;
+                }
+            }
+            let mut next: Option<usize> = None;
+            for y in (0..h).rev() {
+                if col[y] {
+                    next = Some(y);
+                }
+                if let Some(n) = next {
+                    let up = out[y];
+                    if up == NONE || (n - y) < (y - up as usize) {
+                        out[y] = n as u32;
+                    }
+                }
+            }
+        });
+    let near_row = Array2::from_shape_vec((w, h), near_row).expect("shape matches");
+    let rows = near_row.t().as_standard_layout().into_owned();
+    let rows = rows.as_slice().expect("standard layout");
+    let mut out = vec![NONE; w * h];
+    out.par_chunks_mut(w)
+        .zip(rows.par_chunks(w))
+        .enumerate()
+        .for_each(|(y, (out, nr))| {
+            let f = |q: usize| -> Option<i128> {
+                (nr[q] != NONE).then(|| {
+                    let d = y as i128 - nr[q] as i128;
+                    d * d
+                })
+            };
+            let mut sites: Vec<usize> = Vec::new();
+            // where each site starts to be lowest, as (numerator, denominator > 0)
+            let mut starts: Vec<Option<(i128, i128)>> = Vec::new();
+            for q in 0..w {
+                let Some(fq) = f(q) else { continue };
+                let hq = fq + (q * q) as i128;
+                let start = loop {
+                    let Some(&p) = sites.last() else { break None };
+                    let hp = f(p).expect("sites are features") + (p * p) as i128;
+                    let s = (hq - hp, 2 * (q as i128 - p as i128));
+                    match starts.last().copied().flatten() {
+                        Some((n, d)) if s.0 * d <= n * s.1 => {
+                            sites.pop();
+                            starts.pop();
+                        }
+                        _ => break Some(s),
+                    }
+                };
+                sites.push(q);
+                starts.push(start);
+            }
+            if sites.is_empty() {
+                return;
+            }
+            let mut k = 0;
+            for (x, o) in out.iter_mut().enumerate() {
+                while let Some(Some((n, d))) = starts.get(k + 1) {
+                    if *n < x as i128 * *d {
+                        k += 1;
+                    } else {
+                        break;
+                    }
+                }
+                let q = sites[k];
+                *o = nr[q] * w as u32 + q as u32;
+            }
+        });
+    Array2::from_shape_vec((h, w), out).expect("shape matches")
+}
+
+/// 8-connected parts of a mask, numbered from 0 in raster order; [`NONE`] outside.
+fn components(mask: &Array2<bool>) -> (Array2<u32>, usize) {
+    let (h, w) = mask.dim();
+    let mut label = Array2::from_elem((h, w), NONE);
+    let mut n = 0u32;
+    let mut stack = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            if !mask[[y, x]] || label[[y, x]] != NONE {
+                continue;
+            }
+            label[[y, x]] = n;
+            stack.push((y, x));
+            while let Some((cy, cx)) = stack.pop() {
+                for (ny, nx) in neighbours8(cy, cx, h, w) {
+                    if mask[[ny, nx]] && label[[ny, nx]] == NONE {
+                        label[[ny, nx]] = n;
+                        stack.push((ny, nx));
+                    }
+                }
+            }
+            n += 1;
+        }
+    }
+    (label, n as usize)
+}
+
+fn neighbours8(y: usize, x: usize, h: usize, w: usize) -> impl Iterator<Item = (usize, usize)> {
+    (-1i64..=1)
+        .flat_map(|dy| (-1i64..=1).map(move |dx| (dy, dx)))
+        .filter(|&d| d != (0, 0))
+        .filter_map(move |(dy, dx)| {
+            let (ny, nx) = (y as i64 + dy, x as i64 + dx);
+            (ny >= 0 && nx >= 0 && ny < h as i64 && nx < w as i64).then_some((ny as usize, nx as usize))
+        })
+}
+
+// ---------------------------------------------------------------------------------------
+// Line widths
+
+/// A skeleton pixel of the raised shape.
+#[derive(Clone, Copy, Debug)]
+struct Ridge {
+    /// Row and column in the unpadded raster.
+    y: usize,
+    x: usize,
+    /// The local width in px.
+    width: f64,
+    /// The unit normal (toward the nearest background pixel is minus it), x right, y down.
+    normal: [f64; 2],
+}
+
+/// The ridge of a raised mask and its distance map.
+struct Skeleton {
+    ridge: Vec<Ridge>,
+    /// Distance in px from every raised pixel to the nearest background pixel (0 outside).
+    dist: Array2<f32>,
+    /// The unit vector from that background pixel to the pixel (zero outside).
+    dir: Array2<[f32; 2]>,
+}
+
+/// Ridge pixels of `raised` (pixels outside the raster count as background).
+fn skeleton(raised: &Array2<bool>) -> Skeleton {
+    let (h, w) = raised.dim();
+    let (ph, pw) = (h + 2, w + 2);
+    let mut bg = Array2::from_elem((ph, pw), true);
+    for ((y, x), &r) in raised.indexed_iter() {
+        bg[[y + 1, x + 1]] = !r;
+    }
+    let near = nearest_feature(&bg);
+    let at = |i: u32| ((i as usize) / pw, (i as usize) % pw);
+    let dist_p = Array2::from_shape_fn((ph, pw), |(y, x)| {
+        if bg[[y, x]] {
+            0.0
+        } else {
+            let (by, bx) = at(near[[y, x]]);
+            let (dy, dx) = (y as f64 - by as f64, x as f64 - bx as f64);
+            (dy * dy + dx * dx).sqrt()
+        }
+    });
+    const DIRS: [(i64, i64); 4] = [(0, 1), (1, 0), (1, 1), (1, -1)];
+    let ridge: Vec<Ridge> = (1..ph - 1)
+        .into_par_iter()
+        .flat_map_iter(|y| {
+            let (near, bg, dist_p) = (&near, &bg, &dist_p);
+            (1..pw - 1).filter_map(move |x| {
+                if bg[[y, x]] {
+                    return None;
+                }
+                let a = dist_p[[y, x]];
+                let (by, bx) = at(near[[y, x]]);
+                // the normal: from the nearest background pixel through this one
+                let n = [(x as f64 - bx as f64) / a, (y as f64 - by as f64) / a];
+                let (mut best, mut best_dot) = (DIRS[0], -1.0);
+                for d in DIRS {
+                    let len = ((d.0 * d.0 + d.1 * d.1) as f64).sqrt();
+                    let dot = (d.1 as f64 * n[0] + d.0 as f64 * n[1]).abs() / len;
+                    if dot > best_dot + 1e-12 {
+                        best = d;
+                        best_dot = dot;
+                    }
+                }
+                let (dy, dx) = best;
+                let fwd = dist_p[[(y as i64 + dy) as usize, (x as i64 + dx) as usize]];
+                let back = dist_p[[(y as i64 - dy) as usize, (x as i64 - dx) as usize]];
+                if a < fwd || a < back {
+                    return None;
+                }
+                let step = (dx as f64 * n[0] + dy as f64 * n[1]).abs();
+                let width = (a + fwd.max(back) + step - 1.0).max(1.0);
+                Some(Ridge {
+                    y: y - 1,
+                    x: x - 1,
+                    width,
+                    normal: n,
+                })
+            })
+        })
+        .collect();
+    let dist = dist_p.slice(ndarray::s![1..h + 1, 1..w + 1]).mapv(|d| d as f32);
+    let dir = Array2::from_shape_fn((h, w), |(y, x)| {
+        let a = dist_p[[y + 1, x + 1]];
+        if a == 0.0 {
+            return [0.0, 0.0];
+        }
+        let (by, bx) = at(near[[y + 1, x + 1]]);
+        [
+            ((x + 1) as f64 - bx as f64) as f32 / a as f32,
+            ((y + 1) as f64 - by as f64) as f32 / a as f32,
+        ]
+    });
+    Skeleton { ridge, dist, dir }
+}
+
+/// The local thickness of every raised pixel (the widest ridge disc covering it), capped at
+/// `cap` px; 0 outside.
+fn local_thickness(raised: &Array2<bool>, sk: &Skeleton, cap: f64) -> Array2<f32> {
+    let (h, w) = raised.dim();
+    let mut lt = Array2::<f32>::zeros((h, w));
+    // pixels covered by a disc of diameter `cap` or more: an opening by radius cap / 2
+    let rad = cap / 2.0;
+    let centres = Array2::from_shape_fn((h, w), |(y, x)| {
+        raised[[y, x]] && sk.dist[[y, x]] as f64 - 0.5 >= rad
+    });
+    if centres.iter().any(|&c| c) {
+        let d = crate::raster::squared_edt(&centres);
+        let lim = (rad - 0.5).max(0.0).powi(2);
+        ndarray::Zip::from(&mut lt)
+            .and(raised)
+            .and(&d)
+            .for_each(|l, &r, &d| {
+                if r && d != crate::raster::NO_FEATURE && d as f64 <= lim + 1e-9 {
+                    *l = cap as f32;
+                }
+            });
+    }
+    for r in &sk.ridge {
+        if r.width >= cap {
+            continue;
+        }
+        // pixel centres within half a pixel of the disc, inside the clear circle around it
+        let a = sk.dist[[r.y, r.x]] as f64;
+        let rr = (r.width / 2.0 + 0.5).min(a);
+        let k = rr.floor() as i64;
+        for dy in -k..=k {
+            for dx in -k..=k {
+                if ((dy * dy + dx * dx) as f64) > rr * rr + 1e-9 {
+                    continue;
+                }
+                let (y, x) = (r.y as i64 + dy, r.x as i64 + dx);
+                if y < 0 || x < 0 || y >= h as i64 || x >= w as i64 {
+                    continue;
+                }
+                let (y, x) = (y as usize, x as usize);
+                if raised[[y, x]] && lt[[y, x]] < r.width as f32 {
+                    lt[[y, x]] = r.width as f32;
+                }
+            }
+        }
+    }
+    // a pixel no disc reached (rare on the grid): its own distance
+    ndarray::Zip::from(&mut lt)
+        .and(raised)
+        .and(&sk.dist)
+        .for_each(|l, &r, &d| {
+            if r && *l == 0.0 {
+                *l = (2.0 * d - 1.0).max(1.0).min(cap as f32);
+            }
+        });
+    lt
+}
+
+/// Ridge pixels (indices into `sk.ridge`) that measure a line: narrower than `cap` and not
+/// within their own width plus 2 px of a pixel at least 1 px wider (the tips of wider
+/// things; the 2 px take in the one-pixel spikes the grid makes of acute corners).
+fn counted_ridge(raised: &Array2<bool>, sk: &Skeleton, lt: &Array2<f32>, cap: f64) -> Vec<usize> {
+    let (h, w) = raised.dim();
+    sk.ridge
+        .par_iter()
+        .enumerate()
+        .filter_map(|(i, r)| {
+            let wpx = lt[[r.y, r.x]] as f64;
+            if wpx >= cap {
+                return None;
+            }
+            let reach = wpx + 2.0;
+            let k = reach.ceil() as i64;
+            for dy in -k..=k {
+                for dx in -k..=k {
+                    if ((dy * dy + dx * dx) as f64) > reach * reach {
+                        continue;
+                    }
+                    let (y, x) = (r.y as i64 + dy, r.x as i64 + dx);
+                    if y < 0 || x < 0 || y >= h as i64 || x >= w as i64 {
+                        continue;
+                    }
+                    if lt[[y as usize, x as usize]] as f64 >= wpx + 1.0 {
+                        return None;
+                    }
+                }
+            }
+            Some(i)
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------------
+// The run
+
+struct Scale {
+    px_per_mm: f64,
+}
+
+impl Scale {
+    fn mm(&self, px: f64) -> f64 {
+        px / self.px_per_mm
+    }
+    fn at(&self, y: f64, x: f64) -> Json {
+        json!([r6((x + 0.5) / self.px_per_mm), r6((y + 0.5) / self.px_per_mm)])
+    }
+}
+
+/// A thin stretch of line.
+struct Thin {
+    width: f64,
+    y: usize,
+    x: usize,
+    bbox: [usize; 4],
+    pixels: usize,
+    /// Ridge indices, for the picture.
+    members: Vec<usize>,
+}
+
+/// A close pair of elements.
+#[derive(Clone, Copy)]
+struct Pair {
+    a: u32,
+    b: u32,
+    /// Squared centre distance of the two closest pixels (0 when they overlap).
+    d2: u64,
+    pa: (usize, usize),
+    pb: (usize, usize),
+    overlap: bool,
+}
+
+impl Pair {
+    fn gap(&self) -> f64 {
+        if self.overlap {
+            0.0
+        } else {
+            ((self.d2 as f64).sqrt() - 1.0).max(0.0)
+        }
+    }
+    fn key(&self) -> (u64, bool, (usize, usize), (usize, usize)) {
+        (self.d2, !self.overlap, self.pa, self.pb)
+    }
+}
+
+/// One spacing sample of a texture: from `from` to the next line's (or dot's) centre.
+#[derive(Clone, Copy)]
+struct Sample {
+    value: f64,
+    from: [f64; 2],
+    to: [f64; 2],
+}
+
+fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
+    let layers: Option<&[Layer]> = match inputs.get("layers") {
+        Some(_) => Some(inputs.layers("layers")?),
+        None => None,
+    };
+    let sheet: Array2<bool> = match (inputs.get("sheet"), layers) {
+        (Some(_), _) => inputs.mask("sheet")?.clone(),
+        (None, Some(ls)) => {
+            let first = ls.first().ok_or_else(|| {
+                NodeError::new("input \"layers\" holds no layer and no \"sheet\" is connected")
+            })?;
+            let mut u = Array2::from_elem(first.mask.dim(), false);
+            for l in ls {
+                if l.mask.dim() != u.dim() {
+                    return Err(size_error(l, u.dim(), "the first layer"));
+                }
+                u.zip_mut_with(&l.mask, |a, &b| *a |= b);
+            }
+            u
+        }
+        (None, None) => {
+            return Err(NodeError::new(
+                "neither \"sheet\" nor \"layers\" is connected: connect at least one of them",
+            ))
+        }
+    };
+    let (h, w) = sheet.dim();
+    if h == 0 || w == 0 {
+        return Err(NodeError::new("the sheet is empty (0 px wide or high)"));
+    }
+    if let Some(ls) = layers {
+        for l in ls {
+            if l.mask.dim() != (h, w) {
+                return Err(size_error(l, (h, w), "the sheet"));
+            }
+        }
+    }
+    // about a dozen maps of 4 to 8 bytes per pixel
+    ctx.limits.check_raster(
+        "tactile-check's working maps for the sheet",
+        w as u64,
+        h as u64,
+        64,
+    )?;
+    let scale = ctx.scale_for(w, h);
+    let s = Scale {
+        px_per_mm: scale.px_per_mm,
+    };
+    let px = |name: &str| -> Result<f64, NodeError> {
+        let l = params.length(name)?;
+        let v = l.to_px(scale);
+        if v.is_finite() && v >= 0.0 {
+            Ok(v)
+        } else {
+            Err(NodeError::new(format!(
+                "parameter {name:?} ({l}) is not a finite length of at least 0"
+            )))
+        }
+    };
+    let min_line = px("min_line")?;
+    let min_gap = px("min_gap")?;
+    let (spacing_lo, spacing_hi) = (px("texture_spacing_min")?, px("texture_spacing_max")?);
+    if spacing_lo > spacing_hi {
+        return Err(NodeError::new(format!(
+            "texture_spacing_min ({}) is more than texture_spacing_max ({})",
+            params.length("texture_spacing_min")?,
+            params.length("texture_spacing_max")?
+        )));
+    }
+    let tol = px("tolerance")?;
+    let cap = px("wide_cap")?.max(min_line + 2.0).max(2.0);
+    let max_listed = params.int("max_listed")?.max(1) as usize;
+    let mut notes: Vec<String> = Vec::new();
+
+    // ---- line widths
+    let sk = skeleton(&sheet);
+    let lt = local_thickness(&sheet, &sk, cap);
+    let counted = counted_ridge(&sheet, &sk, &lt, cap);
+    let thinnest = counted
+        .iter()
+        .map(|&i| {
+            (
+                lt[[sk.ridge[i].y, sk.ridge[i].x]] as f64,
+                sk.ridge[i].y,
+                sk.ridge[i].x,
+            )
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0).then((a.1, a.2).cmp(&(b.1, b.2))));
+    let thin = thin_lines(&sk, &lt, &counted, min_line - tol, (h, w));
+    let line_json = {
+        let worst: Vec<Json> = thin
+            .iter()
+            .take(max_listed)
+            .map(|t| {
+                json!({
+                    "width_mm": r6(s.mm(t.width)),
+                    "at_mm": s.at(t.y as f64, t.x as f64),
+                    "bbox_mm": [r6(s.mm(t.bbox[1] as f64)), r6(s.mm(t.bbox[0] as f64)),
+                                r6(s.mm(t.bbox[3] as f64 + 1.0)), r6(s.mm(t.bbox[2] as f64 + 1.0))],
+                    "length_mm": r6(s.mm(t.pixels as f64)),
+                })
+            })
+            .collect();
+        let mut j = json!({
+            "rule": "min_line",
+            "limit_mm": r6(s.mm(min_line)),
+            "source": SOURCE_LINE,
+            "wide_cap_mm": r6(s.mm(cap)),
+            "pass": thin.is_empty(),
+            "violations": thin.len(),
+            "worst": worst,
+        });
+        match thinnest {
+            Some((v, y, x)) => {
+                j["measured_mm"] = json!(r6(s.mm(v)));
+                j["at_mm"] = s.at(y as f64, x as f64);
+            }
+            None => {
+                j["measured_mm"] = Json::Null;
+                j["at_mm"] = Json::Null;
+                if sheet.iter().any(|&b| b) {
+                    notes.push(format!(
+                        "no raised line narrower than wide_cap ({:.3} mm): the sheet is all areas",
+                        s.mm(cap)
+                    ));
+                } else {
+                    notes.push("the sheet has no raised pixel".into());
+                }
+            }
+        }
+        j
+    };
+
+    // ---- gaps between elements
+    let mut mode = params.choice("elements")?;
+    if layers.is_none() && mode != "components" {
+        notes.push(format!(
+            "elements = {mode:?} needs \"layers\": the sheet's connected parts are the elements"
+        ));
+        mode = "components";
+    }
+    let (labels, names, overlaps) = elements(&sheet, layers, mode);
+    let mut pairs = close_pairs(&labels);
+    for o in overlaps {
+        pairs.insert((o.a, o.b), o);
+    }
+    let mut pair_list: Vec<Pair> = pairs.into_values().collect();
+    pair_list.sort_by_key(|p| (p.key(), p.a, p.b));
+    let gap_viol: Vec<&Pair> = pair_list.iter().filter(|p| p.gap() < min_gap - tol).collect();
+    let pair_json = |p: &Pair| {
+        json!({
+            "between": [names[p.a as usize], names[p.b as usize]],
+            "gap_mm": r6(s.mm(p.gap())),
+            "overlap": p.overlap,
+            "at_mm": s.at((p.pa.0 + p.pb.0) as f64 / 2.0, (p.pa.1 + p.pb.1) as f64 / 2.0),
+            "from_mm": s.at(p.pa.0 as f64, p.pa.1 as f64),
+            "to_mm": s.at(p.pb.0 as f64, p.pb.1 as f64),
+        })
+    };
+    let gap_json = {
+        let mut j = json!({
+            "rule": "min_gap",
+            "limit_mm": r6(s.mm(min_gap)),
+            "source": SOURCE_GAP,
+            "elements": mode,
+            "element_count": names.len(),
+            "pass": gap_viol.is_empty(),
+            "violations": gap_viol.len(),
+            "worst": gap_viol.iter().take(max_listed).map(|p| pair_json(p)).collect::<Vec<_>>(),
+        });
+        match pair_list.first() {
+            Some(p) => {
+                j["measured_mm"] = json!(r6(s.mm(p.gap())));
+                j["closest"] = pair_json(p);
+            }
+            None => {
+                j["measured_mm"] = Json::Null;
+                j["closest"] = Json::Null;
+            }
+        }
+        j
+    };
+
+    // ---- texture spacing
+    let mut texture_layers = Vec::new();
+    let mut failing_textures: Vec<usize> = Vec::new();
+    let mut texture_bad: Vec<Sample> = Vec::new();
+    if let Some(ls) = layers {
+        for (li, l) in ls.iter().enumerate() {
+            if l.meta.get("role").and_then(|r| r.as_str()) != Some("texture") {
+                continue;
+            }
+            let t = texture(&l.mask, spacing_hi);
+            let mut samples = t.samples.clone();
+            samples.sort_by(|a, b| {
+                a.value
+                    .total_cmp(&b.value)
+                    .then(a.from[1].total_cmp(&b.from[1]))
+                    .then(a.from[0].total_cmp(&b.from[0]))
+            });
+            let mut j = json!({
+                "name": l.name,
+                "part": l.meta.get("part").cloned().unwrap_or(Json::Null),
+                "lines": t.lines,
+                "dots": t.dots,
+                "samples": samples.len(),
+                "line_width_mm": t.line_width.map(|v| r6(s.mm(v))),
+                "orientations_deg": t.orientations,
+            });
+            if samples.is_empty() {
+                j["median_mm"] = Json::Null;
+                j["pass"] = Json::Null;
+                notes.push(format!(
+                    "texture layer {:?}: no two neighbouring lines or dots to measure a spacing between",
+                    l.name
+                ));
+            } else {
+                let q = |f: f64| samples[((samples.len() - 1) as f64 * f).round() as usize];
+                let med = samples[samples.len() / 2];
+                let ok = med.value >= spacing_lo - tol && med.value <= spacing_hi + tol;
+                if !ok {
+                    failing_textures.push(li);
+                }
+                texture_bad.extend(
+                    samples
+                        .iter()
+                        .filter(|x| x.value < spacing_lo - tol || x.value > spacing_hi + tol)
+                        .copied(),
+                );
+                let (lo, hi) = (samples[0], samples[samples.len() - 1]);
+                j["median_mm"] = json!(r6(s.mm(med.value)));
+                j["at_mm"] = s.at(med.from[1], med.from[0]);
+                j["p10_mm"] = json!(r6(s.mm(q(0.1).value)));
+                j["p90_mm"] = json!(r6(s.mm(q(0.9).value)));
+                j["min_mm"] = json!(r6(s.mm(lo.value)));
+                j["min_at_mm"] = s.at(lo.from[1], lo.from[0]);
+                j["max_mm"] = json!(r6(s.mm(hi.value)));
+                j["max_at_mm"] = s.at(hi.from[1], hi.from[0]);
+                j["outside_share"] = json!(r6(samples
+                    .iter()
+                    .filter(|x| x.value < spacing_lo - tol || x.value > spacing_hi + tol)
+                    .count() as f64
+                    / samples.len() as f64));
+                j["pass"] = json!(ok);
+            }
+            texture_layers.push(j);
+        }
+    }
+    let measured_textures = texture_layers.iter().filter(|j| !j["pass"].is_null()).count();
+    let texture_json = {
+        let worst = texture_layers
+            .iter()
+            .filter(|j| j["pass"] == json!(false))
+            .max_by(|a, b| {
+                let off = |j: &Json| {
+                    let m = j["median_mm"].as_f64().unwrap_or(0.0);
+                    (s.mm(spacing_lo) - m).max(m - s.mm(spacing_hi))
+                };
+                off(a).total_cmp(&off(b))
+            })
+            .cloned();
+        if texture_layers.is_empty() {
+            notes.push("no layer with role texture: texture spacing not measured".into());
+        }
+        json!({
+            "rule": "texture_spacing",
+            "limits_mm": [r6(s.mm(spacing_lo)), r6(s.mm(spacing_hi))],
+            "source": SOURCE_TEXTURE,
+            "measured": "centre to centre, median per texture layer",
+            "pass": if measured_textures == 0 { Json::Null } else { json!(failing_textures.is_empty()) },
+            "violations": failing_textures.len(),
+            "worst": worst,
+            "layers": texture_layers,
+        })
+    };
+
+    let ok = thin.is_empty() && gap_viol.is_empty() && failing_textures.is_empty();
+    let report = json!({
+        "size_px": [w, h],
+        "px_per_mm": r6(s.px_per_mm),
+        "size_mm": [r6(s.mm(w as f64)), r6(s.mm(h as f64))],
+        "tolerance_mm": r6(s.mm(tol)),
+        "min_line": line_json,
+        "min_gap": gap_json,
+        "texture_spacing": texture_json,
+        "notes": notes,
+        "pass": ok,
+    });
+
+    // ---- picture
+    let mut rgb = Array3::<f32>::from_elem((h, w, 3), 1.0);
+    for ((y, x), &r) in sheet.indexed_iter() {
+        if r {
+            for c in 0..3 {
+                rgb[[y, x, c]] = 0.0;
+            }
+        }
+    }
+    let red = [0.9f32, 0.05, 0.05];
+    let put = |rgb: &mut Array3<f32>, y: i64, x: i64, c: [f32; 3]| {
+        if y >= 0 && x >= 0 && (y as usize) < h && (x as usize) < w {
+            for k in 0..3 {
+                rgb[[y as usize, x as usize, k]] = c[k];
+            }
+        }
+    };
+    if let Some(ls) = layers {
+        for &li in &failing_textures {
+            for ((y, x), &m) in ls[li].mask.indexed_iter() {
+                if m {
+                    put(&mut rgb, y as i64, x as i64, [0.75, 0.2, 0.2]);
+                }
+            }
+        }
+    }
+    for b in &texture_bad {
+        draw_segment(&mut rgb, b.from, b.to, 0.5, |rgb, y, x| {
+            put(rgb, y, x, [1.0, 0.45, 0.45])
+        });
+    }
+    for t in &thin {
+        for &i in &t.members {
+            let r = &sk.ridge[i];
+            let rr = (r.width / 2.0).max(1.0) + 1.0;
+            let k = rr.ceil() as i64;
+            for dy in -k..=k {
+                for dx in -k..=k {
+                    if ((dy * dy + dx * dx) as f64) <= rr * rr {
+                        put(&mut rgb, r.y as i64 + dy, r.x as i64 + dx, red);
+                    }
+                }
+            }
+        }
+    }
+    let thick = (0.3 * s.px_per_mm).max(1.0);
+    for p in &gap_viol {
+        let a = [p.pa.1 as f64, p.pa.0 as f64];
+        let b = [p.pb.1 as f64, p.pb.0 as f64];
+        draw_segment(&mut rgb, a, b, thick, |rgb, y, x| put(rgb, y, x, red));
+        let m = [(a[0] + b[0]) / 2.0, (a[1] + b[1]) / 2.0];
+        let rad = p.gap() / 2.0 + 1.0 + 0.5 * s.px_per_mm;
+        let n = (rad * 8.0).ceil().max(16.0) as usize;
+        for i in 0..n {
+            let t0 = i as f64 / n as f64 * std::f64::consts::TAU;
+            let t1 = (i + 1) as f64 / n as f64 * std::f64::consts::TAU;
+            draw_segment(
+                &mut rgb,
+                [m[0] + rad * t0.cos(), m[1] + rad * t0.sin()],
+                [m[0] + rad * t1.cos(), m[1] + rad * t1.sin()],
+                thick,
+                |rgb, y, x| put(rgb, y, x, red),
+            );
+        }
+    }
+    Ok(Outputs::from([
+        ("report", Value::Data(report)),
+        ("picture", Value::Image(Image { rgb, alpha: None })),
+    ]))
+}
+
+fn size_error(l: &Layer, want: (usize, usize), what: &str) -> NodeError {
+    NodeError::new(format!(
+        "layer {:?} is {}x{} px, {what} is {}x{} px: all must be the same size",
+        l.name,
+        l.mask.dim().1,
+        l.mask.dim().0,
+        want.1,
+        want.0
+    ))
+}
+
+/// Calls `put` on the pixels within `half_width` px of the segment from `a` to `b` (pixel
+/// coordinates x, y of pixel centres).
+fn draw_segment<F: FnMut(&mut Array3<f32>, i64, i64)>(
+    rgb: &mut Array3<f32>,
+    a: [f64; 2],
+    b: [f64; 2],
+    half_width: f64,
+    mut put: F,
+) {
+    let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+    let n = (len * 2.0).ceil().max(1.0) as usize;
+    let k = half_width.ceil() as i64;
+    for i in 0..=n {
+        let t = i as f64 / n as f64;
+        let (x, y) = (a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1]));
+        let (cx, cy) = (x.round() as i64, y.round() as i64);
+        for dy in -k..=k {
+            for dx in -k..=k {
+                let (px, py) = ((cx + dx) as f64, (cy + dy) as f64);
+                if (px - x).powi(2) + (py - y).powi(2) <= half_width * half_width + 0.25 {
+                    put(rgb, cy + dy, cx + dx);
+                }
+            }
+        }
+    }
+}
+
+/// The stretches of counted ridge narrower than `limit` px, thinnest first.
+fn thin_lines(
+    sk: &Skeleton,
+    lt: &Array2<f32>,
+    counted: &[usize],
+    limit: f64,
+    dim: (usize, usize),
+) -> Vec<Thin> {
+    let (h, w) = dim;
+    let mut index = Array2::from_elem((h, w), NONE);
+    for &i in counted {
+        let r = &sk.ridge[i];
+        if (lt[[r.y, r.x]] as f64) < limit {
+            index[[r.y, r.x]] = i as u32;
+        }
+    }
+    let mut seen = Array2::from_elem((h, w), false);
+    let mut out = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            if index[[y, x]] == NONE || seen[[y, x]] {
+                continue;
+            }
+            seen[[y, x]] = true;
+            let mut stack = vec![(y, x)];
+            let mut t = Thin {
+                width: f64::INFINITY,
+                y,
+                x,
+                bbox: [y, x, y, x],
+                pixels: 0,
+                members: Vec::new(),
+            };
+            while let Some((cy, cx)) = stack.pop() {
+                let v = lt[[cy, cx]] as f64;
+                if v < t.width || (v == t.width && (cy, cx) < (t.y, t.x)) {
+                    (t.width, t.y, t.x) = (v, cy, cx);
+                }
+                t.bbox = [
+                    t.bbox[0].min(cy),
+                    t.bbox[1].min(cx),
+                    t.bbox[2].max(cy),
+                    t.bbox[3].max(cx),
+                ];
+                t.pixels += 1;
+                t.members.push(index[[cy, cx]] as usize);
+                for (ny, nx) in neighbours8(cy, cx, h, w) {
+                    if index[[ny, nx]] != NONE && !seen[[ny, nx]] {
+                        seen[[ny, nx]] = true;
+                        stack.push((ny, nx));
+                    }
+                }
+            }
+            t.members.sort_unstable();
+            out.push(t);
+        }
+    }
+    out.sort_by(|a, b| a.width.total_cmp(&b.width).then((a.y, a.x).cmp(&(b.y, b.x))));
+    out
+}
+
+/// The element label of every raised pixel, the elements' names and the pairs that overlap.
+fn elements(
+    sheet: &Array2<bool>,
+    layers: Option<&[Layer]>,
+    mode: &str,
+) -> (Array2<u32>, Vec<String>, Vec<Pair>) {
+    let (h, w) = sheet.dim();
+    match (mode, layers) {
+        ("components", _) | (_, None) => {
+            let (labels, n) = components(sheet);
+            (
+                labels,
+                (1..=n).map(|k| format!("component {k}")).collect(),
+                Vec::new(),
+            )
+        }
+        (_, Some(ls)) => {
+            let mut names: Vec<String> = Vec::new();
+            let mut of_layer = Vec::new();
+            for l in ls {
+                let name = match (mode, l.meta.get("part").and_then(|p| p.as_str())) {
+                    ("parts", Some(p)) => p.to_string(),
+                    _ => l.name.clone(),
+                };
+                let k = match names.iter().position(|n| *n == name) {
+                    Some(k) => k,
+                    None => {
+                        names.push(name);
+                        names.len() - 1
+                    }
+                };
+                of_layer.push(k as u32);
+            }
+            let mut labels = Array2::from_elem((h, w), NONE);
+            let mut overlaps: BTreeMap<(u32, u32), Pair> = BTreeMap::new();
+            for (l, &k) in ls.iter().zip(&of_layer) {
+                for ((y, x), &m) in l.mask.indexed_iter() {
+                    if !m {
+                        continue;
+                    }
+                    let old = labels[[y, x]];
+                    if old == NONE {
+                        labels[[y, x]] = k;
+                    } else if old != k {
+                        let key = (old.min(k), old.max(k));
+                        overlaps.entry(key).or_insert(Pair {
+                            a: key.0,
+                            b: key.1,
+                            d2: 0,
+                            pa: (y, x),
+                            pb: (y, x),
+                            overlap: true,
+                        });
+                    }
+                }
+            }
+            (labels, names, overlaps.into_values().collect())
+        }
+    }
+}
+
+/// The closest approach of every pair of elements whose nearest-pixel regions touch.
+fn close_pairs(labels: &Array2<u32>) -> BTreeMap<(u32, u32), Pair> {
+    let (h, w) = labels.dim();
+    let near = nearest_feature(&labels.mapv(|l| l != NONE));
+    let at = |i: u32| ((i as usize) / w, (i as usize) % w);
+    let per_row: Vec<BTreeMap<(u32, u32), Pair>> = (0..h)
+        .into_par_iter()
+        .map(|y| {
+            let mut best: BTreeMap<(u32, u32), Pair> = BTreeMap::new();
+            for x in 0..w {
+                let a = near[[y, x]];
+                if a == NONE {
+                    continue;
+                }
+                for (ny, nx) in [(y, x + 1), (y + 1, x)] {
+                    if ny >= h || nx >= w {
+                        continue;
+                    }
+                    let b = near[[ny, nx]];
+                    let (pa, pb) = (at(a), at(b));
+                    let (la, lb) = (labels[pa], labels[pb]);
+                    if la == lb {
+                        continue;
+                    }
+                    let (pa, pb, la, lb) = if la < lb {
+                        (pa, pb, la, lb)
+                    } else {
+                        (pb, pa, lb, la)
+                    };
+                    let dy = pa.0 as i64 - pb.0 as i64;
+                    let dx = pa.1 as i64 - pb.1 as i64;
+                    let p = Pair {
+                        a: la,
+                        b: lb,
+                        d2: (dy * dy + dx * dx) as u64,
+                        pa,
+                        pb,
+                        overlap: false,
+                    };
+                    let e = best.entry((la, lb)).or_insert(p);
+                    if p.key() < e.key() {
+                        *e = p;
+                    }
+                }
+            }
+            best
+        })
+        .collect();
+    let mut all: BTreeMap<(u32, u32), Pair> = BTreeMap::new();
+    for m in per_row {
+        for (k, p) in m {
+            let e = all.entry(k).or_insert(p);
+            if p.key() < e.key() {
+                *e = p;
+            }
+        }
+    }
+    all
+}
+
+/// What one texture layer measures.
+struct Texture {
+    samples: Vec<Sample>,
+    lines: usize,
+    dots: usize,
+    line_width: Option<f64>,
+    orientations: Vec<f64>,
+}
+
+/// Spacing samples of a texture layer (see the module doc), marching up to `2 * hi` px.
+fn texture(mask: &Array2<bool>, hi: f64) -> Texture {
+    let (h, w) = mask.dim();
+    let sk = skeleton(mask);
+    let (labels, n) = components(mask);
+    // per component: bbox and widest ridge
+    let mut bbox = vec![[usize::MAX, usize::MAX, 0usize, 0usize]; n];
+    let mut sum = vec![[0.0f64; 3]; n];
+    for ((y, x), &l) in labels.indexed_iter() {
+        if l == NONE {
+            continue;
+        }
+        let b = &mut bbox[l as usize];
+        *b = [b[0].min(y), b[1].min(x), b[2].max(y), b[3].max(x)];
+        let s = &mut sum[l as usize];
+        s[0] += 1.0;
+        s[1] += x as f64;
+        s[2] += y as f64;
+    }
+    let mut widest = vec![1.0f64; n];
+    for r in &sk.ridge {
+        let l = labels[[r.y, r.x]] as usize;
+        widest[l] = widest[l].max(r.width);
+    }
+    let is_dot: Vec<bool> = (0..n)
+        .map(|l| {
+            let b = bbox[l];
+            let extent = ((b[2] - b[0]).max(b[3] - b[1]) + 1) as f64;
+            extent <= 2.0 * widest[l] + 1.0
+        })
+        .collect();
+    let line_ridge: Vec<&Ridge> = sk
+        .ridge
+        .iter()
+        .filter(|r| !is_dot[labels[[r.y, r.x]] as usize])
+        .collect();
+    let mut widths: Vec<f64> = line_ridge.iter().map(|r| r.width).collect();
+    widths.sort_by(|a, b| a.total_cmp(b));
+    let median_width = widths.get(widths.len() / 2).copied();
+    let mut samples = Vec::new();
+    let mut hist = [0usize; 12];
+    if let Some(mw) = median_width {
+        // crossings out; normals smoothed: the mean doubled angle of the directions to the
+        // background over a disc as wide as the line (single nearest pixels are noisy on
+        // slanted lines)
+        let keep: Vec<Ridge> = line_ridge
+            .into_par_iter()
+            .filter(|r| r.width <= 1.25 * mw + 0.5)
+            .map(|r| {
+                let rad = r.width.max(2.0);
+                let k = rad.ceil() as i64;
+                let (mut c2, mut s2) = (0.0f64, 0.0f64);
+                for dy in -k..=k {
+                    for dx in -k..=k {
+                        let (y, x) = (r.y as i64 + dy, r.x as i64 + dx);
+                        if ((dy * dy + dx * dx) as f64) > rad * rad
+                            || y < 0
+                            || x < 0
+                            || y >= h as i64
+                            || x >= w as i64
+                        {
+                            continue;
+                        }
+                        let [ux, uy] = sk.dir[[y as usize, x as usize]];
+                        c2 += (ux * ux - uy * uy) as f64;
+                        s2 += (2.0 * ux * uy) as f64;
+                    }
+                }
+                let mut out = *r;
+                if c2.hypot(s2) > 1e-6 {
+                    let th = 0.5 * s2.atan2(c2);
+                    out.normal = [th.cos(), th.sin()];
+                }
+                out
+            })
+            .collect();
+        for r in &keep {
+            // the line's direction, y up, in [0, 180)
+            let t = [-r.normal[1], r.normal[0]];
+            let ang = (-t[1]).atan2(t[0]).to_degrees().rem_euclid(180.0);
+            hist[((ang + 7.5) / 15.0).floor() as usize % 12] += 1;
+        }
+        let inside = |x: f64, y: f64| -> Option<bool> {
+            let (cx, cy) = (x.round(), y.round());
+            if cx < 0.0 || cy < 0.0 || cx >= w as f64 || cy >= h as f64 {
+                None
+            } else {
+                Some(mask[[cy as usize, cx as usize]])
+            }
+        };
+        let reach = 2.0 * hi + mw;
+        let per: Vec<Vec<Sample>> = keep
+            .par_iter()
+            .map(|r| {
+                let (x0, y0) = (r.x as f64, r.y as f64);
+                let mut out = Vec::new();
+                // the first sample after `from` (steps of 0.25 px) in state `want`
+                let flip = |u: [f64; 2], from: f64, want: bool, max_t: f64| -> Option<f64> {
+                    let mut t = from;
+                    while t <= max_t {
+                        t += 0.25;
+                        if inside(x0 + t * u[0], y0 + t * u[1])? == want {
+                            return Some(t);
+                        }
+                    }
+                    None
+                };
+                for sign in [1.0, -1.0] {
+                    let u = [sign * r.normal[0], sign * r.normal[1]];
+                    let v = [-u[0], -u[1]];
+                    let (Some(f_plus), Some(f_minus)) =
+                        (flip(u, 0.0, false, reach), flip(v, 0.0, false, reach))
+                    else {
+                        continue;
+                    };
+                    // edges halfway between the last sample of one state and the first of the next
+                    let own = ((f_plus - 0.125) - (f_minus - 0.125)) / 2.0;
+                    let Some(t1) = flip(u, f_plus, true, 2.0 * hi + f_plus) else {
+                        continue;
+                    };
+                    let Some(t2) = flip(u, t1, false, t1 + reach) else {
+                        continue;
+                    };
+                    let next = ((t1 - 0.125) + (t2 - 0.125)) / 2.0;
+                    out.push(Sample {
+                        value: next - own,
+                        from: [x0 + own * u[0], y0 + own * u[1]],
+                        to: [x0 + next * u[0], y0 + next * u[1]],
+                    });
+                }
+                out
+            })
+            .collect();
+        samples.extend(per.into_iter().flatten());
+    }
+    // dots: nearest other dot centroid, through a bucket grid
+    let dots: Vec<[f64; 2]> = (0..n)
+        .filter(|&l| is_dot[l])
+        .map(|l| [sum[l][1] / sum[l][0], sum[l][2] / sum[l][0]])
+        .collect();
+    if dots.len() > 1 {
+        let cell = (2.0 * hi).max(1.0);
+        let mut grid: BTreeMap<(i64, i64), Vec<usize>> = BTreeMap::new();
+        for (i, d) in dots.iter().enumerate() {
+            grid.entry(((d[0] / cell).floor() as i64, (d[1] / cell).floor() as i64))
+                .or_default()
+                .push(i);
+        }
+        for (i, d) in dots.iter().enumerate() {
+            let (gx, gy) = ((d[0] / cell).floor() as i64, (d[1] / cell).floor() as i64);
+            let mut best: Option<(f64, usize)> = None;
+            for cy in gy - 1..=gy + 1 {
+                for cx in gx - 1..=gx + 1 {
+                    for &j in grid.get(&(cx, cy)).map(|v| v.as_slice()).unwrap_or(&[]) {
+                        if j == i {
+                            continue;
+                        }
+                        let e = dots[j];
+                        let dd = ((e[0] - d[0]).powi(2) + (e[1] - d[1]).powi(2)).sqrt();
+                        if best.is_none_or(|(b, _)| dd < b) {
+                            best = Some((dd, j));
+                        }
+                    }
+                }
+            }
+            if let Some((dd, j)) = best {
+                if dd <= 2.0 * hi {
+                    samples.push(Sample {
+                        value: dd,
+                        from: *d,
+                        to: dots[j],
+                    });
+                }
+            }
+        }
+    }
+    let total: usize = hist.iter().sum();
+    let mut orientations: Vec<(usize, f64)> = hist
+        .iter()
+        .enumerate()
+        .filter(|(_, &c)| total > 0 && c as f64 >= 0.2 * total as f64)
+        .map(|(i, &c)| (c, i as f64 * 15.0))
+        .collect();
+    orientations.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.total_cmp(&b.1)));
+    Texture {
+        samples,
+        lines: is_dot.iter().filter(|&&d| !d).count(),
+        dots: dots.len(),
+        line_width: median_width,
+        orientations: orientations.into_iter().map(|(_, a)| a).collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::Arc;
+
+    /// px per mm of the test sheets.
+    const S: f64 = 10.0;
+
+    fn params(extra: &[(&str, ParamValue)]) -> Params {
+        let mut m: BTreeMap<String, ParamValue> = KIND
+            .params
+            .iter()
+            .map(|p| (p.name.to_string(), p.default_value().expect("all have defaults")))
+            .collect();
+        for (k, v) in extra {
+            m.insert(k.to_string(), v.clone());
+        }
+        Params::new(m)
+    }
+
+    fn check(sheet: Option<Array2<bool>>, layers: Option<Vec<Layer>>) -> (Json, Image) {
+        check_with(sheet, layers, &[])
+    }
+
+    fn check_with(
+        sheet: Option<Array2<bool>>,
+        layers: Option<Vec<Layer>>,
+        extra: &[(&str, ParamValue)],
+    ) -> (Json, Image) {
+        let w = sheet
+            .as_ref()
+            .map(|s| s.dim().1)
+            .or_else(|| layers.as_ref().map(|l| l[0].mask.dim().1))
+            .unwrap();
+        let ctx = Context {
+            print: Some(PrintSize {
+                width_mm: Some(w as f64 / S),
+                height_mm: None,
+            }),
+            ..Context::default()
+        };
+        let mut m = BTreeMap::new();
+        if let Some(s) = sheet {
+            m.insert("sheet", Arc::new(Value::Mask(s)));
+        }
+        if let Some(l) = layers {
+            m.insert("layers", Arc::new(Value::Layers(l)));
+        }
+        let out = (KIND.run)(&Inputs::new(m), &params(extra), &ctx).unwrap();
+        let Some(Value::Data(r)) = out.get("report") else {
+            panic!()
+        };
+        let Some(Value::Image(i)) = out.get("picture") else {
+            panic!()
+        };
+        (r.clone(), i.clone())
+    }
+
+    fn layer(name: &str, part: &str, role: &str, mask: Array2<bool>) -> Layer {
+        Layer {
+            name: name.into(),
+            mask,
+            meta: json!({"part": part, "role": role}),
+        }
+    }
+
+    fn f(j: &Json) -> f64 {
+        j.as_f64().unwrap_or_else(|| panic!("not a number: {j}"))
+    }
+
+    fn red_pixels(i: &Image) -> usize {
+        let (h, w) = (i.height(), i.width());
+        (0..h)
+            .flat_map(|y| (0..w).map(move |x| (y, x)))
+            .filter(|&(y, x)| i.rgb[[y, x, 0]] > 0.5 && i.rgb[[y, x, 1]] < 0.5)
+            .count()
+    }
+
+    /// A horizontal bar `height` px high.
+    fn bar(h: usize, w: usize, y0: usize, height: usize, x0: usize, x1: usize) -> Array2<bool> {
+        Array2::from_shape_fn((h, w), |(y, x)| y >= y0 && y < y0 + height && x >= x0 && x < x1)
+    }
+
+    fn lcg(state: &mut u64) -> u64 {
+        *state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        *state >> 33
+    }
+
+    #[test]
+    fn nearest_feature_is_exact() {
+        let mut state = 3;
+        for (h, w, density) in [
+            (1, 1, 2),
+            (9, 1, 3),
+            (1, 11, 3),
+            (17, 23, 9),
+            (29, 31, 50),
+            (12, 40, 2),
+        ] {
+            for _ in 0..4 {
+                let m = Array2::from_shape_fn((h, w), |_| lcg(&mut state).is_multiple_of(density));
+                let near = nearest_feature(&m);
+                for ((y, x), &i) in near.indexed_iter() {
+                    let best = m
+                        .indexed_iter()
+                        .filter(|(_, &b)| b)
+                        .map(|((fy, fx), _)| fy.abs_diff(y).pow(2) + fx.abs_diff(x).pow(2))
+                        .min();
+                    match best {
+                        None => assert_eq!(i, NONE),
+                        Some(b) => {
+                            let (fy, fx) = (i as usize / w, i as usize % w);
+                            assert!(m[[fy, fx]]);
+                            assert_eq!(
+                                fy.abs_diff(y).pow(2) + fx.abs_diff(x).pow(2),
+                                b,
+                                "{h}x{w} at {y},{x}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_04_mm_line_fails_and_a_06_mm_line_passes() {
+        // 30 x 10 mm at 10 px/mm, a 20 mm bar
+        let (thin, _) = check(Some(bar(100, 300, 40, 4, 50, 250)), None);
+        let l = &thin["min_line"];
+        assert_eq!(l["pass"], json!(false), "{l}");
+        assert!((f(&l["measured_mm"]) - 0.4).abs() < 1e-9, "{l}");
+        assert_eq!(l["violations"], json!(1));
+        let at = &l["worst"][0]["at_mm"];
+        assert!(
+            f(&at[0]) > 5.0 && f(&at[0]) < 25.0 && (f(&at[1]) - 4.2).abs() < 0.2,
+            "{at}"
+        );
+        let (ok, pic) = check(Some(bar(100, 300, 40, 6, 50, 250)), None);
+        let l = &ok["min_line"];
+        assert_eq!(l["pass"], json!(true), "{l}");
+        assert!((f(&l["measured_mm"]) - 0.6).abs() < 1e-9, "{l}");
+        assert_eq!(red_pixels(&pic), 0);
+        // odd and even widths alike, and the rounded-off ends of a 1 mm x 15 mm bar do not count
+        for px in [1usize, 2, 3, 5, 7, 10] {
+            let (r, _) = check(Some(bar(100, 300, 30, px, 50, 200)), None);
+            assert!(
+                (f(&r["min_line"]["measured_mm"]) - px as f64 / S).abs() < 1e-9,
+                "{px} px: {r}"
+            );
+        }
+    }
+
+    #[test]
+    fn slanted_lines_and_rings_are_measured_within_a_pixel() {
+        for (deg, width_mm) in [(30.0f64, 0.6), (45.0, 0.6), (60.0, 1.0), (12.0, 0.4)] {
+            let (sn, cs) = deg.to_radians().sin_cos();
+            let half = width_mm * S / 2.0;
+            let m = Array2::from_shape_fn((200, 200), |(y, x)| {
+                let (px, py) = (x as f64 - 100.0, y as f64 - 100.0);
+                let across = -px * sn + py * cs;
+                let along = px * cs + py * sn;
+                across.abs() <= half && along.abs() <= 70.0
+            });
+            let (r, _) = check(Some(m), None);
+            let got = f(&r["min_line"]["measured_mm"]);
+            assert!(
+                (got - width_mm).abs() <= 1.0 / S + 1e-9,
+                "{deg} deg, {width_mm} mm: {got}"
+            );
+        }
+        // a ring 0.8 mm wide
+        let m = Array2::from_shape_fn((200, 200), |(y, x)| {
+            let d = ((x as f64 - 99.5).powi(2) + (y as f64 - 99.5).powi(2)).sqrt();
+            (60.0..68.0).contains(&d)
+        });
+        let (r, _) = check(Some(m), None);
+        assert!(
+            (f(&r["min_line"]["measured_mm"]) - 0.8).abs() <= 0.1 + 1e-9,
+            "{r}"
+        );
+    }
+
+    #[test]
+    fn corners_tips_and_areas_are_not_thin_lines() {
+        // a filled square and a triangle with a 40 degree apex: areas with corners, no lines
+        let m = Array2::from_shape_fn((200, 300), |(y, x)| {
+            let square = (20..120).contains(&y) && (20..120).contains(&x);
+            let (px, py) = (x as f64 - 220.0, y as f64 - 20.0);
+            let tri = (0.0..=160.0).contains(&py) && px.abs() <= py * 20f64.to_radians().tan();
+            square || tri
+        });
+        let (r, pic) = check(Some(m), None);
+        assert_eq!(r["min_line"]["pass"], json!(true), "{}", r["min_line"]);
+        assert_eq!(r["min_gap"]["pass"], json!(true), "{}", r["min_gap"]);
+        assert_eq!(red_pixels(&pic), 0);
+        // an L of 1 mm lines: its corner is as wide as the lines
+        let l = Array2::from_shape_fn((200, 200), |(y, x)| {
+            ((20..30).contains(&x) && (20..180).contains(&y))
+                || ((170..180).contains(&y) && (20..180).contains(&x))
+        });
+        let (r, _) = check(Some(l), None);
+        assert!(
+            (f(&r["min_line"]["measured_mm"]) - 1.0).abs() < 1e-9,
+            "{}",
+            r["min_line"]
+        );
+    }
+
+    #[test]
+    fn blobs_25_mm_apart_fail_the_3_mm_gap() {
+        let blobs = |gap_px: usize| {
+            Array2::from_shape_fn((100, 200), |(y, x)| {
+                (20..70).contains(&y) && ((20..70).contains(&x) || (70 + gap_px..120 + gap_px).contains(&x))
+            })
+        };
+        let (r, pic) = check(Some(blobs(25)), None);
+        let g = &r["min_gap"];
+        assert_eq!(g["pass"], json!(false), "{g}");
+        assert!((f(&g["measured_mm"]) - 2.5).abs() < 1e-9, "{g}");
+        assert_eq!(g["element_count"], json!(2));
+        let at = &g["worst"][0]["at_mm"];
+        assert!((f(&at[0]) - 8.25).abs() < 0.11, "{at}");
+        assert!(red_pixels(&pic) > 0);
+        let (r, pic) = check(Some(blobs(35)), None);
+        assert_eq!(r["min_gap"]["pass"], json!(true), "{}", r["min_gap"]);
+        assert!((f(&r["min_gap"]["measured_mm"]) - 3.5).abs() < 1e-9);
+        assert_eq!(red_pixels(&pic), 0);
+        // a slanted gap: two blobs offset diagonally, 3 mm between corners
+        let d = (30.0 / 2f64.sqrt()).round() as usize + 1;
+        let m = Array2::from_shape_fn((200, 200), |(y, x)| {
+            ((10..60).contains(&y) && (10..60).contains(&x))
+                || ((59 + d..120).contains(&y) && (59 + d..120).contains(&x))
+        });
+        let (r, _) = check(Some(m), None);
+        let want = ((2 * d * d) as f64).sqrt() - 1.0;
+        assert!(
+            (f(&r["min_gap"]["measured_mm"]) - want / S).abs() < 1e-6,
+            "{}",
+            r["min_gap"]
+        );
+    }
+
+    #[test]
+    fn gaps_are_between_parts_not_within_them() {
+        // part "seat": outline and texture touching; part "back": 2 mm away; texture dots of
+        // one part are 1.5 mm apart but belong to one element
+        let (h, w) = (100, 200);
+        let seat_outline = bar(h, w, 20, 10, 20, 100);
+        let seat_texture = Array2::from_shape_fn((h, w), |(y, x)| {
+            (30..34).contains(&y) && (20..100).contains(&x) && (x / 15) % 2 == 0
+        });
+        let back = bar(h, w, 20, 10, 120, 180);
+        let layers = vec![
+            layer("seat outline", "seat", "outline", seat_outline.clone()),
+            layer("seat texture", "seat", "texture", seat_texture),
+            layer("back outline", "back", "outline", back.clone()),
+        ];
+        let (r, _) = check(None, Some(layers.clone()));
+        let g = &r["min_gap"];
+        assert_eq!(g["element_count"], json!(2), "{g}");
+        assert!((f(&g["measured_mm"]) - 2.0).abs() < 1e-9, "{g}");
+        assert_eq!(g["worst"][0]["between"], json!(["seat", "back"]));
+        // each layer its own element: the texture touches its outline
+        let (r, _) = check_with(
+            None,
+            Some(layers.clone()),
+            &[("elements", ParamValue::Choice("layers".into()))],
+        );
+        assert_eq!(f(&r["min_gap"]["measured_mm"]), 0.0, "{}", r["min_gap"]);
+        // overlapping parts: gap 0, flagged as overlap
+        let mut over = layers;
+        over.push(layer("arm", "arm", "outline", bar(h, w, 25, 10, 90, 130)));
+        let (r, _) = check(None, Some(over));
+        let worst = &r["min_gap"]["worst"];
+        assert!(
+            worst
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|v| v["overlap"] == json!(true) && f(&v["gap_mm"]) == 0.0),
+            "{worst}"
+        );
+    }
+
+    fn hatching(h: usize, w: usize, deg: f64, pitch: f64, width: f64) -> Array2<bool> {
+        let (sn, cs) = deg.to_radians().sin_cos();
+        Array2::from_shape_fn((h, w), |(y, x)| {
+            let (px, py) = (x as f64 - 20.0, y as f64 - 20.0);
+            if px < 0.0 || py < 0.0 || x + 20 >= w || y + 20 >= h {
+                return false;
+            }
+            let across = -px * sn - py * cs; // distance along the normal (y up)
+            let m = across.rem_euclid(pitch);
+            m < width || pitch - m < 0.0
+        })
+    }
+
+    #[test]
+    fn hatching_spacing_is_measured_within_a_pixel() {
+        for (deg, pitch_mm) in [(0.0, 2.5), (90.0, 2.5), (45.0, 2.5), (30.0, 2.0), (0.0, 3.0)] {
+            let m = hatching(300, 300, deg, pitch_mm * S, 5.0);
+            let (r, _) = check(None, Some(vec![layer("t", "p", "texture", m)]));
+            let t = &r["texture_spacing"];
+            let l = &t["layers"][0];
+            assert!(
+                (f(&l["median_mm"]) - pitch_mm).abs() <= 0.1 + 1e-9,
+                "{deg} deg {pitch_mm} mm: {l}"
+            );
+            assert_eq!(t["pass"], json!(true), "{t}");
+            let o = f(&l["orientations_deg"][0]);
+            assert!((o - deg).abs() < 1e-9, "{deg}: {l}");
+            assert!((f(&l["line_width_mm"]) - 0.5).abs() <= 0.1 + 1e-9, "{l}");
+        }
+        // too dense and too sparse
+        for pitch_mm in [1.5, 4.0] {
+            let m = hatching(300, 300, 0.0, pitch_mm * S, 5.0);
+            let (r, pic) = check(None, Some(vec![layer("t", "p", "texture", m)]));
+            assert_eq!(
+                r["texture_spacing"]["pass"],
+                json!(false),
+                "{pitch_mm}: {}",
+                r["texture_spacing"]
+            );
+            assert!((f(&r["texture_spacing"]["layers"][0]["median_mm"]) - pitch_mm).abs() <= 0.1 + 1e-9);
+            assert!(red_pixels(&pic) > 0);
+            assert_eq!(r["pass"], json!(false));
+        }
+    }
+
+    #[test]
+    fn cross_hatching_and_dots_are_measured() {
+        let a = hatching(300, 300, 0.0, 25.0, 5.0);
+        let b = hatching(300, 300, 90.0, 25.0, 5.0);
+        let cross = Array2::from_shape_fn((300, 300), |i| a[i] || b[i]);
+        let (r, _) = check(None, Some(vec![layer("t", "p", "texture", cross)]));
+        let l = &r["texture_spacing"]["layers"][0];
+        assert!((f(&l["median_mm"]) - 2.5).abs() <= 0.1 + 1e-9, "{l}");
+        let mut o: Vec<f64> = l["orientations_deg"].as_array().unwrap().iter().map(f).collect();
+        o.sort_by(|a, b| a.total_cmp(b));
+        assert_eq!(o, vec![0.0, 90.0], "{l}");
+        // dots 1 mm across on a 2.5 mm square lattice
+        let dots = Array2::from_shape_fn((300, 300), |(y, x)| {
+            let (cx, cy) = (
+                ((x as f64 - 12.0) / 25.0).round() * 25.0 + 12.0,
+                ((y as f64 - 12.0) / 25.0).round() * 25.0 + 12.0,
+            );
+            (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= 25.0
+        });
+        let (r, _) = check(None, Some(vec![layer("d", "p", "texture", dots)]));
+        let l = &r["texture_spacing"]["layers"][0];
+        assert!(f(&l["dots"]) > 50.0 && f(&l["lines"]) == 0.0, "{l}");
+        assert!((f(&l["median_mm"]) - 2.5).abs() <= 0.1 + 1e-9, "{l}");
+        assert_eq!(l["orientations_deg"], json!([]));
+    }
+
+    #[test]
+    fn reports_are_deterministic_and_need_an_input() {
+        let m = hatching(200, 260, 45.0, 25.0, 5.0);
+        let o = bar(200, 260, 5, 10, 5, 250);
+        let ls = vec![layer("t", "p", "texture", m), layer("o", "q", "outline", o)];
+        let a = check(None, Some(ls.clone()));
+        let b = check(None, Some(ls));
+        assert_eq!(a.0, b.0);
+        assert_eq!(a.1, b.1);
+        let ctx = Context::default();
+        let e = (KIND.run)(&Inputs::default(), &params(&[]), &ctx).unwrap_err();
+        assert!(e.message.contains("neither"), "{e}");
+        let bad = Inputs::new(BTreeMap::from([
+            ("sheet", Arc::new(Value::Mask(Array2::from_elem((10, 10), false)))),
+            (
+                "layers",
+                Arc::new(Value::Layers(vec![layer(
+                    "x",
+                    "x",
+                    "outline",
+                    Array2::from_elem((5, 10), false),
+                )])),
+            ),
+        ]));
+        let e = (KIND.run)(&bad, &params(&[]), &ctx).unwrap_err();
+        assert!(e.message.contains("same size"), "{e}");
+    }
+}

@@ -1,0 +1,1092 @@
+//! Tactile sheets: paper sizes and margins, fitting a drawing inside them, and binary drawing
+//! on the sheet's pixel grid (filled polygons, round-capped strokes, inner outlines, growing
+//! and gap cutting with an exact EDT, equal to [`crate::raster::squared_edt`]).
+//!
+//! Conventions, shared by `layout`, `composite`, `baseline` and `tactile-check`:
+//! - Sheet coordinates are millimetres from the paper's top-left corner, x right, y **down**.
+//! - At `px_per_mm` the sheet is `round(width_mm * px_per_mm)` x `round(height_mm * px_per_mm)`
+//!   pixels; pixel (row r, column c) covers `[c, c+1) x [r, r+1)` in pixel units, its centre
+//!   at `((c + 0.5) / px_per_mm, (r + 0.5) / px_per_mm)` mm. A shape covers a pixel when it
+//!   covers the pixel's centre (no anti-aliasing: masks are binary).
+//! - A [`Canvas`] is a window of that grid (so a part's layer costs its own size, not the
+//!   sheet's); pixels outside a canvas are `false`. Coordinates given to drawing functions are
+//!   sheet millimetres; widths and radii are **pixels** (a recipe `Length` becomes pixels with
+//!   `Length::to_px(PixelScale { px_per_mm })`).
+//! - Distances between pixels are between their centres, so a pixel next to another is 1 px
+//!   away: a straight [`Canvas::inner_outline`] of width `w` px is `floor(w)` px thick, and
+//!   after [`Canvas::cut_around`] with radius `g` every kept pixel is more than `g` px from the
+//!   cutting shape, which leaves at least `floor(g)` white pixels between them along a row or
+//!   column.
+
+use ndarray::{s, Array2, Array3};
+use serde_json::json;
+
+use crate::api::{Default, Image, NodeError, ParamSpec, ParamType, Params, PrintSize};
+
+/// One paper size, portrait (width <= height).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PaperSize {
+    pub name: &'static str,
+    pub width_mm: f64,
+    pub height_mm: f64,
+}
+
+/// The papers a tactile sheet is made on: braille paper (11 x 11.5 in, the default),
+/// US letter, A4 and tabloid (11 x 17 in).
+pub const PAPERS: &[PaperSize] = &[
+    PaperSize {
+        name: "a4",
+        width_mm: 210.0,
+        height_mm: 297.0,
+    },
+    PaperSize {
+        name: "braille",
+        width_mm: 279.4,
+        height_mm: 292.1,
+    },
+    PaperSize {
+        name: "letter",
+        width_mm: 215.9,
+        height_mm: 279.4,
+    },
+    PaperSize {
+        name: "tabloid",
+        width_mm: 279.4,
+        height_mm: 431.8,
+    },
+];
+
+/// The names of [`PAPERS`], for a `Choice` parameter.
+pub const PAPER_NAMES: &[&str] = &["a4", "braille", "letter", "tabloid"];
+
+/// The default paper: braille paper, 11 x 11.5 in.
+pub const DEFAULT_PAPER: &str = "braille";
+
+/// The default margin, half an inch.
+pub const DEFAULT_MARGIN_MM: f64 = 12.7;
+
+/// `paper`: which paper the sheet is (a node declaring it reads it with [`Paper::from_params`]).
+pub const PAPER_PARAM: ParamSpec = ParamSpec {
+    name: "paper",
+    ty: ParamType::Choice(PAPER_NAMES),
+    default: Default::Choice(DEFAULT_PAPER),
+    unit: "",
+    doc: "the paper: braille (11 x 11.5 in), letter, a4 or tabloid (11 x 17 in)",
+};
+
+/// `orientation`: portrait or landscape (width and height swapped).
+pub const ORIENTATION_PARAM: ParamSpec = ParamSpec {
+    name: "orientation",
+    ty: ParamType::Choice(&["portrait", "landscape"]),
+    default: Default::Choice("portrait"),
+    unit: "",
+    doc: "portrait, or landscape with the paper's width and height swapped",
+};
+
+/// `margin`: the blank border kept on every side, in mm.
+pub const MARGIN_PARAM: ParamSpec = ParamSpec {
+    name: "margin",
+    ty: ParamType::Float { min: 0.0, max: 100.0 },
+    default: Default::Float(DEFAULT_MARGIN_MM),
+    unit: "mm",
+    doc: "blank border kept on every side of the paper",
+};
+
+/// A sheet of paper with its margin, in mm.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Paper {
+    /// The name in [`PAPER_NAMES`] (landscape papers keep their name).
+    pub name: String,
+    pub width_mm: f64,
+    pub height_mm: f64,
+    pub margin_mm: f64,
+}
+
+/// How a drawing in a plane with y up lands on the sheet: the point (x, y) goes to
+/// `(x0 + scale * x, y0 - scale * y)` mm (y down).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Fit {
+    /// Millimetres on paper per drawing unit.
+    pub scale: f64,
+    pub x0: f64,
+    pub y0: f64,
+}
+
+impl Fit {
+    /// Sheet position in mm (y down) of the drawing point (x, y up).
+    pub fn apply(&self, x: f64, y: f64) -> [f64; 2] {
+        [self.x0 + self.scale * x, self.y0 - self.scale * y]
+    }
+}
+
+impl Paper {
+    /// The paper of that name ([`PAPER_NAMES`]), turned when `landscape`, with a margin.
+    pub fn named(name: &str, landscape: bool, margin_mm: f64) -> Result<Paper, NodeError> {
+        let size = PAPERS.iter().find(|p| p.name == name).ok_or_else(|| {
+            NodeError::new(format!(
+                "unknown paper {name:?}: one of {}",
+                PAPER_NAMES.join(", ")
+            ))
+        })?;
+        let (w, h) = if landscape {
+            (size.height_mm, size.width_mm)
+        } else {
+            (size.width_mm, size.height_mm)
+        };
+        if !(margin_mm >= 0.0 && 2.0 * margin_mm < w.min(h)) {
+            return Err(NodeError::new(format!(
+                "a margin of {margin_mm} mm leaves nothing of the {w} x {h} mm {name} paper"
+            )));
+        }
+        Ok(Paper {
+            name: name.to_string(),
+            width_mm: w,
+            height_mm: h,
+            margin_mm,
+        })
+    }
+
+    /// The paper from a node's [`PAPER_PARAM`], [`ORIENTATION_PARAM`] and [`MARGIN_PARAM`]
+    /// (a node that declares only `paper` gets portrait and the default margin).
+    pub fn from_params(params: &Params) -> Result<Paper, NodeError> {
+        let name = params.choice(PAPER_PARAM.name)?;
+        let landscape = match params.get(ORIENTATION_PARAM.name) {
+            Some(_) => params.choice(ORIENTATION_PARAM.name)? == "landscape",
+            None => false,
+        };
+        let margin = match params.get(MARGIN_PARAM.name) {
+            Some(_) => params.float(MARGIN_PARAM.name)?,
+            None => DEFAULT_MARGIN_MM,
+        };
+        Paper::named(name, landscape, margin)
+    }
+
+    /// `{ "name", "width_mm", "height_mm", "margin_mm" }`, as in the layout's `paper`.
+    pub fn to_json(&self) -> serde_json::Value {
+        json!({
+            "name": self.name,
+            "width_mm": r6(self.width_mm),
+            "height_mm": r6(self.height_mm),
+            "margin_mm": r6(self.margin_mm),
+        })
+    }
+
+    /// Reads [`Paper::to_json`]'s form back; the message says which field is wrong.
+    pub fn from_json(v: &serde_json::Value) -> Result<Paper, String> {
+        let num = |k: &str| {
+            v.get(k)
+                .and_then(|x| x.as_f64())
+                .filter(|x| x.is_finite() && *x >= 0.0)
+                .ok_or_else(|| format!("paper: {k:?} is missing or not a non-negative number"))
+        };
+        let name = v
+            .get("name")
+            .and_then(|x| x.as_str())
+            .ok_or("paper: \"name\" is missing")?;
+        let (width_mm, height_mm, margin_mm) = (num("width_mm")?, num("height_mm")?, num("margin_mm")?);
+        if width_mm <= 0.0 || height_mm <= 0.0 {
+            return Err(format!("paper: {width_mm} x {height_mm} mm is empty"));
+        }
+        Ok(Paper {
+            name: name.to_string(),
+            width_mm,
+            height_mm,
+            margin_mm,
+        })
+    }
+
+    /// Checks that the recipe's `[print]` (if any) is this paper, since laser-export maps the
+    /// sheet's pixels onto `[print]`: each given side must match within 0.05 mm.
+    pub fn check_print(&self, print: Option<PrintSize>) -> Result<(), NodeError> {
+        let Some(p) = print else { return Ok(()) };
+        let bad = |given: Option<f64>, want: f64| given.is_some_and(|g| (g - want).abs() > 0.05);
+        if bad(p.width_mm, self.width_mm) || bad(p.height_mm, self.height_mm) {
+            let show = |v: Option<f64>| v.map_or("unset".to_string(), |v| format!("{v}"));
+            return Err(NodeError::new(format!(
+                "the recipe's [print] (width_mm = {}, height_mm = {}) is not the {} paper of the \
+                 sheet ({} x {} mm): set [print] width_mm = {}, height_mm = {} so laser-export \
+                 maps the sheet 1:1, or choose that paper",
+                show(p.width_mm),
+                show(p.height_mm),
+                self.name,
+                self.width_mm,
+                self.height_mm,
+                self.width_mm,
+                self.height_mm
+            )));
+        }
+        Ok(())
+    }
+
+    /// The sheet's size in pixels (width, height) at `px_per_mm`.
+    pub fn pixels(&self, px_per_mm: f64) -> (usize, usize) {
+        (
+            (self.width_mm * px_per_mm).round().max(1.0) as usize,
+            (self.height_mm * px_per_mm).round().max(1.0) as usize,
+        )
+    }
+
+    /// The drawable area inside the margins: `[x0, y0, x1, y1]` in sheet mm.
+    pub fn inner(&self) -> [f64; 4] {
+        let m = self.margin_mm;
+        [m, m, self.width_mm - m, self.height_mm - m]
+    }
+
+    /// One uniform scale and a translation putting a drawing whose extent is `bounds`
+    /// (`[xmin, ymin, xmax, ymax]`, y up) as large as fits inside the margins, centred. An
+    /// extent that is a point (or a line) is scaled by its other side (or by 1).
+    pub fn fit(&self, bounds: [f64; 4]) -> Result<Fit, NodeError> {
+        let [xmin, ymin, xmax, ymax] = bounds;
+        if !bounds.iter().all(|v| v.is_finite()) || xmax < xmin || ymax < ymin {
+            return Err(NodeError::new(format!(
+                "cannot fit an empty or invalid extent {bounds:?} on the paper"
+            )));
+        }
+        let [ix0, iy0, ix1, iy1] = self.inner();
+        let (aw, ah) = (ix1 - ix0, iy1 - iy0);
+        let (w, h) = (xmax - xmin, ymax - ymin);
+        let scale = match (w > 0.0, h > 0.0) {
+            (true, true) => (aw / w).min(ah / h),
+            (true, false) => aw / w,
+            (false, true) => ah / h,
+            (false, false) => 1.0,
+        };
+        let (cx, cy) = (0.5 * (xmin + xmax), 0.5 * (ymin + ymax));
+        Ok(Fit {
+            scale,
+            x0: 0.5 * (ix0 + ix1) - scale * cx,
+            y0: 0.5 * (iy0 + iy1) + scale * cy,
+        })
+    }
+}
+
+/// Rounds to 6 significant digits for JSON output.
+pub fn r6(x: f64) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return 0.0;
+    }
+    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
+    (x * mag).round() / mag
+}
+
+/// A binary raster over a window of the sheet's pixel grid: `mask[[r, c]]` is sheet pixel
+/// (row `row0 + r`, column `col0 + c`). The window may reach outside the paper.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Canvas {
+    pub px_per_mm: f64,
+    pub col0: i64,
+    pub row0: i64,
+    pub mask: Array2<bool>,
+}
+
+/// A window of the pixel grid: columns `col0..col1`, rows `row0..row1`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Window {
+    pub col0: i64,
+    pub row0: i64,
+    pub col1: i64,
+    pub row1: i64,
+}
+
+impl Window {
+    pub fn width(&self) -> usize {
+        (self.col1 - self.col0).max(0) as usize
+    }
+    pub fn height(&self) -> usize {
+        (self.row1 - self.row0).max(0) as usize
+    }
+    pub fn is_empty(&self) -> bool {
+        self.width() == 0 || self.height() == 0
+    }
+    /// The window grown by `pad` pixels on every side.
+    pub fn grown(&self, pad: i64) -> Window {
+        Window {
+            col0: self.col0 - pad,
+            row0: self.row0 - pad,
+            col1: self.col1 + pad,
+            row1: self.row1 + pad,
+        }
+    }
+    /// The overlap of two windows (possibly empty).
+    pub fn intersect(&self, o: &Window) -> Window {
+        Window {
+            col0: self.col0.max(o.col0),
+            row0: self.row0.max(o.row0),
+            col1: self.col1.min(o.col1).max(self.col0.max(o.col0)),
+            row1: self.row1.min(o.row1).max(self.row0.max(o.row0)),
+        }
+    }
+    /// The smallest window holding both.
+    pub fn union(&self, o: &Window) -> Window {
+        if self.is_empty() {
+            return *o;
+        }
+        if o.is_empty() {
+            return *self;
+        }
+        Window {
+            col0: self.col0.min(o.col0),
+            row0: self.row0.min(o.row0),
+            col1: self.col1.max(o.col1),
+            row1: self.row1.max(o.row1),
+        }
+    }
+    /// The pixels whose centres may lie in `bounds_mm` (`[x0, y0, x1, y1]`, sheet mm), plus
+    /// `pad` pixels on every side.
+    pub fn covering(px_per_mm: f64, bounds_mm: [f64; 4], pad: i64) -> Window {
+        let [x0, y0, x1, y1] = bounds_mm;
+        Window {
+            col0: (x0 * px_per_mm - 0.5).floor() as i64 - pad,
+            row0: (y0 * px_per_mm - 0.5).floor() as i64 - pad,
+            col1: (x1 * px_per_mm - 0.5).ceil() as i64 + 1 + pad,
+            row1: (y1 * px_per_mm - 0.5).ceil() as i64 + 1 + pad,
+        }
+    }
+}
+
+/// A reusable buffer of edge crossings for [`Canvas::fill_polygon`].
+type Edge = ([f64; 2], [f64; 2]);
+
+impl Canvas {
+    /// An empty (all `false`) canvas over `window`.
+    pub fn new(px_per_mm: f64, window: Window) -> Canvas {
+        Canvas {
+            px_per_mm,
+            col0: window.col0,
+            row0: window.row0,
+            mask: Array2::from_elem((window.height(), window.width()), false),
+        }
+    }
+
+    /// An empty canvas over the whole paper.
+    pub fn sheet(paper: &Paper, px_per_mm: f64) -> Canvas {
+        let (w, h) = paper.pixels(px_per_mm);
+        Canvas::new(
+            px_per_mm,
+            Window {
+                col0: 0,
+                row0: 0,
+                col1: w as i64,
+                row1: h as i64,
+            },
+        )
+    }
+
+    /// An empty canvas over the pixels that may cover `bounds_mm`, padded by `pad` px.
+    pub fn covering(px_per_mm: f64, bounds_mm: [f64; 4], pad: i64) -> Canvas {
+        Canvas::new(px_per_mm, Window::covering(px_per_mm, bounds_mm, pad))
+    }
+
+    pub fn width(&self) -> usize {
+        self.mask.dim().1
+    }
+    pub fn height(&self) -> usize {
+        self.mask.dim().0
+    }
+    pub fn window(&self) -> Window {
+        Window {
+            col0: self.col0,
+            row0: self.row0,
+            col1: self.col0 + self.width() as i64,
+            row1: self.row0 + self.height() as i64,
+        }
+    }
+
+    /// The sheet pixel (column, row), `false` outside the window.
+    pub fn get(&self, col: i64, row: i64) -> bool {
+        let (c, r) = (col - self.col0, row - self.row0);
+        c >= 0
+            && r >= 0
+            && (c as usize) < self.width()
+            && (r as usize) < self.height()
+            && self.mask[[r as usize, c as usize]]
+    }
+
+    /// The number of `true` pixels.
+    pub fn count(&self) -> usize {
+        self.mask.iter().filter(|&&b| b).count()
+    }
+
+    /// The smallest window holding every `true` pixel (empty if none).
+    pub fn content(&self) -> Window {
+        let (mut c0, mut r0, mut c1, mut r1) = (i64::MAX, i64::MAX, i64::MIN, i64::MIN);
+        for ((r, c), &b) in self.mask.indexed_iter() {
+            if b {
+                c0 = c0.min(c as i64);
+                c1 = c1.max(c as i64 + 1);
+                r0 = r0.min(r as i64);
+                r1 = r1.max(r as i64 + 1);
+            }
+        }
+        if c0 > c1 {
+            return Window {
+                col0: self.col0,
+                row0: self.row0,
+                col1: self.col0,
+                row1: self.row0,
+            };
+        }
+        Window {
+            col0: self.col0 + c0,
+            row0: self.row0 + r0,
+            col1: self.col0 + c1,
+            row1: self.row0 + r1,
+        }
+    }
+
+    /// This canvas re-windowed (pixels outside the old window are `false`, outside the new
+    /// one dropped).
+    pub fn reframed(&self, window: Window) -> Canvas {
+        let mut out = Canvas::new(self.px_per_mm, window);
+        out.paint(self, true);
+        out
+    }
+
+    /// The mask over the whole `width` x `height` sheet (this window pasted in).
+    pub fn to_sheet(&self, width: usize, height: usize) -> Array2<bool> {
+        self.reframed(Window {
+            col0: 0,
+            row0: 0,
+            col1: width as i64,
+            row1: height as i64,
+        })
+        .mask
+    }
+
+    /// A mask of the whole sheet as a canvas at the origin.
+    pub fn from_mask(px_per_mm: f64, mask: Array2<bool>) -> Canvas {
+        Canvas {
+            px_per_mm,
+            col0: 0,
+            row0: 0,
+            mask,
+        }
+    }
+
+    /// The window-local slices of `self` and `other` over their overlap, as
+    /// (self rows, self cols, other rows, other cols) ranges; `None` if they do not overlap.
+    fn overlap(&self, other: &Canvas) -> Option<(Window, Window)> {
+        let o = self.window().intersect(&other.window());
+        if o.is_empty() {
+            return None;
+        }
+        let local = |c: &Canvas| Window {
+            col0: o.col0 - c.col0,
+            row0: o.row0 - c.row0,
+            col1: o.col1 - c.col0,
+            row1: o.row1 - c.row0,
+        };
+        Some((local(self), local(other)))
+    }
+
+    /// Where `other` is true, sets this canvas to `value` (paint with `true`, erase with
+    /// `false`); only the overlap of the two windows changes.
+    pub fn paint(&mut self, other: &Canvas, value: bool) {
+        let Some((a, b)) = self.overlap(other) else {
+            return;
+        };
+        let src = other.mask.slice(s![
+            b.row0 as usize..b.row1 as usize,
+            b.col0 as usize..b.col1 as usize
+        ]);
+        let mut dst = self.mask.slice_mut(s![
+            a.row0 as usize..a.row1 as usize,
+            a.col0 as usize..a.col1 as usize
+        ]);
+        ndarray::Zip::from(&mut dst).and(&src).for_each(|d, &s| {
+            if s {
+                *d = value;
+            }
+        });
+    }
+
+    /// Keeps only the pixels where `other` is also true (outside `other`'s window: none).
+    pub fn keep_within(&mut self, other: &Canvas) {
+        let clipped = {
+            let mut c = Canvas::new(self.px_per_mm, self.window());
+            c.paint(other, true);
+            c
+        };
+        ndarray::Zip::from(&mut self.mask)
+            .and(&clipped.mask)
+            .for_each(|d, &k| *d &= k);
+    }
+
+    /// Fills, with `value`, every pixel whose centre lies inside the polygon made of the
+    /// closed `rings` (sheet mm; each ring's closing edge is implied) by the even-odd rule,
+    /// so a ring inside another is a hole. Edges are half-open in y, so polygons sharing an
+    /// edge cover each pixel on it once.
+    pub fn fill_polygon(&mut self, rings: &[Vec<[f64; 2]>], value: bool) {
+        let k = self.px_per_mm;
+        let (cx, cy) = (self.col0 as f64, self.row0 as f64);
+        let mut edges: Vec<Edge> = Vec::new();
+        for ring in rings {
+            let n = ring.len();
+            if n < 3 {
+                continue;
+            }
+            for i in 0..n {
+                let (p, q) = (ring[i], ring[(i + 1) % n]);
+                let a = [p[0] * k - cx, p[1] * k - cy];
+                let b = [q[0] * k - cx, q[1] * k - cy];
+                if a[1] != b[1] && a.iter().chain(&b).all(|v| v.is_finite()) {
+                    edges.push(if a[1] < b[1] { (a, b) } else { (b, a) });
+                }
+            }
+        }
+        self.fill_edges(&mut edges, value);
+    }
+
+    /// Fills one triangle (sheet mm), as [`Canvas::fill_polygon`] does.
+    pub fn fill_triangle(&mut self, t: [[f64; 2]; 3], value: bool) {
+        let k = self.px_per_mm;
+        let (cx, cy) = (self.col0 as f64, self.row0 as f64);
+        let p = t.map(|v| [v[0] * k - cx, v[1] * k - cy]);
+        if !p.iter().flatten().all(|v| v.is_finite()) {
+            return;
+        }
+        let (h, w) = self.mask.dim();
+        let ymin = p[0][1].min(p[1][1]).min(p[2][1]);
+        let ymax = p[0][1].max(p[1][1]).max(p[2][1]);
+        // rows whose centre r + 0.5 lies in [ymin, ymax)
+        let r0 = ((ymin - 0.5).ceil().max(0.0)) as usize;
+        let r1 = ((ymax - 0.5).ceil().min(h as f64)).max(0.0) as usize;
+        for r in r0..r1 {
+            let y = r as f64 + 0.5;
+            let mut xs = [0.0f64; 3];
+            let mut n = 0;
+            for i in 0..3 {
+                let (a, b) = (p[i], p[(i + 1) % 3]);
+                let (a, b) = if a[1] < b[1] { (a, b) } else { (b, a) };
+                if a[1] <= y && y < b[1] {
+                    xs[n] = a[0] + (y - a[1]) * (b[0] - a[0]) / (b[1] - a[1]);
+                    n += 1;
+                }
+            }
+            if n < 2 {
+                continue;
+            }
+            let (xa, xb) = (xs[0].min(xs[1]), xs[0].max(xs[1]));
+            fill_span(&mut self.mask.row_mut(r), xa, xb, w, value);
+        }
+    }
+
+    /// Scanline fill of edges given in window pixel units (y ascending within each edge).
+    fn fill_edges(&mut self, edges: &mut [Edge], value: bool) {
+        if edges.is_empty() {
+            return;
+        }
+        let (h, w) = self.mask.dim();
+        edges.sort_by(|a, b| a.0[1].total_cmp(&b.0[1]));
+        let mut active: Vec<usize> = Vec::new();
+        let mut next = 0;
+        let mut xs: Vec<f64> = Vec::new();
+        let ymin = edges[0].0[1];
+        let r0 = ((ymin - 0.5).ceil().max(0.0)) as usize;
+        for r in r0..h {
+            let y = r as f64 + 0.5;
+            while next < edges.len() && edges[next].0[1] <= y {
+                active.push(next);
+                next += 1;
+            }
+            active.retain(|&e| edges[e].1[1] > y);
+            if active.is_empty() {
+                if next >= edges.len() {
+                    break;
+                }
+                continue;
+            }
+            xs.clear();
+            for &e in &active {
+                let (a, b) = edges[e];
+                xs.push(a[0] + (y - a[1]) * (b[0] - a[0]) / (b[1] - a[1]));
+            }
+            xs.sort_by(|a, b| a.total_cmp(b));
+            let mut row = self.mask.row_mut(r);
+            for pair in xs.chunks_exact(2) {
+                fill_span(&mut row, pair[0], pair[1], w, value);
+            }
+        }
+    }
+
+    /// Sets to `value` every pixel whose centre lies within `width_px / 2` of the polyline
+    /// through `points` (sheet mm), closed back to its first point when `closed`: round caps
+    /// and joins, as a pen of that diameter draws.
+    pub fn stroke_polyline(&mut self, points: &[[f64; 2]], closed: bool, width_px: f64, value: bool) {
+        let k = self.px_per_mm;
+        let (cx, cy) = (self.col0 as f64, self.row0 as f64);
+        let px: Vec<[f64; 2]> = points.iter().map(|p| [p[0] * k - cx, p[1] * k - cy]).collect();
+        let r = 0.5 * width_px;
+        if px.is_empty() || r <= 0.0 || !px.iter().flatten().all(|v| v.is_finite()) {
+            return;
+        }
+        if px.len() == 1 {
+            self.capsule(px[0], px[0], r, value);
+            return;
+        }
+        for i in 0..px.len() - 1 {
+            self.capsule(px[i], px[i + 1], r, value);
+        }
+        if closed && px.len() > 2 {
+            self.capsule(px[px.len() - 1], px[0], r, value);
+        }
+    }
+
+    /// Pixels whose centre is within `r` of segment a-b (window pixel units).
+    fn capsule(&mut self, a: [f64; 2], b: [f64; 2], r: f64, value: bool) {
+        let (h, w) = self.mask.dim();
+        let r0 = ((a[1].min(b[1]) - r - 0.5).ceil().max(0.0)) as usize;
+        let r1 = ((a[1].max(b[1]) + r - 0.5).floor() + 1.0).clamp(0.0, h as f64) as usize;
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        let len2 = dx * dx + dy * dy;
+        let r2 = r * r;
+        for row in r0..r1 {
+            let y = row as f64 + 0.5;
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            // the end discs
+            for c in [a, b] {
+                let e = r2 - (y - c[1]) * (y - c[1]);
+                if e >= 0.0 {
+                    let s = e.sqrt();
+                    lo = lo.min(c[0] - s);
+                    hi = hi.max(c[0] + s);
+                }
+            }
+            // the slab between them: 0 <= (p - a).d <= len2 and |(p - a) x d| <= r |d|
+            if len2 > 0.0 {
+                let (mut s0, mut s1) = (f64::NEG_INFINITY, f64::INFINITY);
+                let ey = y - a[1];
+                // (x - a0) dx + ey dy in [0, len2]
+                if dx != 0.0 {
+                    let u = (-ey * dy) / dx;
+                    let v = (len2 - ey * dy) / dx;
+                    let (u, v) = if u < v { (u, v) } else { (v, u) };
+                    s0 = s0.max(a[0] + u);
+                    s1 = s1.min(a[0] + v);
+                } else if !(0.0..=len2).contains(&(ey * dy)) {
+                    s1 = f64::NEG_INFINITY;
+                }
+                // |(x - a0) dy - ey dx| <= r sqrt(len2)
+                let m = r * len2.sqrt();
+                if dy != 0.0 {
+                    let u = (ey * dx - m) / dy;
+                    let v = (ey * dx + m) / dy;
+                    let (u, v) = if u < v { (u, v) } else { (v, u) };
+                    s0 = s0.max(a[0] + u);
+                    s1 = s1.min(a[0] + v);
+                } else if (ey * dx).abs() > m {
+                    s1 = f64::NEG_INFINITY;
+                }
+                if s0 <= s1 {
+                    lo = lo.min(s0);
+                    hi = hi.max(s1);
+                }
+            }
+            if lo <= hi {
+                // centres x + 0.5 in [lo, hi], inclusive
+                let c0 = ((lo - 0.5).ceil().max(0.0)) as usize;
+                let c1 = ((hi - 0.5).floor() + 1.0).clamp(0.0, w as f64) as usize;
+                if c0 < c1 {
+                    self.mask.slice_mut(s![row, c0..c1]).fill(value);
+                }
+            }
+        }
+    }
+
+    /// The inner outline of width `width_px`: the `true` pixels within `width_px` of a
+    /// `false` pixel (pixels outside the window count as `false`). Same window.
+    pub fn inner_outline(&self, width_px: f64) -> Canvas {
+        let (h, w) = self.mask.dim();
+        let mut outside = Array2::from_elem((h + 2, w + 2), true);
+        outside
+            .slice_mut(s![1..h + 1, 1..w + 1])
+            .zip_mut_with(&self.mask, |o, &m| *o = !m);
+        let d = edt(&outside);
+        let lim = width_px * width_px;
+        let mut out = Canvas::new(self.px_per_mm, self.window());
+        ndarray::Zip::from(&mut out.mask)
+            .and(&self.mask)
+            .and(&d.slice(s![1..h + 1, 1..w + 1]))
+            .for_each(|o, &m, &d| *o = m && (d as f64) <= lim);
+        out
+    }
+
+    /// [`Canvas::inner_outline`] and [`Canvas::grown`] together from one EDT, for speed:
+    /// the distances to the shape's 4-connected boundary pixels (`true` pixels with a `false`
+    /// 4-neighbour) give, inside, the outline (the pixels within `width_px - 1` of a boundary
+    /// pixel: `floor(width_px)` px thick along a straight edge, as `inner_outline` gives) and, outside, the exact distance to the shape (the
+    /// nearest `true` pixel of an outside pixel is always a boundary pixel), so the second
+    /// canvas is exactly `grown(radius_px)`. Returns (outline over this window, grown shape
+    /// over this window grown by `ceil(radius_px)`).
+    pub fn outline_and_grown(&self, width_px: f64, radius_px: f64) -> (Canvas, Canvas) {
+        let pad = radius_px.max(0.0).ceil() as i64;
+        let big = self.reframed(self.window().grown(pad));
+        let (h, w) = big.mask.dim();
+        let m = &big.mask;
+        let boundary = Array2::from_shape_fn((h, w), |(r, c)| {
+            m[[r, c]]
+                && (r == 0
+                    || c == 0
+                    || r + 1 == h
+                    || c + 1 == w
+                    || !m[[r - 1, c]]
+                    || !m[[r + 1, c]]
+                    || !m[[r, c - 1]]
+                    || !m[[r, c + 1]])
+        });
+        let d = edt(&boundary);
+        let inner = if width_px >= 1.0 {
+            (width_px - 1.0) * (width_px - 1.0)
+        } else {
+            -1.0
+        };
+        let lim = radius_px * radius_px;
+        let mut grown = Canvas::new(self.px_per_mm, big.window());
+        ndarray::Zip::from(&mut grown.mask)
+            .and(m)
+            .and(&d)
+            .for_each(|o, &s, &d| *o = s || (d != FAR && (d as f64) <= lim));
+        let mut outline = Canvas::new(self.px_per_mm, self.window());
+        let (p, q) = (pad as usize, pad as usize);
+        let (sh, sw) = self.mask.dim();
+        ndarray::Zip::from(&mut outline.mask)
+            .and(&self.mask)
+            .and(&d.slice(s![p..p + sh, q..q + sw]))
+            .for_each(|o, &s, &d| *o = s && d != FAR && (d as f64) <= inner);
+        (outline, grown)
+    }
+
+    /// The pixels within `radius_px` of a `true` pixel (a disc dilation), over this window
+    /// grown by `ceil(radius_px)` so nothing is cut off.
+    pub fn grown(&self, radius_px: f64) -> Canvas {
+        let pad = radius_px.max(0.0).ceil() as i64;
+        let big = self.reframed(self.window().grown(pad));
+        let d = edt(&big.mask);
+        let lim = radius_px * radius_px;
+        let mut out = Canvas::new(self.px_per_mm, big.window());
+        ndarray::Zip::from(&mut out.mask)
+            .and(&d)
+            .for_each(|o, &d| *o = d != FAR && (d as f64) <= lim);
+        out
+    }
+
+    /// Gap cutting: erases every pixel of this canvas within `gap_px` of a `true` pixel of
+    /// `shape` (including the pixels of `shape` itself), so every pixel left is more than
+    /// `gap_px` from it. Use it to hide a farther part's lines behind a nearer part's
+    /// silhouette and keep the BANA gap around it.
+    pub fn cut_around(&mut self, shape: &Canvas, gap_px: f64) {
+        if self
+            .window()
+            .intersect(&shape.window().grown(gap_px.ceil() as i64 + 1))
+            .is_empty()
+        {
+            return;
+        }
+        let cut = shape.grown(gap_px);
+        self.paint(&cut, false);
+    }
+
+    /// The smallest distance in px between a `true` pixel of `self` and one of `other`
+    /// (pixel centres), `None` if either is empty. For tests and checks.
+    pub fn min_distance(&self, other: &Canvas) -> Option<f64> {
+        let win = self.window().union(&other.window());
+        let b = other.reframed(win);
+        if !b.mask.iter().any(|&x| x) {
+            return None;
+        }
+        let d = edt(&b.mask);
+        let a = self.reframed(win);
+        a.mask
+            .iter()
+            .zip(d.iter())
+            .filter(|(&m, _)| m)
+            .map(|(_, &d)| d)
+            .min()
+            .map(|d| (d as f64).sqrt())
+    }
+}
+
+/// Sets pixels of a row whose centres c + 0.5 lie in [xa, xb).
+fn fill_span(row: &mut ndarray::ArrayViewMut1<bool>, xa: f64, xb: f64, w: usize, value: bool) {
+    let c0 = ((xa - 0.5).ceil().max(0.0)) as usize;
+    let c1 = ((xb - 0.5).ceil().min(w as f64)).max(0.0) as usize;
+    if c0 < c1 {
+        row.slice_mut(s![c0..c1]).fill(value);
+    }
+}
+
+/// The squared distance [`edt`] gives where there is no `true` pixel at all.
+const FAR: u32 = u32::MAX;
+
+/// The exact squared Euclidean distance in px² from every pixel to the nearest `true` pixel
+/// ([`FAR`] when there is none): the same values as [`crate::raster::squared_edt`] (a test
+/// checks it), computed faster for binary masks: the column pass is two linear scans (the
+/// 1-D distance to the nearest feature), the row pass the lower envelope of parabolas with
+/// exact `i64` arithmetic (values stay below 2^62 for rasters under 2^20 px a side).
+fn edt(features: &Array2<bool>) -> Array2<u32> {
+    use rayon::prelude::*;
+    let (h, w) = features.dim();
+    let mut out = Array2::from_elem((h, w), FAR);
+    if h == 0 || w == 0 {
+        return out;
+    }
+    // vertical distance to the nearest feature in the column, FAR if none
+    let mut g = vec![FAR; h * w];
+    let mut last = vec![i64::MIN; w];
+    for r in 0..h {
+        for c in 0..w {
+            if features[[r, c]] {
+                last[c] = r as i64;
+            }
+            if last[c] != i64::MIN {
+                g[r * w + c] = (r as i64 - last[c]) as u32;
+            }
+        }
+    }
+    last.fill(i64::MIN);
+    for r in (0..h).rev() {
+        for c in 0..w {
+            if features[[r, c]] {
+                last[c] = r as i64;
+            }
+            if last[c] != i64::MIN {
+                let d = (last[c] - r as i64) as u32;
+                let e = &mut g[r * w + c];
+                *e = (*e).min(d);
+            }
+        }
+    }
+    let slice = out.as_slice_mut().expect("standard layout");
+    slice.par_chunks_mut(w).zip(g.par_chunks(w)).for_each_init(
+        || (Vec::with_capacity(w), Vec::with_capacity(w)),
+        |(sites, starts): &mut (Vec<usize>, Vec<(i64, i64)>), (out, g)| {
+            sites.clear();
+            starts.clear();
+            let f = |q: usize| -> i64 { (g[q] as i64) * (g[q] as i64) + (q as i64) * (q as i64) };
+            for (q, &gq) in g.iter().enumerate() {
+                if gq == FAR {
+                    continue;
+                }
+                let start = loop {
+                    let Some(&p) = sites.last() else {
+                        break (i64::MIN, 1);
+                    };
+                    let s = (f(q) - f(p), 2 * (q as i64 - p as i64));
+                    let &(n, d) = starts.last().expect("one start per site");
+                    if n != i64::MIN && s.0 * d <= n * s.1 {
+                        sites.pop();
+                        starts.pop();
+                    } else {
+                        break s;
+                    }
+                };
+                sites.push(q);
+                starts.push(start);
+            }
+            if sites.is_empty() {
+                return;
+            }
+            let mut k = 0;
+            for (x, o) in out.iter_mut().enumerate() {
+                while k + 1 < sites.len() && starts[k + 1].0 < x as i64 * starts[k + 1].1 {
+                    k += 1;
+                }
+                let q = sites[k];
+                let dx = x.abs_diff(q) as u64;
+                let gq = g[q] as u64;
+                *o = (dx * dx + gq * gq).min(FAR as u64 - 1) as u32;
+            }
+        },
+    );
+    out
+}
+
+/// A mask as an image: black (`true`, raised) on white.
+pub fn mask_image(mask: &Array2<bool>) -> Image {
+    let (h, w) = mask.dim();
+    let flat: Vec<f32> = mask
+        .iter()
+        .flat_map(|&m| if m { [0.0f32; 3] } else { [1.0f32; 3] })
+        .collect();
+    let rgb = Array3::from_shape_vec((h, w, 3), flat).expect("shape matches");
+    Image { rgb, alpha: None }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::raster::{squared_edt, NO_FEATURE};
+
+    #[test]
+    fn papers_and_fit_respect_margins() {
+        let p = Paper::named("braille", false, 12.7).unwrap();
+        assert_eq!((p.width_mm, p.height_mm), (279.4, 292.1));
+        assert_eq!(p.pixels(10.0), (2794, 2921));
+        let l = Paper::named("tabloid", true, 10.0).unwrap();
+        assert_eq!((l.width_mm, l.height_mm), (431.8, 279.4));
+        assert!(Paper::named("a3", false, 10.0).is_err());
+        assert!(Paper::named("a4", false, 120.0).is_err());
+        // a wide drawing: limited by the width, centred vertically
+        let f = p.fit([-10.0, -1.0, 30.0, 3.0]).unwrap();
+        let (a, b) = (f.apply(-10.0, 3.0), f.apply(30.0, -1.0));
+        assert!((a[0] - 12.7).abs() < 1e-9 && (b[0] - (279.4 - 12.7)).abs() < 1e-9);
+        assert!(a[1] > 12.7 && b[1] < 292.1 - 12.7);
+        assert!(((a[1] + b[1]) / 2.0 - 292.1 / 2.0).abs() < 1e-9);
+        // a tall one: limited by the height
+        let f = p.fit([0.0, 0.0, 1.0, 10.0]).unwrap();
+        assert!((f.apply(0.0, 10.0)[1] - 12.7).abs() < 1e-9);
+        assert!((f.apply(0.0, 0.0)[1] - (292.1 - 12.7)).abs() < 1e-9);
+        let back = Paper::from_json(&p.to_json()).unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn print_size_must_be_the_paper() {
+        let p = Paper::named("letter", false, 12.7).unwrap();
+        assert!(p.check_print(None).is_ok());
+        let ok = PrintSize {
+            width_mm: Some(215.9),
+            height_mm: Some(279.4),
+        };
+        assert!(p.check_print(Some(ok)).is_ok());
+        let bad = PrintSize {
+            width_mm: Some(200.0),
+            height_mm: None,
+        };
+        let e = p.check_print(Some(bad)).unwrap_err().message;
+        assert!(e.contains("width_mm = 215.9"), "{e}");
+    }
+
+    fn canvas(w: i64, h: i64) -> Canvas {
+        Canvas::new(
+            1.0,
+            Window {
+                col0: 0,
+                row0: 0,
+                col1: w,
+                row1: h,
+            },
+        )
+    }
+
+    #[test]
+    fn polygon_fill_is_exact_and_even_odd() {
+        // a 10 x 6 rectangle from (2, 3): exactly its 60 pixel centres
+        let mut c = canvas(20, 20);
+        let rect = |x0: f64, y0: f64, x1: f64, y1: f64| vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]];
+        c.fill_polygon(&[rect(2.0, 3.0, 12.0, 9.0)], true);
+        assert_eq!(c.count(), 60);
+        assert!(c.get(2, 3) && c.get(11, 8) && !c.get(12, 8) && !c.get(11, 9));
+        // erasing a frame with a hole keeps only what lies in the hole
+        c.fill_polygon(&[rect(0.0, 0.0, 20.0, 20.0), rect(5.0, 5.0, 15.0, 15.0)], false);
+        assert_eq!(c.count(), (12 - 5) * (9 - 5));
+        assert!(c.get(5, 5) && !c.get(4, 5));
+        // two triangles of a square cover it once each, the union is the square
+        let mut t = canvas(20, 20);
+        t.fill_triangle([[1.0, 1.0], [9.0, 1.0], [9.0, 9.0]], true);
+        let n1 = t.count();
+        t.fill_triangle([[1.0, 1.0], [9.0, 9.0], [1.0, 9.0]], true);
+        assert_eq!(t.count(), 64);
+        let mut u = canvas(20, 20);
+        u.fill_triangle([[1.0, 1.0], [9.0, 9.0], [1.0, 9.0]], true);
+        assert_eq!(n1 + u.count(), 64, "shared diagonal covered once");
+        // the triangle fill agrees with the polygon fill
+        let mut p = canvas(20, 20);
+        p.fill_polygon(&[vec![[1.3, 0.7], [17.2, 4.1], [6.6, 18.9]]], true);
+        let mut q = canvas(20, 20);
+        q.fill_triangle([[1.3, 0.7], [17.2, 4.1], [6.6, 18.9]], true);
+        assert_eq!(p, q);
+    }
+
+    #[test]
+    fn strokes_cover_centres_within_half_width() {
+        let mut c = canvas(40, 40);
+        let pts = [[3.3, 4.1], [30.2, 12.7], [8.9, 35.0]];
+        c.stroke_polyline(&pts, true, 5.0, true);
+        // brute force: distance from each pixel centre to each segment
+        let seg = |p: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy)).clamp(0.0, 1.0);
+            ((p[0] - a[0] - t * dx).powi(2) + (p[1] - a[1] - t * dy).powi(2)).sqrt()
+        };
+        let mut wrong = 0;
+        for r in 0..40 {
+            for col in 0..40 {
+                let p = [col as f64 + 0.5, r as f64 + 0.5];
+                let d = (0..3)
+                    .map(|i| seg(p, pts[i], pts[(i + 1) % 3]))
+                    .fold(f64::INFINITY, f64::min);
+                if (d <= 2.5 - 1e-9 && !c.get(col, r)) || (d > 2.5 + 1e-9 && c.get(col, r)) {
+                    wrong += 1;
+                }
+            }
+        }
+        assert_eq!(wrong, 0);
+    }
+
+    #[test]
+    fn fast_edt_equals_the_raster_edt() {
+        let mut state = 12345u64;
+        for (h, w, density) in [
+            (1, 1, 2),
+            (7, 1, 3),
+            (1, 9, 3),
+            (37, 53, 20),
+            (64, 64, 200),
+            (50, 80, 0),
+        ] {
+            let m = Array2::from_shape_fn((h, w), |_| {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                density > 0 && (state >> 33).is_multiple_of(density)
+            });
+            let want = squared_edt(&m).mapv(|d| if d == NO_FEATURE { FAR } else { d as u32 });
+            assert_eq!(edt(&m), want, "{h} x {w}");
+        }
+    }
+
+    #[test]
+    fn outline_grow_and_cut() {
+        let mut c = canvas(60, 60);
+        c.fill_polygon(
+            &[vec![[10.0, 10.0], [50.0, 10.0], [50.0, 50.0], [10.0, 50.0]]],
+            true,
+        );
+        let o = c.inner_outline(4.0);
+        // a 40 x 40 square with a 4 px ring: 40² - 32²
+        assert_eq!(o.count(), 40 * 40 - 32 * 32);
+        let g = c.grown(3.0);
+        assert!(g.get(7, 30) && !g.get(6, 30) && g.get(52, 30) && !g.get(53, 30));
+        let mut lines = canvas(60, 60);
+        lines.stroke_polyline(&[[0.0, 30.5], [60.0, 30.5]], false, 1.0, true);
+        // the one-EDT version agrees
+        let (o2, g2) = c.outline_and_grown(4.0, 3.0);
+        assert_eq!(o2, o);
+        assert_eq!(g2, g);
+        let mut blob = canvas(60, 60);
+        blob.fill_polygon(
+            &[vec![
+                [8.3, 11.0],
+                [47.5, 5.2],
+                [52.0, 44.4],
+                [30.0, 20.0],
+                [12.2, 50.1],
+            ]],
+            true,
+        );
+        let (o3, g3) = blob.outline_and_grown(2.5, 7.5);
+        assert_eq!(g3, blob.grown(7.5), "outside the shape the distances are exact");
+        let o4 = blob.inner_outline(2.5);
+        let differ = o3.mask.iter().zip(o4.mask.iter()).filter(|(a, b)| a != b).count();
+        assert!(
+            differ * 20 < o4.count(),
+            "{differ} of {} outline pixels differ",
+            o4.count()
+        );
+        lines.cut_around(&c, 3.0);
+        let d = lines.min_distance(&c).unwrap();
+        assert!(d > 3.0 && d <= 4.0, "{d}");
+        assert_eq!(lines.count(), 60 - 40 - 2 * 3);
+    }
+}
