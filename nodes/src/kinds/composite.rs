@@ -25,7 +25,7 @@ use crate::sheet::{mask_image, Canvas, Paper};
 
 pub const KIND: NodeKind = NodeKind {
     name: "composite",
-    version: 1,
+    version: 2,
     doc: "the multi-projection tactile sheet: part outlines and section textures placed by the layout, nearer parts hiding farther ones behind a gap",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -232,7 +232,9 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
         let tri = mesh.triangles[t as usize].map(|v| at[slot[&v]]);
         silhouette.fill_triangle(tri, true);
     }
-    let (outline, cut) = silhouette.outline_and_grown(outline_px, gap_px);
+    // pixel centres more than gap + 1 px apart leave a gap of `gap` between the pixels' edges,
+    // which is what tactile-check (and a finger) measures
+    let (outline, cut) = silhouette.outline_and_grown(outline_px, gap_px + 1.0);
     let mut texture = Canvas::new(res, silhouette.window());
     for rings in &p.sections {
         let rings: Vec<Vec<[f64; 2]>> = rings
@@ -287,7 +289,28 @@ fn composite(
             a.texture.paint(&b.cut, false);
         }
     }
-    drawn.into_iter().map(|d| (d.outline, d.texture)).collect()
+    // what the cuts and the clipping left thinner than a texture line (slivers a finger
+    // cannot read, and laser rules reject) goes: each layer is opened by a disk a pixel
+    // narrower than a texture line (pixel centres: a w px line keeps its middle pixels at
+    // (w + 1) / 2 px from the background), so whole lines survive at any resolution
+    let radius = (widths[1] - 1.0) / 2.0;
+    drawn
+        .into_par_iter()
+        .map(|d| (opened(d.outline, radius), opened(d.texture, radius)))
+        .collect()
+}
+
+/// A morphological opening by a disk of `radius` px: what a disk of that size cannot reach
+/// inside the raised pixels is removed.
+fn opened(c: Canvas, radius: f64) -> Canvas {
+    if radius <= 0.0 {
+        return c;
+    }
+    let mut eroded = c.clone();
+    eroded.paint(&c.inner_outline(radius), false);
+    let mut o = eroded.grown(radius);
+    o.keep_within(&c);
+    o
 }
 
 fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
@@ -443,7 +466,8 @@ mod tests {
         assert_eq!(sheet.dim(), (2970, 2100));
         let front_sil = rect_mask(&l, "front", res, sheet.dim());
         let back_lines = layer(&out, "back", "outline");
-        // every remaining farther pixel is more than 3 mm (30 px) from the nearer silhouette
+        // every remaining farther pixel's edge is more than 3 mm (30 px) from the nearer
+        // silhouette's pixel edges: their centres are more than 31 px apart
         let d = squared_edt(&front_sil);
         let closest = back_lines
             .iter()
@@ -452,7 +476,7 @@ mod tests {
             .map(|(_, &d)| (d as f64).sqrt())
             .fold(f64::INFINITY, f64::min);
         assert!(
-            closest > 30.0 && closest < 32.0,
+            closest > 31.0 && closest < 33.0,
             "closest farther pixel {closest} px from the nearer part"
         );
         // and the back box's outline is there elsewhere: about its perimeter minus what is hidden
@@ -488,7 +512,10 @@ mod tests {
             ((fb[2] - fb[0]) * res).round() as usize,
             ((fb[3] - fb[1]) * res).round() as usize,
         );
-        assert_eq!(inner, (bw - 20) * (bh - 20));
+        // the 10 px frame, less the few pixels the sliver opening rounds off its four outer
+        // corners (a disk of half a texture line's width)
+        let want = (bw - 20) * (bh - 20);
+        assert!((want..=want + 16).contains(&inner), "{inner} inside, want {want}");
         // the sheet is the union of the layers
         let Value::Layers(ls) = &out["layers"] else {
             panic!()
