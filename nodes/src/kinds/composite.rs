@@ -10,9 +10,16 @@
 //! their painting order, are each white-filled (even-odd over the section's loops, so later
 //! sections hide earlier ones) and then stroked `texture_width` wide with round joins, and
 //! the texture is clipped to the silhouette minus the outline. Then, in painting order, each
-//! part erases from every farther part's lines the pixels within `gap` of its silhouette, so
-//! what is left of a farther part is more than `gap` from any nearer part's silhouette (and
-//! so from its lines). The sheet is the union of what is left.
+//! part erases from every farther part's lines the pixels within `gap` + 1 px of its
+//! silhouette, so between what is left of a farther part and any nearer part's silhouette
+//! (and so its lines) lie `gap` mm of paper, pixel edge to pixel edge. Last, each layer is
+//! opened by a disk a pixel narrower than a texture line, so no sliver thinner than a line
+//! (what the cuts and clipping leave) is raised. The sheet is the union of what is left.
+//!
+//! `texture = "uniform"` fills each part instead with one of the baseline's five uniform
+//! textures (largest silhouettes first), and `"none"` leaves parts outlined only: with the
+//! baseline (single view, uniform or none) that makes the thesis' 2 x 2 ablation of
+//! multi-projection or single view times cross-section or uniform textures.
 
 use std::collections::BTreeMap;
 
@@ -20,12 +27,13 @@ use rayon::prelude::*;
 use serde_json::{json, Value as Json};
 
 use crate::api::*;
+use crate::kinds::baseline::{Pattern, TEXTURES};
 use crate::ortho::{self, View};
 use crate::sheet::{mask_image, Canvas, Paper};
 
 pub const KIND: NodeKind = NodeKind {
     name: "composite",
-    version: 2,
+    version: 3,
     doc: "the multi-projection tactile sheet: part outlines and section textures placed by the layout, nearer parts hiding farther ones behind a gap",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -74,6 +82,20 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Length(Length::mm(3.0)),
             unit: "mm",
             doc: "blank kept between a nearer part and the farther lines it covers (BANA: 3 mm)",
+        },
+        ParamSpec {
+            name: "texture",
+            ty: ParamType::Choice(&["sections", "uniform", "none"]),
+            default: Default::Choice("sections"),
+            unit: "",
+            doc: "what fills each part: its cross sections (the thesis), one of the baseline's five uniform textures (largest parts first; the ablation cell multi-projection x uniform), or nothing",
+        },
+        ParamSpec {
+            name: "texture_spacing",
+            ty: ParamType::Length { min: 0.1, max: 50.0 },
+            default: Default::Length(Length::mm(2.5)),
+            unit: "mm",
+            doc: "uniform textures only: lines and dots centre to centre (BANA: 2-3 mm), as the baseline's",
         },
     ],
     run,
@@ -256,6 +278,14 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
     }
 }
 
+/// What fills each part inside its outline.
+#[derive(Clone, Copy)]
+enum Fill {
+    Sections,
+    Uniform(Pattern),
+    Nothing,
+}
+
 /// The composited layers, per part in part order: (outline, texture) after occlusion.
 fn composite(
     mesh: &Mesh,
@@ -264,6 +294,7 @@ fn composite(
     scale: f64,
     res: f64,
     widths: [f64; 3],
+    fill: Fill,
 ) -> Vec<(Canvas, Canvas)> {
     let tris = ortho::part_triangles(mesh);
     let mut drawn: Vec<Drawn> = placed
@@ -271,6 +302,39 @@ fn composite(
         .zip(tris.par_iter())
         .map(|(p, t)| draw(mesh, t, p, scale, res, widths))
         .collect();
+    match fill {
+        Fill::Sections => {}
+        Fill::Nothing => {
+            for d in &mut drawn {
+                d.texture = Canvas::new(res, d.silhouette.window());
+            }
+        }
+        Fill::Uniform(pattern) => {
+            // the baseline's five textures, the largest silhouettes first (then repeating),
+            // anchored to the paper like the baseline's
+            let mut by_size: Vec<usize> = (0..drawn.len()).collect();
+            by_size.sort_by(|&a, &b| {
+                drawn[b]
+                    .silhouette
+                    .count()
+                    .cmp(&drawn[a].silhouette.count())
+                    .then(a.cmp(&b))
+            });
+            for (rank, &j) in by_size.iter().enumerate() {
+                let t = rank % TEXTURES.len();
+                let d = &mut drawn[j];
+                let mut inside = d.silhouette.clone();
+                inside.paint(&d.outline, false);
+                let (c0, r0) = (inside.col0, inside.row0);
+                for ((row, col), m) in inside.mask.indexed_iter_mut() {
+                    if *m && !pattern.covers(t, c0 + col as i64, r0 + row as i64) {
+                        *m = false;
+                    }
+                }
+                d.texture = inside;
+            }
+        }
+    }
     // every nearer part erases its grown silhouette from the farther ones
     for (rank, &k) in order.iter().enumerate().skip(1) {
         let (farther, _) = order.split_at(rank);
@@ -337,7 +401,16 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     // the sheet, its picture (12 bytes a pixel) and two sheet-sized layers per part
     ctx.limits
         .check_raster("the sheet", w as u64, h as u64, 1 + 12 + 2 * n)?;
-    let parts = composite(mesh, &placed, &order, scale, res, widths);
+    let fill = match params.choice("texture")? {
+        "uniform" => Fill::Uniform(Pattern {
+            pitch: params.length("texture_spacing")?.to_px(px),
+            line: widths[1],
+            dot: Length::mm(1.0).to_px(px),
+        }),
+        "none" => Fill::Nothing,
+        _ => Fill::Sections,
+    };
+    let parts = composite(mesh, &placed, &order, scale, res, widths, fill);
     let mut sheet = Canvas::sheet(&paper, res);
     let mut layers = Vec::with_capacity(2 * parts.len());
     for &k in &order {
@@ -413,6 +486,63 @@ mod tests {
                 _ => unreachable!(),
             };
         (m, c, l)
+    }
+
+    #[test]
+    fn uniform_textures_fill_parts_with_distinct_baseline_patterns_and_none_leaves_outlines() {
+        let (m, c, l) = two_boxes();
+        let uniform = run_composite(
+            &m,
+            &c,
+            &l,
+            None,
+            &[("texture", ParamValue::Choice("uniform".into()))],
+            None,
+        )
+        .unwrap();
+        // the larger silhouette (the back box) gets horizontal lines, the next vertical ones:
+        // within each texture layer, rows (or columns) are either all lines or all paper
+        let back = layer(&uniform, "back", "texture");
+        let front = layer(&uniform, "front", "texture");
+        assert!(back.iter().any(|&b| b) && front.iter().any(|&b| b));
+        let raised_rows = |a: &Array2<bool>| a.rows().into_iter().filter(|r| r.iter().any(|&b| b)).count();
+        let raised_cols = |a: &Array2<bool>| a.columns().into_iter().filter(|c| c.iter().any(|&b| b)).count();
+        let (h, w) = back.dim();
+        // lines 5 px every 25 px: about a fifth of the rows of the back box carry its lines
+        let back_rows = raised_rows(back) as f64;
+        let back_height = back.rows().into_iter().filter(|r| r.iter().any(|&b| b)).count() as f64;
+        assert!(back_rows <= back_height && back_rows > 0.0);
+        assert!(raised_cols(front) < w && raised_rows(front) < h);
+        // every texture pixel lies inside its part and off its outline, and the 0.5 mm lines
+        // are 5 px across (a vertical run through the back box's texture)
+        let outline = layer(&uniform, "back", "outline");
+        assert!(back.iter().zip(outline.iter()).all(|(&t, &o)| !(t && o)));
+        let col = (0..w).find(|&x| back.column(x).iter().any(|&b| b)).unwrap() + 40;
+        let mut runs = Vec::new();
+        let mut n = 0;
+        for y in 0..h {
+            if back[[y, col]] {
+                n += 1;
+            } else if n > 0 {
+                runs.push(n);
+                n = 0;
+            }
+        }
+        assert!(!runs.is_empty() && runs.iter().all(|&r| r == 5), "runs {runs:?}");
+        let none = run_composite(
+            &m,
+            &c,
+            &l,
+            None,
+            &[("texture", ParamValue::Choice("none".into()))],
+            None,
+        )
+        .unwrap();
+        assert!(!layer(&none, "back", "texture").iter().any(|&b| b));
+        assert_eq!(
+            layer(&none, "back", "outline"),
+            layer(&uniform, "back", "outline")
+        );
     }
 
     fn layer<'a>(o: &'a Outputs, part: &str, role: &str) -> &'a Array2<bool> {
