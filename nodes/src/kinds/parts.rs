@@ -558,40 +558,7 @@ fn picture(mesh: &Mesh, g: &Graph) -> String {
 mod tests {
     use super::*;
 
-    /// Axis-aligned boxes, each its own part, 12 outward triangles each.
-    fn boxes(list: &[(&str, [f32; 3], [f32; 3])]) -> Mesh {
-        let faces = [
-            [0, 3, 2, 1],
-            [4, 5, 6, 7],
-            [0, 1, 5, 4],
-            [2, 3, 7, 6],
-            [1, 2, 6, 5],
-            [0, 4, 7, 3],
-        ];
-        let mut m = Mesh {
-            vertices: vec![],
-            triangles: vec![],
-            triangle_parts: vec![],
-            part_names: vec![],
-        };
-        for (p, (name, lo, hi)) in list.iter().enumerate() {
-            let base = m.vertices.len() as u32;
-            for k in 0..8 {
-                let x = if [1, 2, 5, 6].contains(&k) { hi[0] } else { lo[0] };
-                let y = if [2, 3, 6, 7].contains(&k) { hi[1] } else { lo[1] };
-                let z = if k >= 4 { hi[2] } else { lo[2] };
-                m.vertices.push([x, y, z]);
-            }
-            for f in faces {
-                for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
-                    m.triangles.push(t.map(|i| base + i));
-                    m.triangle_parts.push(p as u32);
-                }
-            }
-            m.part_names.push(name.to_string());
-        }
-        m
-    }
+    use crate::kinds::layout::tests::boxes;
 
     fn close(a: V3, b: V3, tol: f64) -> bool {
         dist2(a, b).sqrt() <= tol
