@@ -106,6 +106,23 @@ impl View {
     }
 }
 
+/// A point or vector written as a JSON array of 3 finite numbers; `what` names it in the
+/// error.
+pub fn vec3_from_json(v: &Json, what: &str) -> Result<DVec3, String> {
+    let a = v
+        .as_array()
+        .filter(|a| a.len() == 3)
+        .ok_or_else(|| format!("{what} is not an array of 3 numbers"))?;
+    let mut out = [0.0; 3];
+    for (o, x) in out.iter_mut().zip(a) {
+        *o = x
+            .as_f64()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("{what} holds a value that is not a finite number"))?;
+    }
+    Ok(DVec3::from_array(out))
+}
+
 /// A pixel grid over a view plane: `column = (x - x0) / pixel`, `row = (y_top - y) / pixel`,
 /// pixel centres at +0.5.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -122,18 +122,7 @@ pub(crate) struct Placement {
 }
 
 fn vec3(v: &Json, what: &str) -> Result<DVec3, NodeError> {
-    let a = v
-        .as_array()
-        .filter(|a| a.len() == 3)
-        .ok_or_else(|| NodeError::new(format!("{what} is not a list of 3 numbers")))?;
-    let mut out = [0.0; 3];
-    for (o, x) in out.iter_mut().zip(a) {
-        *o = x
-            .as_f64()
-            .filter(|x| x.is_finite())
-            .ok_or_else(|| NodeError::new(format!("{what} holds a value that is not a finite number")))?;
-    }
-    Ok(DVec3::from_array(out))
+    crate::ortho::vec3_from_json(v, what).map_err(NodeError::new)
 }
 
 impl Scene {
