@@ -3,7 +3,9 @@
 //!
 //! Two parts are adjacent where their surfaces come within `tolerance` (a share of the mesh's
 //! bounding-box diagonal) of each other. Candidate triangle pairs come from a uniform grid over
-//! the triangles' bounding boxes grown by the tolerance (never all pairs). Each triangle near
+//! the triangles' bounding boxes grown by the tolerance (never all pairs; cells holding one
+//! part only are dropped, and a sample is tested only against candidates whose grown box holds
+//! it, which leaves the result unchanged). Each triangle near
 //! another part is sampled on a regular barycentric grid (sub-triangles no larger than about
 //! twice the tolerance, at most 48 x 48 per triangle); a sample whose distance to the other
 //! part's nearby triangles is within the tolerance belongs to the contact surface, weighted by
@@ -255,6 +257,13 @@ pub(crate) fn part_graph(mesh: &Mesh, tolerance: f64) -> Result<Graph, NodeError
                 grid.cells.entry(k).or_default().push(t as u32);
             }
         }
+        // a cell that holds one part's triangles only can give no contact: every triangle of
+        // another part near one of them would be listed in it too
+        let part_of = |u: &u32| mesh.triangle_parts[*u as usize];
+        grid.cells.retain(|_, list| {
+            let first = part_of(&list[0]);
+            list.iter().any(|u| part_of(u) != first)
+        });
     }
 
     // per triangle, its contact with each other part (computed in parallel, reduced in order)
@@ -296,17 +305,21 @@ pub(crate) fn part_graph(mesh: &Mesh, tolerance: f64) -> Result<Graph, NodeError
                 .map(|(q, mut us)| {
                     us.sort_unstable();
                     us.dedup();
-                    let others: Vec<([V3; 3], bool)> = us
+                    let others: Vec<([V3; 3], bool, (V3, V3))> = us
                         .iter()
                         .map(|&u| {
                             let o = tri(u as usize);
-                            (o, dot(normal, unit_normal(o)) < -0.5)
+                            (o, dot(normal, unit_normal(o)) < -0.5, boxes[u as usize])
                         })
                         .collect();
                     let (mut facing, mut any) = (Contact::default(), Contact::default());
                     for &s in &samples {
                         let mut hit = (false, false);
-                        for (o, opposite) in &others {
+                        for (o, opposite, (ol, oh)) in &others {
+                            // outside the other triangle's box grown by eps: farther than eps
+                            if (0..3).any(|a| s[a] < ol[a] || s[a] > oh[a]) {
+                                continue;
+                            }
                             let v = sub(closest_on_triangle(s, o[0], o[1], o[2]), s);
                             let d2 = dot(v, v);
                             if d2 <= eps * eps {
