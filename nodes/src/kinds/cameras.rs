@@ -621,74 +621,6 @@ fn master_camera(scene: &Scene, attribute: &str, n: usize, resolution: usize) ->
 // ---------------------------------------------------------------------------------------
 // Part frames
 
-/// Eigenvalues (descending) and unit eigenvectors of a symmetric 3x3 matrix, by cyclic
-/// Jacobi rotations. Each vector's largest component (the first of equals) is positive.
-fn eigen_symmetric(m: [[f64; 3]; 3]) -> ([f64; 3], [DVec3; 3]) {
-    let mut a = m;
-    let mut v = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-    let scale: f64 = a.iter().flatten().map(|x| x * x).sum::<f64>().max(1e-300);
-    for _ in 0..64 {
-        let off = a[0][1].powi(2) + a[0][2].powi(2) + a[1][2].powi(2);
-        if off <= 1e-30 * scale {
-            break;
-        }
-        for (p, q) in [(0, 1), (0, 2), (1, 2)] {
-            if a[p][q].abs() <= 1e-300 {
-                continue;
-            }
-            let theta = (a[q][q] - a[p][p]) / (2.0 * a[p][q]);
-            let t = theta.signum() / (theta.abs() + (theta * theta + 1.0).sqrt());
-            let t = if theta == 0.0 { 1.0 } else { t };
-            let c = 1.0 / (t * t + 1.0).sqrt();
-            let s = t * c;
-            // A <- Jᵀ A J, V <- V J with J the rotation in the (p, q) plane
-            let mut j = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-            j[p][p] = c;
-            j[q][q] = c;
-            j[p][q] = s;
-            j[q][p] = -s;
-            let mul = |x: &[[f64; 3]; 3], y: &[[f64; 3]; 3]| {
-                let mut z = [[0.0; 3]; 3];
-                for (i, row) in z.iter_mut().enumerate() {
-                    for (k, out) in row.iter_mut().enumerate() {
-                        *out = (0..3).map(|l| x[i][l] * y[l][k]).sum();
-                    }
-                }
-                z
-            };
-            let mut jt = j;
-            for (i, row) in jt.iter_mut().enumerate() {
-                for (k, out) in row.iter_mut().enumerate() {
-                    *out = j[k][i];
-                }
-            }
-            a = mul(&mul(&jt, &a), &j);
-            a[p][q] = 0.0;
-            a[q][p] = 0.0;
-            v = mul(&v, &j);
-        }
-    }
-    let mut order = [0usize, 1, 2];
-    order.sort_by(|&x, &y| a[y][y].total_cmp(&a[x][x]).then(x.cmp(&y)));
-    let vals = order.map(|i| a[i][i]);
-    let vecs = order.map(|i| {
-        let e = DVec3::new(v[0][i], v[1][i], v[2][i]).normalize();
-        let arr = e.to_array();
-        let mut big = 0;
-        for k in 1..3 {
-            if arr[k].abs() > arr[big].abs() + 1e-12 {
-                big = k;
-            }
-        }
-        if arr[big] < 0.0 {
-            -e
-        } else {
-            e
-        }
-    });
-    (vals, vecs)
-}
-
 /// The geometry of one part: area-weighted centroid and PCA frame, box extents along the
 /// frame, and deterministic surface samples (for repeats).
 struct PartGeom {
@@ -747,7 +679,7 @@ fn part_geom(mesh: &Mesh, tris: Vec<u32>, want_samples: bool) -> PartGeom {
             }
         }
     }
-    let (vals, axes) = eigen_symmetric(cov);
+    let (vals, axes) = ortho::eigen_symmetric(cov);
     let spread = vals.map(|v| v.max(0.0).sqrt());
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for p in &pts {

@@ -29,7 +29,7 @@ use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "skeleton",
-    version: 1,
+    version: 2,
     doc: "a curve skeleton per part: level sets of the geodesic distance from an end (Reeb graph), pruned and smoothed",
     inputs: &[PortSpec::new(
         "mesh",
@@ -78,6 +78,13 @@ pub const KIND: NodeKind = NodeKind {
             doc: "vertices closer than this share of the part's bounding-box diagonal are welded into one",
         },
         ParamSpec {
+            name: "plates",
+            ty: ParamType::Choice(&["principal-axis", "geodesic"]),
+            default: Default::Choice("principal-axis"),
+            unit: "",
+            doc: "level sets on plate-like components: across their long in-plane axis (a straight centre line) or of the geodesic distance like every other component (corner to corner)",
+        },
+        ParamSpec {
             name: "min_component",
             ty: ParamType::Float { min: 0.0, max: 1.0 },
             default: Default::Float(0.05),
@@ -119,6 +126,8 @@ pub(crate) struct Settings {
     pub smoothing: usize,
     pub weld: f64,
     pub min_component: f64,
+    /// Plate-like components take the height along their long in-plane axis as f.
+    pub plate_axis: bool,
 }
 
 impl std::default::Default for Settings {
@@ -129,6 +138,7 @@ impl std::default::Default for Settings {
             smoothing: 4,
             weld: 0.001,
             min_component: 0.05,
+            plate_axis: true,
         }
     }
 }
@@ -393,7 +403,23 @@ fn component_skeleton(points: &[V3], tris: &[[u32; 3]], s: &Settings) -> Vec<Vec
     let first = argmax(points.iter().map(|&p| dist(p, centre)));
     let d0 = dijkstra(&start, &adj, first);
     let source = argmax(d0.iter().map(|&d| if d.is_finite() { d } else { -1.0 }));
-    let f = dijkstra(&start, &adj, source);
+    let mut f = dijkstra(&start, &adj, source);
+    if s.plate_axis {
+        if let Some(axis) = plate_axis(points, tris) {
+            // the height along the plate's long axis, rising away from the sweep's end
+            let along = |p: V3| dot(p, axis);
+            let sign = if along(points[source]) > points.iter().map(|&p| along(p)).sum::<f64>() / n as f64 {
+                -1.0
+            } else {
+                1.0
+            };
+            let low = points
+                .iter()
+                .map(|&p| sign * along(p))
+                .fold(f64::INFINITY, f64::min);
+            f = points.iter().map(|&p| sign * along(p) - low).collect();
+        }
+    }
     let fmax = f.iter().copied().filter(|d| d.is_finite()).fold(0.0, f64::max);
     if diag.partial_cmp(&0.0) != Some(Ordering::Greater) || fmax.partial_cmp(&0.0) != Some(Ordering::Greater)
     {
@@ -574,6 +600,117 @@ fn component_skeleton(points: &[V3], tris: &[[u32; 3]], s: &Settings) -> Vec<Vec
             line
         })
         .collect()
+}
+
+/// A component is a plate when its extent along the minor principal axis is under this share
+/// of its narrowest in-plane width ...
+const PLATE_THICKNESS: f64 = 0.25;
+/// ... and half its surface area covers at least this share of its footprint (the smallest
+/// rectangle around its outline in the principal plane): a bent rod or strip in a plane (a
+/// handle, a headband) is thin too but covers little of its footprint.
+const PLATE_FILL: f64 = 0.7;
+
+/// For a plate-like component, the unit in-plane direction its level sets should run along:
+/// the side of the narrowest enclosing rectangle of its outline in the principal plane (the
+/// long axis of a rectangle, edge-aligned for a square, where the principal axes are not
+/// defined). `None` for any other shape.
+fn plate_axis(points: &[V3], tris: &[[u32; 3]]) -> Option<V3> {
+    // area-weighted second moments of the surface
+    let (mut area, mut m1, mut m2) = (0.0, [0.0; 3], [[0.0; 3]; 3]);
+    for t in tris {
+        let [a, b, c] = t.map(|v| points[v as usize]);
+        let w = 0.5 * dot(cross(sub(b, a), sub(c, a)), cross(sub(b, a), sub(c, a))).sqrt();
+        let sum = [0, 1, 2].map(|k| a[k] + b[k] + c[k]);
+        area += w;
+        for i in 0..3 {
+            m1[i] += w * sum[i] / 3.0;
+            for j in 0..3 {
+                // the exact second moment of a triangle: (Σ vᵢvᵢᵀ + (Σ vᵢ)(Σ vᵢ)ᵀ) / 12
+                m2[i][j] += w * (a[i] * a[j] + b[i] * b[j] + c[i] * c[j] + sum[i] * sum[j]) / 12.0;
+            }
+        }
+    }
+    if area.partial_cmp(&0.0) != Some(Ordering::Greater) {
+        return None;
+    }
+    let mean = m1.map(|x| x / area);
+    let cov: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| m2[i][j] / area - mean[i] * mean[j]));
+    let (_, axes) = crate::ortho::eigen_symmetric(cov);
+    let [e1, e2, e3] = axes.map(|e| e.to_array());
+    let range = |e: V3| {
+        points
+            .iter()
+            .map(|&p| dot(p, e))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                (l.min(x), h.max(x))
+            })
+    };
+    let (t0, t1) = range(e3);
+    let flat: Vec<(f64, f64)> = points.iter().map(|&p| (dot(p, e1), dot(p, e2))).collect();
+    let hull = convex_hull(flat);
+    if hull.len() < 3 {
+        return None;
+    }
+    // the narrowest enclosing rectangle has a side on a hull edge
+    let mut best: Option<(f64, f64, (f64, f64))> = None; // (width, length, direction)
+    for i in 0..hull.len() {
+        let (p, q) = (hull[i], hull[(i + 1) % hull.len()]);
+        let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+        let l = (dx * dx + dy * dy).sqrt();
+        if l <= 0.0 {
+            continue;
+        }
+        let d = (dx / l, dy / l);
+        let (mut width, mut lo, mut hi) = (0.0f64, f64::INFINITY, f64::NEG_INFINITY);
+        for r in &hull {
+            let (rx, ry) = (r.0 - p.0, r.1 - p.1);
+            width = width.max((rx * d.1 - ry * d.0).abs());
+            let along = rx * d.0 + ry * d.1;
+            lo = lo.min(along);
+            hi = hi.max(along);
+        }
+        if best.is_none_or(|b| width < b.0 * (1.0 - 1e-9)) {
+            best = Some((width, hi - lo, d));
+        }
+    }
+    let (width, length, d) = best?;
+    let thin = t1 - t0 < PLATE_THICKNESS * width;
+    let filled = 0.5 * area >= PLATE_FILL * width * length;
+    (thin && filled).then(|| {
+        // the rectangle's longer side
+        let d = if length >= width { d } else { (-d.1, d.0) };
+        [0, 1, 2].map(|k| d.0 * e1[k] + d.1 * e2[k])
+    })
+}
+
+/// The convex hull of points in the plane, counter-clockwise, no collinear points (Andrew's
+/// monotone chain).
+fn convex_hull(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    pts.dedup();
+    if pts.len() < 3 {
+        return pts;
+    }
+    let turn =
+        |o: (f64, f64), a: (f64, f64), b: (f64, f64)| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
+    let mut hull: Vec<(f64, f64)> = Vec::with_capacity(2 * pts.len());
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &p in iter {
+            while hull.len() >= start + 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
+                hull.pop();
+            }
+            hull.push(p);
+        }
+        hull.pop();
+    }
+    hull
 }
 
 /// The point at arc length `at` along a polyline (its last point beyond its length).
@@ -947,6 +1084,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         smoothing: params.int("smoothing")?.max(0) as usize,
         weld: params.float("weld")?,
         min_component: params.float("min_component")?,
+        plate_axis: params.choice("plates")? == "principal-axis",
     };
     if mesh.triangles.is_empty() {
         return Err(NodeError::new("the mesh has no triangles"));
@@ -1211,6 +1349,7 @@ mod tests {
         // a half torus (a handle): centre circle of radius 1 from 0 to 180 degrees
         let (big, r) = (1.0, 0.15);
         let (v, t) = tube(&arc(big, 0.0, PI, 60), r, 20, false);
+        assert!(plate_axis(&v, &t).is_none(), "a handle taken for a plate");
         let sk = one(&mesh(&[("handle", v, t)]));
         assert_eq!(sk.polylines.len(), 1);
         let off = |p: V3| ((p[0].hypot(p[1]) - big).powi(2) + p[2] * p[2]).sqrt();
@@ -1306,6 +1445,94 @@ mod tests {
         }
         let diag = (1.0f64 + 0.36).sqrt();
         assert!(sk.length > 0.5 && sk.length < 1.3 * diag, "{}", sk.length);
+    }
+
+    /// The largest distance of a skeleton's points from the line through `a` along `d`.
+    fn off_line(sk: &PartSkeleton, a: V3, d: V3) -> f64 {
+        all_points(sk)
+            .iter()
+            .map(|&p| {
+                let v = sub(p, a);
+                let along = dot(v, d);
+                (dot(v, v) - along * along).max(0.0).sqrt()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn plate_skeleton_is_its_straight_centre_line() {
+        // a 2 x 1 seat, 4 cm thick, turned 30 degrees about z so no axis is a coordinate axis
+        let (v, t) = box_mesh([-1.0, -0.5, 0.0], [1.0, 0.5, 0.04]);
+        let (c, s) = ((PI / 6.0).cos(), (PI / 6.0).sin());
+        let v: Vec<V3> = v
+            .iter()
+            .map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]])
+            .collect();
+        let along = [c, s, 0.0];
+        let axis = plate_axis(&v, &t).expect("a plate");
+        assert!(dot(axis, along).abs() > 0.9999, "{axis:?}");
+        let m = mesh(&[("seat", v, t)]);
+        let sk = one(&m);
+        assert_eq!(sk.polylines.len(), 1);
+        let off = off_line(&sk, [0.0, 0.0, 0.02], along);
+        assert!(off < 0.02, "the centre line strays {off} from the long axis");
+        // it runs most of the plate's length, end to end
+        let l = &sk.polylines[0];
+        let span = dot(sub(l[l.len() - 1], l[0]), along).abs();
+        assert!(span > 1.6 && span <= 2.0 + 1e-9, "{span}");
+        // the geodesic level sets run corner to corner instead
+        let geodesic = Settings {
+            plate_axis: false,
+            ..Settings::default()
+        };
+        let sk = skeletons(&m, &geodesic).unwrap().remove(0);
+        assert!(off_line(&sk, [0.0, 0.0, 0.02], along) > 0.1);
+    }
+
+    #[test]
+    fn square_plate_skeleton_follows_a_side() {
+        let (v, t) = box_mesh([0.0, 0.0, 0.0], [1.0, 1.0, 0.03]);
+        let sk = one(&mesh(&[("top", v, t)]));
+        let x = off_line(&sk, [0.5, 0.5, 0.015], [1.0, 0.0, 0.0]);
+        let y = off_line(&sk, [0.5, 0.5, 0.015], [0.0, 1.0, 0.0]);
+        assert!(x.min(y) < 0.02, "neither side: {x} {y}");
+    }
+
+    #[test]
+    fn thin_bent_strip_is_not_a_plate() {
+        // a headband: a half-circle strip 0.2 wide and 0.02 thick follows its arc
+        let big = 1.0;
+        let path = arc(big, 0.0, PI, 60);
+        let (mut v, mut t) = (Vec::new(), Vec::new());
+        for (lo, hi) in path.iter().zip(&path[1..]) {
+            let a = lo[1].atan2(lo[0]);
+            let b = hi[1].atan2(hi[0]);
+            // one segment of the strip as a small box-like ring sector
+            let corners = |ang: f64| {
+                let (c, s) = (ang.cos(), ang.sin());
+                [
+                    [(big - 0.01) * c, (big - 0.01) * s, -0.1],
+                    [(big + 0.01) * c, (big + 0.01) * s, -0.1],
+                    [(big + 0.01) * c, (big + 0.01) * s, 0.1],
+                    [(big - 0.01) * c, (big - 0.01) * s, 0.1],
+                ]
+            };
+            let base = v.len() as u32;
+            v.extend(corners(a));
+            v.extend(corners(b));
+            for k in 0..4u32 {
+                let k1 = (k + 1) % 4;
+                t.push([base + k, base + 4 + k, base + 4 + k1]);
+                t.push([base + k, base + 4 + k1, base + k1]);
+            }
+        }
+        assert!(plate_axis(&v, &t).is_none(), "a bent strip taken for a plate");
+        let sk = one(&mesh(&[("band", v, t)]));
+        for p in all_points(&sk) {
+            let r = p[0].hypot(p[1]);
+            assert!((r - big).abs() < 0.1, "{p:?} off the arc");
+        }
+        assert!(sk.length > 0.8 * PI * big, "{}", sk.length);
     }
 
     #[test]

@@ -26,8 +26,9 @@
 //!   pixel's disc of that width is spread over the pixels it covers (the *local thickness*:
 //!   the widest disc that fits in the shape and covers a pixel), so the corners and ends of a
 //!   line take the line's width. Ends are ignored: a ridge pixel within its own width plus
-//!   2 px of a pixel at least one pixel wider is the tapering tip of something wider (a
-//!   rounded end, a corner of about 30 degrees or more) and does not count. The thinnest line is the least width over the
+//!   2 px of a pixel at least half a pixel wider is the tapering tip of something wider (a
+//!   rounded end, also of a slanted line, which the grid draws about 0.4 px narrower than a
+//!   straight one; a corner of about 30 degrees or more) and does not count. The thinnest line is the least width over the
 //!   ridge pixels that count; widths of `wide_cap` and more are areas and reported as such.
 //! - *Gaps*: the distinct elements are the parts (layers grouped by `meta.part`), the layers,
 //!   or the connected parts (8-connected) of the sheet. A nearest-element transform gives every
@@ -57,7 +58,7 @@ use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "tactile-check",
-    version: 1,
+    version: 2,
     doc: "measures a tactile sheet: thinnest raised line, smallest gap between elements, texture line spacing, against the BANA limits",
     inputs: &[
         PortSpec::optional("sheet", PortType::Mask, "the tactile sheet, true = raised"),
@@ -444,7 +445,7 @@ fn local_thickness(raised: &Array2<bool>, sk: &Skeleton, cap: f64) -> Array2<f32
 }
 
 /// Ridge pixels (indices into `sk.ridge`) that measure a line: narrower than `cap` and not
-/// within their own width plus 2 px of a pixel at least 1 px wider (the tips of wider
+/// within their own width plus 2 px of a pixel at least 0.5 px wider (the tips of wider
 /// things; the 2 px take in the one-pixel spikes the grid makes of acute corners).
 fn counted_ridge(raised: &Array2<bool>, sk: &Skeleton, lt: &Array2<f32>, cap: f64) -> Vec<usize> {
     let (h, w) = raised.dim();
@@ -467,7 +468,7 @@ fn counted_ridge(raised: &Array2<bool>, sk: &Skeleton, lt: &Array2<f32>, cap: f6
                     if y < 0 || x < 0 || y >= h as i64 || x >= w as i64 {
                         continue;
                     }
-                    if lt[[y as usize, x as usize]] as f64 >= wpx + 1.0 {
+                    if lt[[y as usize, x as usize]] as f64 >= wpx + 0.5 {
                         return None;
                     }
                 }
