@@ -1,31 +1,14 @@
 //! Bundles end to end through the `stylfab` binary: bundle, verify, tampered outputs and
 //! inputs named, unsafe manifest paths refused.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
+use std::process::Command;
 
 use serde_json::Value;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
-fn stylfab(cache: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stylfab"))
-        .arg("--cache")
-        .arg(cache)
-        .args(args)
-        .output()
-        .expect("stylfab runs")
-}
-
-fn text(o: &Output) -> String {
-    format!(
-        "{}{}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    )
-}
+use common::{demo, output_text, read_json, repo, stylfab};
 
 /// Bundles the demo ablation (which extends demo.toml) with one override into `dir`.
 fn make_bundle(cache: &Path, dir: &Path) -> Value {
@@ -41,17 +24,17 @@ fn make_bundle(cache: &Path, dir: &Path) -> Value {
             dir.to_str().unwrap(),
         ],
     );
-    assert!(o.status.success(), "{}", text(&o));
-    serde_json::from_slice(&std::fs::read(dir.join("manifest.json")).unwrap()).unwrap()
+    assert!(o.status.success(), "{}", output_text(&o));
+    read_json(&dir.join("manifest.json"))
 }
 
 fn verify(dir: &Path) -> (i32, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_stylfab"))
+    let o = Command::new(common::bin())
         .args(["verify", dir.to_str().unwrap()])
         .env_remove("STYLFAB_CACHE")
         .output()
         .unwrap();
-    (o.status.code().unwrap_or(-1), text(&o))
+    (o.status.code().unwrap_or(-1), output_text(&o))
 }
 
 #[test]
@@ -69,7 +52,7 @@ fn a_bundle_holds_its_recipes_inputs_and_final_outputs_and_verifies() {
         .map(|r| r["path"].as_str().unwrap())
         .collect();
     assert_eq!(recipes, vec!["demo-no-blur.toml", "demo.toml"]);
-    let demo_text = std::fs::read_to_string(repo().join("recipes/demo.toml")).unwrap();
+    let demo_text = std::fs::read_to_string(demo()).unwrap();
     assert_eq!(m["recipes"][1]["text"], demo_text.as_str());
     assert_eq!(
         m["recipes"][1]["blake3"],
@@ -107,7 +90,7 @@ fn a_bundle_holds_its_recipes_inputs_and_final_outputs_and_verifies() {
         &tmp.path().join("cache2"),
         &["check", dir.join("inputs/demo-no-blur.toml").to_str().unwrap()],
     );
-    assert!(o.status.success(), "{}", text(&o));
+    assert!(o.status.success(), "{}", output_text(&o));
     let (code, out) = verify(&dir);
     assert_eq!(code, 0, "{out}");
     assert!(out.contains("all 2 outputs match"), "{out}");
@@ -117,14 +100,14 @@ fn a_bundle_holds_its_recipes_inputs_and_final_outputs_and_verifies() {
         &tmp.path().join("cache"),
         &[
             "bundle",
-            repo().join("recipes/demo.toml").to_str().unwrap(),
+            demo().to_str().unwrap(),
             "--all",
             "--out",
             all.to_str().unwrap(),
         ],
     );
-    assert!(o.status.success(), "{}", text(&o));
-    let m: Value = serde_json::from_slice(&std::fs::read(all.join("manifest.json")).unwrap()).unwrap();
+    assert!(o.status.success(), "{}", output_text(&o));
+    let m = read_json(&all.join("manifest.json"));
     assert_eq!(m["outputs"].as_array().unwrap().len(), 6);
     let (code, out) = verify(&all);
     assert_eq!(code, 0, "{out}");

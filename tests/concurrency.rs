@@ -5,37 +5,19 @@
 //! the store verifies, every output equals a sequential run's and a second round is all
 //! cached. `STYLFAB_CONCURRENCY_ROUNDS=N` (default 2) repeats it with fresh parameters.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::Stdio;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 use serde_json::Value;
 
+mod common;
+
+use common::{command, node_outputs, private_bin, read_json, run_recipe, stylfab_private};
+
 const PROCESSES: usize = 8;
-
-/// A private copy of the binary: the shared target folder may be rebuilt under a long test.
-fn bin() -> PathBuf {
-    static BIN: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    BIN.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("stylfab-bin-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let copy = dir.join("stylfab");
-        std::fs::copy(env!("CARGO_BIN_EXE_stylfab"), &copy).unwrap();
-        copy
-    })
-    .clone()
-}
-
-fn stylfab(cache: &Path, args: &[&str]) -> Output {
-    Command::new(bin())
-        .arg("--cache")
-        .arg(cache)
-        .args(args)
-        .output()
-        .expect("stylfab runs")
-}
 
 /// A base recipe (a real photo, gray, a chain of wide blurs every variant shares) and
 /// `PROCESSES` variants that extend it: pairs share a threshold, each has its own closing.
@@ -79,33 +61,12 @@ fn recipes(dir: &Path, round: usize) -> (Vec<PathBuf>, PathBuf) {
     )
 }
 
-fn report(path: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
-
 fn nodes(r: &Value) -> &Vec<Value> {
     r["nodes"].as_array().unwrap()
 }
 
-fn hashes(r: &Value) -> BTreeMap<String, Value> {
-    nodes(r)
-        .iter()
-        .map(|n| (n["name"].as_str().unwrap().to_string(), n["outputs"].clone()))
-        .collect()
-}
-
 fn run(cache: &Path, recipe: &Path, report_path: &Path) -> Value {
-    let out = stylfab(
-        cache,
-        &[
-            "run",
-            recipe.to_str().unwrap(),
-            "--report",
-            report_path.to_str().unwrap(),
-        ],
-    );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    report(report_path)
+    run_recipe(&private_bin(), cache, recipe, report_path, &[])
 }
 
 #[test]
@@ -124,7 +85,7 @@ fn eight_processes_and_gc_share_one_store() {
         let reference = tmp.path().join(format!("reference-{round}"));
         let want: Vec<_> = variants
             .iter()
-            .map(|v| hashes(&run(&reference, v, &tmp.path().join("ref.json"))))
+            .map(|v| node_outputs(&run(&reference, v, &tmp.path().join("ref.json"))))
             .collect();
         let stale_report = run(&cache, &stale, &tmp.path().join("stale.json"));
         let stale_keys: BTreeSet<String> = nodes(&stale_report)
@@ -140,7 +101,7 @@ fn eight_processes_and_gc_share_one_store() {
                 let mut n = 0;
                 while !done.load(Ordering::SeqCst) || n == 0 {
                     let args: Vec<&str> = gc_args.iter().map(String::as_str).collect();
-                    let out = stylfab(&cache, &args);
+                    let out = stylfab_private(&cache, &args);
                     assert!(
                         out.status.success(),
                         "gc failed: {}",
@@ -155,9 +116,7 @@ fn eight_processes_and_gc_share_one_store() {
                 .enumerate()
                 .map(|(i, v)| {
                     let path = tmp.path().join(format!("r{round}-{i}.json"));
-                    let child = Command::new(bin())
-                        .arg("--cache")
-                        .arg(&cache)
+                    let child = command(&private_bin(), &cache)
                         .args(["run", v.to_str().unwrap(), "--report", path.to_str().unwrap()])
                         .stdout(Stdio::null())
                         .stderr(Stdio::piped())
@@ -171,7 +130,7 @@ fn eight_processes_and_gc_share_one_store() {
                 .map(|(child, path)| {
                     let out = child.wait_with_output().unwrap();
                     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-                    report(&path)
+                    read_json(&path)
                 })
                 .collect();
             done.store(true, Ordering::SeqCst);
@@ -198,7 +157,11 @@ fn eight_processes_and_gc_share_one_store() {
             .filter(|n| n["status"] == "cached" && !stale_keys.contains(n["key"].as_str().unwrap()))
             .count();
         for (i, r) in reports.iter().enumerate() {
-            assert_eq!(hashes(r), want[i], "variant {i} differs from its sequential run");
+            assert_eq!(
+                node_outputs(r),
+                want[i],
+                "variant {i} differs from its sequential run"
+            );
         }
         // every key but the photo and gray the stale run stored first
         let new_keys: BTreeSet<&str> = all_keys
@@ -210,9 +173,9 @@ fn eight_processes_and_gc_share_one_store() {
         assert_eq!(ran.len(), distinct.len(), "keys computed more than once");
 
         // gc spared everything in use and removed what only the stale recipe had
-        let out = stylfab(&cache, &gc_args.iter().map(String::as_str).collect::<Vec<_>>());
+        let out = stylfab_private(&cache, &gc_args.iter().map(String::as_str).collect::<Vec<_>>());
         assert!(out.status.success());
-        let v = stylfab(&cache, &["cache", "verify"]);
+        let v = stylfab_private(&cache, &["cache", "verify"]);
         assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stdout));
         let records = String::from_utf8_lossy(&v.stdout).to_string();
         let count: usize = records
@@ -233,7 +196,7 @@ fn eight_processes_and_gc_share_one_store() {
         for (i, v) in variants.iter().enumerate() {
             let again = run(&cache, v, &tmp.path().join("again.json"));
             assert_eq!(again["ran"], 0, "variant {i}: gc removed a result in use");
-            assert_eq!(hashes(&again), want[i]);
+            assert_eq!(node_outputs(&again), want[i]);
         }
         let r = run(&cache, &stale, &tmp.path().join("stale.json"));
         assert_eq!(
@@ -261,5 +224,5 @@ fn eight_processes_and_gc_share_one_store() {
         started.elapsed().as_secs_f64(),
         total_ran - total_distinct
     );
-    let _ = std::fs::remove_dir_all(bin().parent().unwrap());
+    let _ = std::fs::remove_dir_all(private_bin().parent().unwrap());
 }

@@ -7,32 +7,14 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output, Stdio};
+use std::process::Stdio;
 use std::time::Instant;
 
 use serde_json::Value;
 
-/// A private copy of the binary: the shared target folder may be rebuilt under a long test.
-fn bin() -> PathBuf {
-    static BIN: std::sync::OnceLock<PathBuf> = std::sync::OnceLock::new();
-    BIN.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("stylfab-bin-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let copy = dir.join("stylfab");
-        std::fs::copy(env!("CARGO_BIN_EXE_stylfab"), &copy).unwrap();
-        copy
-    })
-    .clone()
-}
+mod common;
 
-fn stylfab(cache: &Path, args: &[&str]) -> Output {
-    Command::new(bin())
-        .arg("--cache")
-        .arg(cache)
-        .args(args)
-        .output()
-        .expect("stylfab runs")
-}
+use common::{command, private_bin, run_recipe, stylfab_private, try_node_outputs};
 
 /// splitmix64: a small seeded generator, so the schedule of kills is the same every time.
 struct Rng(u64);
@@ -83,15 +65,10 @@ fn long_recipe(dir: &Path) -> PathBuf {
     path
 }
 
+/// The output hashes in a report, if the file is there and is one.
 fn report_hashes(path: &Path) -> Option<BTreeMap<String, Value>> {
     let v: Value = serde_json::from_slice(&std::fs::read(path).ok()?).ok()?;
-    Some(
-        v["nodes"]
-            .as_array()?
-            .iter()
-            .map(|n| (n["name"].as_str().unwrap_or("").to_string(), n["outputs"].clone()))
-            .collect(),
-    )
+    try_node_outputs(&v)
 }
 
 fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
@@ -109,7 +86,7 @@ fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
 
 /// A `cache stats` figure by its label ("temp files").
 fn stat(cache: &Path, label: &str) -> u64 {
-    let out = String::from_utf8(stylfab(cache, &["cache", "stats"]).stdout).unwrap();
+    let out = String::from_utf8(stylfab_private(cache, &["cache", "stats"]).stdout).unwrap();
     let at = out.find(label).unwrap_or_else(|| panic!("no {label:?} in {out}"));
     out[..at]
         .split([' ', ','])
@@ -132,24 +109,19 @@ fn sigkill_at_random_moments_never_corrupts_the_store() {
     let reference = tmp.path().join("reference");
     let ref_out = tmp.path().join("ref-out");
     let ref_report = tmp.path().join("ref.json");
-    let out = stylfab(
+    run_recipe(
+        &private_bin(),
         &reference,
-        &[
-            "run",
-            recipe_s,
-            "--report",
-            ref_report.to_str().unwrap(),
-            "--out",
-            ref_out.to_str().unwrap(),
-        ],
+        &recipe,
+        &ref_report,
+        &["--out", ref_out.to_str().unwrap()],
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     // how long a whole run takes: the quickest of three on fresh stores (others load the machine)
     let run_time = (0..3)
         .map(|i| {
             let t0 = Instant::now();
             let fresh = tmp.path().join(format!("timing-{i}"));
-            assert!(stylfab(&fresh, &["run", recipe_s, "--jobs", "2"])
+            assert!(stylfab_private(&fresh, &["run", recipe_s, "--jobs", "2"])
                 .status
                 .success());
             t0.elapsed()
@@ -172,9 +144,7 @@ fn sigkill_at_random_moments_never_corrupts_the_store() {
         // kill moments spread over a whole uninterrupted run, start-up included
         let delay = run_time.mul_f64(rng.unit());
         let _ = std::fs::remove_file(&report);
-        let mut child = Command::new(bin())
-            .arg("--cache")
-            .arg(&cache)
+        let mut child = command(&private_bin(), &cache)
             .args([
                 "run",
                 recipe_s,
@@ -208,7 +178,7 @@ fn sigkill_at_random_moments_never_corrupts_the_store() {
                 false
             }
         };
-        let v = stylfab(&cache, &["cache", "verify"]);
+        let v = stylfab_private(&cache, &["cache", "verify"]);
         let text = String::from_utf8_lossy(&v.stdout).to_string();
         if !v.status.success() {
             corrupt_found.push(format!("after attempt {attempts} ({delay:?}):\n{text}"));
@@ -240,7 +210,7 @@ fn sigkill_at_random_moments_never_corrupts_the_store() {
             } else {
                 &["cache", "gc", "--grace", "0"]
             };
-            assert!(stylfab(&cache, how).status.success());
+            assert!(stylfab_private(&cache, how).status.success());
             if how[1] == "gc" {
                 let left = (stat(&cache, "temp files"), stat(&cache, "stale leases"));
                 assert_eq!(
@@ -260,7 +230,7 @@ fn sigkill_at_random_moments_never_corrupts_the_store() {
         stat(&cache, "stale leases"),
         stat(&cache, "key locks"),
     );
-    let gc = stylfab(&cache, &["cache", "gc", recipe_s]);
+    let gc = stylfab_private(&cache, &["cache", "gc", recipe_s]);
     assert!(gc.status.success());
     let after_gc = (
         stat(&cache, "temp files"),
@@ -268,23 +238,18 @@ fn sigkill_at_random_moments_never_corrupts_the_store() {
         stat(&cache, "key locks"),
     );
     assert_eq!(after_gc, (0, 0, 0), "gc must remove what killed processes left");
-    let v = stylfab(&cache, &["cache", "verify"]);
+    let v = stylfab_private(&cache, &["cache", "verify"]);
     assert!(v.status.success(), "{}", String::from_utf8_lossy(&v.stdout));
 
     // the next run writes exactly the files of an uninterrupted run
     let out_dir = tmp.path().join("out");
-    let out = stylfab(
+    run_recipe(
+        &private_bin(),
         &cache,
-        &[
-            "run",
-            recipe_s,
-            "--report",
-            report.to_str().unwrap(),
-            "--out",
-            out_dir.to_str().unwrap(),
-        ],
+        &recipe,
+        &report,
+        &["--out", out_dir.to_str().unwrap()],
     );
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     assert_eq!(report_hashes(&report).unwrap(), want);
     let (got, expected) = (files(&out_dir), files(&ref_out));
     assert_eq!(
@@ -314,5 +279,5 @@ fn sigkill_at_random_moments_never_corrupts_the_store() {
         corrupt_found.join("\n")
     );
     assert!(corrupt_served.is_empty(), "{}", corrupt_served.join("\n"));
-    let _ = std::fs::remove_dir_all(bin().parent().unwrap());
+    let _ = std::fs::remove_dir_all(private_bin().parent().unwrap());
 }

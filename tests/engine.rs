@@ -3,26 +3,12 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use serde_json::Value;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
-fn demo() -> PathBuf {
-    repo().join("recipes/demo.toml")
-}
-
-fn stylfab(cache: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stylfab"))
-        .arg("--cache")
-        .arg(cache)
-        .args(args)
-        .output()
-        .expect("stylfab runs")
-}
+use common::{demo, find, node_outputs, read_json, repo, report_node, stylfab};
 
 /// Runs a recipe and returns the exit code, stderr and the JSON report.
 fn run(cache: &Path, recipe: &Path, extra: &[&str]) -> (i32, String, Value) {
@@ -67,16 +53,6 @@ fn ran(report: &Value) -> Vec<String> {
         .collect()
 }
 
-/// Node name -> output hashes.
-fn hashes(report: &Value) -> BTreeMap<String, Value> {
-    report["nodes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| (n["name"].as_str().unwrap().to_string(), n["outputs"].clone()))
-        .collect()
-}
-
 #[test]
 fn only_what_changed_runs_again() {
     let dir = tempfile::tempdir().unwrap();
@@ -88,7 +64,7 @@ fn only_what_changed_runs_again() {
     let (_, _, second) = run(&cache, &demo(), &[]);
     assert_eq!(second["ran"], 0);
     assert_eq!(second["cached"], 6);
-    assert_eq!(hashes(&first), hashes(&second));
+    assert_eq!(node_outputs(&first), node_outputs(&second));
     // a parameter change re-runs that node and what depends on it, nothing else
     let (_, _, third) = run(&cache, &demo(), &["--set", "closed.radius=1.5"]);
     assert_eq!(ran(&third), vec!["carve", "closed"]);
@@ -121,12 +97,7 @@ fn the_report_has_the_documented_shape() {
     for field in ["recipe", "ran", "cached", "total_ms", "nodes"] {
         assert!(report.get(field).is_some(), "report lacks {field}");
     }
-    let gray = report["nodes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|n| n["name"] == "gray")
-        .unwrap();
+    let gray = report_node(&report, "gray");
     assert_eq!(gray["kind"], "grayscale");
     assert_eq!(gray["inputs"], serde_json::json!(["photo"]));
     assert_eq!(gray["key"].as_str().unwrap().len(), 64);
@@ -166,7 +137,7 @@ fn damaged_store_entries_are_never_used() {
     let out = dir.path().join("out");
     let (code, err, healed) = run(&cache, &demo(), &["--out", out.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
-    assert_eq!(hashes(&clean), hashes(&healed));
+    assert_eq!(node_outputs(&clean), node_outputs(&healed));
     assert!(out.join("carve.png").exists());
     // after healing, the store verifies
     let (_, _, again) = run(&cache, &demo(), &["--out", out.to_str().unwrap()]);
@@ -182,7 +153,7 @@ fn damaged_store_entries_are_never_used() {
     let (code, err, truncated) = run(&cache, &demo(), &[]);
     assert_eq!(code, 0, "{err}");
     assert_eq!(truncated["ran"], 6);
-    assert_eq!(hashes(&clean), hashes(&truncated));
+    assert_eq!(node_outputs(&clean), node_outputs(&truncated));
 }
 
 #[test]
@@ -245,7 +216,7 @@ fn outputs_do_not_depend_on_the_thread_count() {
     let (_, _, one) = run(&dir.path().join("c1"), &demo(), &["--jobs", "1"]);
     let (_, _, two) = run(&dir.path().join("c2"), &demo(), &["--jobs", "2"]);
     assert_eq!(one["ran"], 6);
-    assert_eq!(hashes(&one), hashes(&two));
+    assert_eq!(node_outputs(&one), node_outputs(&two));
 }
 
 #[test]
@@ -254,9 +225,7 @@ fn two_processes_share_one_store() {
     let cache = dir.path().join("cache");
     let spawn = |i: usize| {
         let report = dir.path().join(format!("r{i}.json"));
-        let child = Command::new(env!("CARGO_BIN_EXE_stylfab"))
-            .arg("--cache")
-            .arg(&cache)
+        let child = common::command(common::bin(), &cache)
             .args([
                 "run",
                 demo().to_str().unwrap(),
@@ -273,10 +242,10 @@ fn two_processes_share_one_store() {
     for (child, report) in procs {
         let out = child.wait_with_output().unwrap();
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        reports.push(serde_json::from_slice::<Value>(&std::fs::read(report).unwrap()).unwrap());
+        reports.push(read_json(&report));
     }
     for r in &reports[1..] {
-        assert_eq!(hashes(r), hashes(&reports[0]));
+        assert_eq!(node_outputs(r), node_outputs(&reports[0]));
     }
     let (_, _, after) = run(&cache, &demo(), &[]);
     assert_eq!(after["ran"], 0, "the store holds every result intact");
@@ -356,18 +325,7 @@ fn nodes_and_graph_describe_the_recipe() {
     let cache = dir.path().join("cache");
     let out = stylfab(&cache, &["nodes", "--json"]);
     let kinds: Value = serde_json::from_slice(&out.stdout).unwrap();
-    let blur = kinds
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|k| k["kind"] == "gaussian-blur")
-        .unwrap();
-    let sigma = blur["params"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|p| p["name"] == "sigma")
-        .unwrap();
+    let sigma = find(&find(&kinds, "kind", "gaussian-blur")["params"], "name", "sigma");
     assert_eq!(sigma["type"], "length");
     assert!(!sigma["doc"].as_str().unwrap().is_empty());
     let out = stylfab(&cache, &["graph", demo().to_str().unwrap()]);

@@ -1,20 +1,15 @@
 //! Invalid recipes kept as data: each `tests/invalid/<name>.toml` must fail `stylfab check`
 //! with exit code 2 and print exactly `<name>.expected`.
 
-use std::path::Path;
 use std::process::Command;
+
+mod common;
 
 #[test]
 fn invalid_recipes_report_every_problem_with_its_position() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/invalid");
+    let dir = common::repo().join("tests/invalid");
     let update = std::env::var_os("UPDATE_GOLDEN").is_some_and(|v| v == "1");
-    let mut cases: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    cases.sort();
+    let cases = common::files_with_extension(&dir, "toml");
     assert!(
         cases.len() >= 8,
         "expected the invalid-recipe cases in {}",
@@ -23,7 +18,7 @@ fn invalid_recipes_report_every_problem_with_its_position() {
     let mut failures = Vec::new();
     for case in cases {
         let name = case.file_name().unwrap().to_str().unwrap();
-        let out = Command::new(env!("CARGO_BIN_EXE_stylfab"))
+        let out = Command::new(common::bin())
             .current_dir(&dir)
             .args(["check", name])
             .output()

@@ -3,18 +3,13 @@
 //! in `../shared/data/meshes`) is skipped, with a message, where those files are absent.
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
+
+mod common;
+
+use common::{files_with_extension, repo, run_recipe, stylfab};
 
 fn recipes() -> Vec<PathBuf> {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("recipes");
-    let mut out: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
-        .collect();
-    out.sort();
-    out
+    files_with_extension(&repo().join("recipes"), "toml")
 }
 
 /// `dir/rel` with `.` and `..` resolved lexically.
@@ -55,12 +50,12 @@ fn absent_outside_inputs(recipe: &Path) -> Vec<PathBuf> {
             }
         }
     }
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = repo();
     let mut values = std::collections::BTreeMap::new();
     collect(recipe, &mut values);
     values
         .into_values()
-        .filter(|p| !p.starts_with(root) && !p.exists())
+        .filter(|p| !p.starts_with(&root) && !p.exists())
         .collect()
 }
 
@@ -75,15 +70,6 @@ fn skip(recipe: &Path) -> bool {
         );
     }
     !absent.is_empty()
-}
-
-fn stylfab(cache: &Path, args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_stylfab"))
-        .arg("--cache")
-        .arg(cache)
-        .args(args)
-        .output()
-        .unwrap()
 }
 
 #[test]
@@ -115,22 +101,8 @@ fn every_recipe_runs_and_then_is_cached() {
             continue;
         }
         let report = dir.path().join("report.json");
-        let out = stylfab(
-            &cache,
-            &["run", r.to_str().unwrap(), "--report", report.to_str().unwrap()],
-        );
-        assert!(
-            out.status.success(),
-            "{}: {}",
-            r.display(),
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let out = stylfab(
-            &cache,
-            &["run", r.to_str().unwrap(), "--report", report.to_str().unwrap()],
-        );
-        assert!(out.status.success());
-        let rep: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+        run_recipe(common::bin(), &cache, &r, &report, &[]);
+        let rep = run_recipe(common::bin(), &cache, &r, &report, &[]);
         assert_eq!(rep["ran"], 0, "{}: second run re-ran nodes", r.display());
     }
 }

@@ -4,36 +4,14 @@
 //! Debian's `chromium`).
 
 use std::collections::BTreeSet;
-use std::io::{BufRead, BufReader, Read, Write};
-use std::net::TcpStream;
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{self, Receiver};
+use std::io::Read;
+use std::path::Path;
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
-fn demo_copy(dir: &Path) -> PathBuf {
-    std::fs::create_dir_all(dir.join("assets")).unwrap();
-    std::fs::copy(
-        repo().join("recipes/assets/skimage_chelsea_cat.png"),
-        dir.join("assets/skimage_chelsea_cat.png"),
-    )
-    .unwrap();
-    let recipe = dir.join("demo.toml");
-    std::fs::copy(repo().join("recipes/demo.toml"), &recipe).unwrap();
-    recipe
-}
-
-fn edit(path: &Path, from: &str, to: &str) {
-    let text = std::fs::read_to_string(path).unwrap();
-    assert!(text.contains(from), "{from:?} is not in {}", path.display());
-    let tmp = path.with_extension("toml.tmp");
-    std::fs::write(&tmp, text.replacen(from, to, 1)).unwrap();
-    std::fs::rename(&tmp, path).unwrap();
-}
+use common::{chromium, chromium_command, edit, get_text, request, Browser, Events, Served};
 
 /// The demo's nodes and the output ports each shows.
 const DEMO: &[(&str, &[&str])] = &[
@@ -76,14 +54,8 @@ fn param_row<'a>(art: &'a str, param: &str) -> &'a str {
 fn report_writes_a_self_contained_page() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("page");
-    let status = Command::new(env!("CARGO_BIN_EXE_stylfab"))
-        .arg("--cache")
-        .arg(dir.path().join("cache"))
-        .args([
-            "report",
-            repo().join("recipes/demo.toml").to_str().unwrap(),
-            "--out",
-        ])
+    let status = common::command(common::bin(), &dir.path().join("cache"))
+        .args(["report", common::demo().to_str().unwrap(), "--out"])
         .arg(&out)
         .status()
         .unwrap();
@@ -128,146 +100,11 @@ fn report_writes_a_self_contained_page() {
     );
 }
 
-/// A running `stylfab watch --serve`, killed when dropped.
-struct Served {
-    child: Child,
-    lines: Receiver<String>,
-    addr: String,
-}
-
-impl Served {
-    fn start(cache: &Path, recipe: &Path) -> Served {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_stylfab"))
-            .arg("--cache")
-            .arg(cache)
-            .arg("watch")
-            .arg(recipe)
-            .arg("--serve")
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let (tx, lines) = mpsc::channel();
-        let stderr = child.stderr.take().unwrap();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let mut s = Served {
-            child,
-            lines,
-            addr: String::new(),
-        };
-        let line = s.wait_for(|l| l.contains("http://"));
-        s.addr = line[line.find("http://").unwrap() + 7..]
-            .trim_end_matches('/')
-            .to_string();
-        s.wait_for(|l| l.starts_with("[watch] run 1:"));
-        s
-    }
-
-    fn wait_for(&self, want: impl Fn(&str) -> bool) -> String {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        let mut log = Vec::new();
-        while let Some(left) = deadline.checked_duration_since(Instant::now()) {
-            match self.lines.recv_timeout(left) {
-                Ok(line) if want(&line) => return line,
-                Ok(line) => log.push(line),
-                Err(_) => break,
-            }
-        }
-        panic!(
-            "watch did not print the line awaited; it printed:\n{}",
-            log.join("\n")
-        );
-    }
-}
-
-impl Drop for Served {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// A plain HTTP/1.1 request: status, headers and body (by Content-Length when given, as
-/// Chromium's DevTools endpoint keeps the connection open).
-fn request(addr: &str, method: &str, path: &str) -> (u16, String, Vec<u8>) {
-    let s = TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
-    (&s).write_all(
-        format!("{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").as_bytes(),
-    )
-    .unwrap();
-    let mut r = BufReader::new(s);
-    let mut head = String::new();
-    loop {
-        let mut line = String::new();
-        if r.read_line(&mut line).unwrap() == 0 || line == "\r\n" {
-            break;
-        }
-        head.push_str(&line);
-    }
-    let status = head.split(' ').nth(1).expect("a status line").parse().unwrap();
-    let length = head.lines().find_map(|l| {
-        let (k, v) = l.split_once(':')?;
-        k.eq_ignore_ascii_case("content-length")
-            .then(|| v.trim().parse::<usize>().ok())?
-    });
-    let mut body = Vec::new();
-    match length {
-        Some(n) => {
-            body.resize(n, 0);
-            r.read_exact(&mut body).unwrap();
-        }
-        None => {
-            r.read_to_end(&mut body).unwrap();
-        }
-    }
-    (status, head, body)
-}
-
-fn get_text(addr: &str, path: &str) -> String {
-    let (status, _, body) = request(addr, "GET", path);
-    assert_eq!(status, 200, "{path}");
-    String::from_utf8(body).unwrap()
-}
-
-/// An open `/events` stream.
-struct Events(BufReader<TcpStream>);
-
-impl Events {
-    fn open(addr: &str) -> Events {
-        let mut s = TcpStream::connect(addr).unwrap();
-        s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
-        write!(s, "GET /events HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
-        Events(BufReader::new(s))
-    }
-    /// The next `data:` value.
-    fn next(&mut self) -> u64 {
-        loop {
-            let mut line = String::new();
-            assert!(
-                self.0.read_line(&mut line).unwrap() > 0,
-                "the event stream closed"
-            );
-            if let Some(d) = line.strip_prefix("data: ") {
-                return d.trim().parse().unwrap();
-            }
-        }
-    }
-}
-
 #[test]
 fn the_served_page_updates_shows_errors_and_serves_only_its_files() {
     let dir = tempfile::tempdir().unwrap();
-    let recipe = demo_copy(dir.path());
-    let served = Served::start(&dir.path().join("cache"), &recipe);
-    let addr = served.addr.clone();
+    let served = Served::demo(dir.path(), "--serve", &[]);
+    let (addr, recipe) = (served.addr.clone(), served.recipe.clone());
     let page = get_text(&addr, "/");
     assert!(page.contains("run 1"), "{page}");
     let (status, head, body) = request(&addr, "GET", "/carve.png");
@@ -335,41 +172,6 @@ fn the_served_page_updates_shows_errors_and_serves_only_its_files() {
     assert!(page.contains("data-node=\"carve\" data-status=\"skipped\""));
 }
 
-/// Chromium from Debian's package, if installed.
-fn chromium() -> Option<PathBuf> {
-    if let Some(p) = std::env::var_os("STYLFAB_CHROMIUM") {
-        return Some(PathBuf::from(p));
-    }
-    let path = std::env::var_os("PATH")?;
-    for dir in std::env::split_paths(&path) {
-        for name in ["chromium", "chromium-browser"] {
-            let p = dir.join(name);
-            if p.is_file() {
-                return Some(p);
-            }
-        }
-    }
-    None
-}
-
-fn chromium_command(bin: &Path, profile: &Path) -> Command {
-    let mut c = Command::new(bin);
-    c.args([
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--window-size=1280,12000",
-    ])
-    .arg(format!("--user-data-dir={}", profile.display()))
-    .stdin(Stdio::null());
-    c
-}
-
 /// The first output of the demo page that is missing or whose image has not loaded.
 fn unshown_outputs(dom: &str) -> Option<String> {
     for (node, ports) in DEMO {
@@ -422,77 +224,6 @@ fn dump_dom(bin: &Path, profile: &Path, url: &str) -> String {
     reader.join().unwrap().unwrap()
 }
 
-/// A headless Chromium with the DevTools HTTP endpoint, killed when dropped.
-struct Browser {
-    child: Child,
-    devtools: String,
-}
-
-impl Browser {
-    fn open(bin: &Path, profile: &Path, url: &str) -> Browser {
-        let mut child = chromium_command(bin, profile)
-            .arg("--remote-debugging-port=0")
-            .arg(url)
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let mut stderr = BufReader::new(child.stderr.take().unwrap());
-        let mut devtools = None;
-        let mut seen = Vec::new();
-        let mut line = String::new();
-        while stderr.read_line(&mut line).unwrap_or(0) > 0 {
-            if let Some(at) = line.find("ws://") {
-                let rest = &line[at + 5..];
-                devtools = Some(rest[..rest.find('/').unwrap()].to_string());
-                break;
-            }
-            seen.push(std::mem::take(&mut line));
-        }
-        // keep draining its log so it never blocks on a full pipe
-        std::thread::spawn(move || std::io::copy(&mut stderr, &mut std::io::sink()));
-        let devtools =
-            devtools.unwrap_or_else(|| panic!("no DevTools address from chromium:\n{}", seen.concat()));
-        Browser { child, devtools }
-    }
-
-    /// The title of the open page, read from the DevTools target list.
-    fn title(&self) -> Option<String> {
-        let (status, _, body) = request(&self.devtools, "GET", "/json/list");
-        if status != 200 {
-            return None;
-        }
-        let targets: serde_json::Value = serde_json::from_slice(&body).ok()?;
-        targets
-            .as_array()?
-            .iter()
-            .find(|t| t["type"] == "page")
-            .and_then(|t| t["title"].as_str().map(str::to_string))
-    }
-
-    fn wait_title(&self, want: impl Fn(&str) -> bool) -> (String, Instant) {
-        let deadline = Instant::now() + Duration::from_secs(30);
-        let mut last = None;
-        while Instant::now() < deadline {
-            if let Some(t) = self.title() {
-                if want(&t) {
-                    return (t, Instant::now());
-                }
-                last = Some(t);
-            }
-            std::thread::sleep(Duration::from_millis(5));
-        }
-        panic!("the page title never changed as awaited; it is {last:?}");
-    }
-}
-
-impl Drop for Browser {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 #[test]
 fn the_page_in_a_browser_shows_every_output_and_follows_edits() {
     let Some(bin) = chromium() else {
@@ -503,9 +234,8 @@ fn the_page_in_a_browser_shows_every_output_and_follows_edits() {
         return;
     };
     let dir = tempfile::tempdir().unwrap();
-    let recipe = demo_copy(dir.path());
-    let served = Served::start(&dir.path().join("cache"), &recipe);
-    let url = format!("http://{}/", served.addr);
+    let served = Served::demo(dir.path(), "--serve", &[]);
+    let (recipe, url) = (served.recipe.clone(), format!("http://{}/", served.addr));
 
     // every node's outputs are there and every image has loaded. Headless Chromium now and
     // then leaves an image of this page unloaded within its 10 s budget (seen in about one

@@ -7,120 +7,16 @@
 //! temporary folder and the store it was given.
 
 use std::collections::BTreeMap;
-use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{TcpStream, UdpSocket};
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Output, Stdio};
-use std::sync::mpsc::{self, Receiver};
-use std::time::{Duration, Instant};
+use std::process::Output;
+use std::time::Duration;
 
 use serde_json::Value;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
-fn demo_copy(dir: &Path) -> PathBuf {
-    std::fs::create_dir_all(dir.join("assets")).unwrap();
-    std::fs::copy(
-        repo().join("recipes/assets/skimage_chelsea_cat.png"),
-        dir.join("assets/skimage_chelsea_cat.png"),
-    )
-    .unwrap();
-    let recipe = dir.join("demo.toml");
-    std::fs::copy(repo().join("recipes/demo.toml"), &recipe).unwrap();
-    recipe
-}
-
-/// A running `stylfab watch --serve[=ADDR]`, killed when dropped.
-struct Served {
-    child: Child,
-    _lines: Receiver<String>,
-    addr: String,
-}
-
-impl Served {
-    fn start(dir: &Path, serve: &str) -> Served {
-        let recipe = demo_copy(dir);
-        let mut child = Command::new(env!("CARGO_BIN_EXE_stylfab"))
-            .arg("--cache")
-            .arg(dir.join("cache"))
-            .arg("watch")
-            .arg(&recipe)
-            .arg(serve)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        let (tx, lines) = mpsc::channel();
-        let stderr = child.stderr.take().unwrap();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        let deadline = Instant::now() + Duration::from_secs(60);
-        let (mut addr, mut ran, mut log) = (None, false, Vec::new());
-        while addr.is_none() || !ran {
-            let left = deadline
-                .checked_duration_since(Instant::now())
-                .expect("watch started in time");
-            let line = lines
-                .recv_timeout(left)
-                .unwrap_or_else(|_| panic!("watch said:\n{}", log.join("\n")));
-            if let Some(at) = line.find("http://") {
-                addr = Some(line[at + 7..].trim_end_matches('/').to_string());
-            }
-            ran |= line.starts_with("[watch] run 1:");
-            log.push(line);
-        }
-        Served {
-            child,
-            _lines: lines,
-            addr: addr.unwrap(),
-        }
-    }
-}
-
-impl Drop for Served {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
-/// A raw HTTP/1.1 request with the given request target and Host: status and body.
-fn request(addr: &str, method: &str, target: &str, host: &str) -> (u16, Vec<u8>) {
-    let s = TcpStream::connect(addr).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
-    (&s).write_all(
-        format!("{method} {target} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n").as_bytes(),
-    )
-    .unwrap();
-    let mut r = BufReader::new(s);
-    let mut head = String::new();
-    loop {
-        let mut line = String::new();
-        if r.read_line(&mut line).unwrap() == 0 || line == "\r\n" {
-            break;
-        }
-        head.push_str(&line);
-    }
-    let status = head.split(' ').nth(1).expect("a status line").parse().unwrap();
-    let length = head.lines().find_map(|l| {
-        let (k, v) = l.split_once(':')?;
-        k.eq_ignore_ascii_case("content-length")
-            .then(|| v.trim().parse::<usize>().ok())?
-    });
-    let mut body = vec![0; length.unwrap_or(0)];
-    if method != "HEAD" {
-        r.read_exact(&mut body).unwrap();
-    }
-    (status, body)
-}
+use common::{demo, output_text, read_json, request_with_host, Served};
 
 /// This machine's address on its network (not loopback), if it has one.
 fn network_address() -> Option<std::net::IpAddr> {
@@ -138,7 +34,7 @@ fn port(addr: &str) -> u16 {
 #[test]
 fn serve_listens_on_loopback_only_by_default_and_with_a_port() {
     let tmp = tempfile::tempdir().unwrap();
-    let served = Served::start(&tmp.path().join("a"), "--serve");
+    let served = Served::demo(&tmp.path().join("a"), "--serve", &[]);
     assert!(served.addr.starts_with("127.0.0.1:"), "{}", served.addr);
     // a free port, given as a bare number: still loopback
     let free = std::net::TcpListener::bind("127.0.0.1:0")
@@ -146,10 +42,10 @@ fn serve_listens_on_loopback_only_by_default_and_with_a_port() {
         .local_addr()
         .unwrap()
         .port();
-    let by_port = Served::start(&tmp.path().join("b"), &format!("--serve={free}"));
+    let by_port = Served::demo(&tmp.path().join("b"), &format!("--serve={free}"), &[]);
     assert_eq!(by_port.addr, format!("127.0.0.1:{free}"));
     for s in [&served, &by_port] {
-        assert_eq!(request(&s.addr, "GET", "/", &s.addr).0, 200);
+        assert_eq!(request_with_host(&s.addr, "GET", "/", &s.addr).0, 200);
         match network_address() {
             Some(ip) => {
                 let outside = std::net::SocketAddr::new(ip, port(&s.addr));
@@ -164,18 +60,18 @@ fn serve_listens_on_loopback_only_by_default_and_with_a_port() {
 #[test]
 fn serve_gives_only_the_pages_files_to_loopback_hosts() {
     let tmp = tempfile::tempdir().unwrap();
-    let served = Served::start(tmp.path(), "--serve");
+    let served = Served::demo(tmp.path(), "--serve", &[]);
     let addr = served.addr.as_str();
-    let (status, page) = request(addr, "GET", "/", addr);
+    let (status, _, page) = request_with_host(addr, "GET", "/", addr);
     assert_eq!(status, 200);
     let page = String::from_utf8(page).unwrap();
     assert!(page.contains("<html"), "{page}");
-    let (status, png) = request(addr, "GET", "/carve.png", addr);
+    let (status, _, png) = request_with_host(addr, "GET", "/carve.png", addr);
     assert_eq!(status, 200);
     assert!(png.starts_with(b"\x89PNG"));
-    assert_eq!(request(addr, "HEAD", "/carve.png", addr).0, 200);
+    assert_eq!(request_with_host(addr, "HEAD", "/carve.png", addr).0, 200);
     assert_eq!(
-        request(addr, "GET", "/carve.png", &format!("localhost:{}", port(addr))).0,
+        request_with_host(addr, "GET", "/carve.png", &format!("localhost:{}", port(addr))).0,
         200
     );
     // files beside the recipe, the store, the repository, the system: none of them
@@ -210,7 +106,7 @@ fn serve_gives_only_the_pages_files_to_loopback_hosts() {
         "*",
     ];
     for target in targets {
-        let (status, body) = request(addr, "GET", target, addr);
+        let (status, _, body) = request_with_host(addr, "GET", target, addr);
         assert!(status == 404 || status == 400, "{target}: {status}");
         let body = String::from_utf8_lossy(&body);
         assert!(
@@ -219,9 +115,13 @@ fn serve_gives_only_the_pages_files_to_loopback_hosts() {
         );
     }
     // no listing anywhere: a folder-like path is not found, the root is the page itself
-    assert_eq!(request(addr, "GET", "/?C=N;O=D", addr).0, 200);
+    assert_eq!(request_with_host(addr, "GET", "/?C=N;O=D", addr).0, 200);
     for method in ["POST", "PUT", "DELETE", "PATCH"] {
-        assert_eq!(request(addr, method, "/index.html", addr).0, 405, "{method}");
+        assert_eq!(
+            request_with_host(addr, method, "/index.html", addr).0,
+            405,
+            "{method}"
+        );
     }
     // another site's name pointed at 127.0.0.1 (DNS rebinding) gets nothing
     for host in [
@@ -229,16 +129,14 @@ fn serve_gives_only_the_pages_files_to_loopback_hosts() {
         &format!("evil.example:{}", port(addr)),
         "127.0.0.1.evil.example",
     ] {
-        let (status, body) = request(addr, "GET", "/", host);
+        let (status, _, body) = request_with_host(addr, "GET", "/", host);
         assert_eq!(status, 403, "{host}");
         assert!(!String::from_utf8_lossy(&body).contains("<html"));
     }
 }
 
 fn stylfab(cache: &Path, args: &[&str], tmpdir: &Path) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stylfab"))
-        .arg("--cache")
-        .arg(cache)
+    common::command(common::bin(), cache)
         .args(args)
         .env("TMPDIR", tmpdir)
         .env_remove("STYLFAB_CACHE")
@@ -295,24 +193,19 @@ fn a_crafted_bundle_cannot_make_verify_write_outside_its_folders() {
         &root.join("maker-store"),
         &[
             "bundle",
-            repo().join("recipes/demo.toml").to_str().unwrap(),
+            demo().to_str().unwrap(),
             "--out",
             bundle.to_str().unwrap(),
         ],
         &tmpdir,
     );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let manifest: Value =
-        serde_json::from_slice(&std::fs::read(bundle.join("manifest.json")).unwrap()).unwrap();
+    let manifest = read_json(&bundle.join("manifest.json"));
     let pristine = std::fs::read(bundle.join("manifest.json")).unwrap();
     let verify = |label: &str| -> (bool, String) {
         let before = snapshot(root, &cache);
         let o = stylfab(&cache, &["verify", bundle.to_str().unwrap()], &tmpdir);
-        let text = format!(
-            "{}{}",
-            String::from_utf8_lossy(&o.stdout),
-            String::from_utf8_lossy(&o.stderr)
-        );
+        let text = output_text(&o);
         let after = snapshot(root, &cache);
         let changed: Vec<_> = after
             .iter()

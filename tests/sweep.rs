@@ -3,25 +3,15 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
 use serde_json::Value;
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
+
+use common::{node_outputs, repo, run_recipe, stylfab};
 
 fn demo() -> String {
-    repo().join("recipes/demo.toml").to_str().unwrap().to_string()
-}
-
-fn stylfab(cache: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_stylfab"))
-        .arg("--cache")
-        .arg(cache)
-        .args(args)
-        .output()
-        .expect("stylfab runs")
+    common::demo().to_str().unwrap().to_string()
 }
 
 /// Runs `stylfab sweep` into `out` and returns the exit code, stderr and sweep.json.
@@ -249,31 +239,9 @@ fn a_sweep_table_in_the_recipe_adds_axes_and_quoted_values_stay_whole() {
 fn hashes(recipe: &Path, jobs: &str, tmp: &Path) -> BTreeMap<String, Value> {
     let cache = tmp.join(format!("cache-{jobs}"));
     let report = tmp.join(format!("report-{jobs}.json"));
-    let o = stylfab(
-        &cache,
-        &[
-            "run",
-            recipe.to_str().unwrap(),
-            "--jobs",
-            jobs,
-            "--report",
-            report.to_str().unwrap(),
-        ],
-    );
-    assert!(
-        o.status.success(),
-        "{}: {}",
-        recipe.display(),
-        String::from_utf8_lossy(&o.stderr)
-    );
-    let json: Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let json = run_recipe(common::bin(), &cache, recipe, &report, &["--jobs", jobs]);
     let _ = std::fs::remove_dir_all(&cache);
-    json["nodes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|n| (n["name"].as_str().unwrap().to_string(), n["outputs"].clone()))
-        .collect()
+    node_outputs(&json)
 }
 
 #[test]

@@ -2,128 +2,12 @@
 //! edits it on disk the way editors do, reading the one line each run prints.
 
 use std::collections::BTreeSet;
-use std::io::{BufRead, BufReader};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::sync::mpsc::{self, Receiver};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
-fn repo() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
+mod common;
 
-/// The demo recipe and its photo in a fresh directory, to be edited.
-fn demo_copy(dir: &Path) -> PathBuf {
-    std::fs::create_dir_all(dir.join("assets")).unwrap();
-    std::fs::copy(
-        repo().join("recipes/assets/skimage_chelsea_cat.png"),
-        dir.join("assets/skimage_chelsea_cat.png"),
-    )
-    .unwrap();
-    let recipe = dir.join("demo.toml");
-    std::fs::copy(repo().join("recipes/demo.toml"), &recipe).unwrap();
-    recipe
-}
-
-/// Saves like an editor: a temp file beside, then a rename over the original.
-fn save(path: &Path, text: &str) {
-    let tmp = path.with_file_name(format!(".{}.swp", path.file_name().unwrap().to_string_lossy()));
-    std::fs::write(&tmp, text).unwrap();
-    std::fs::rename(&tmp, path).unwrap();
-}
-
-fn edit(path: &Path, from: &str, to: &str) {
-    let text = std::fs::read_to_string(path).unwrap();
-    assert!(text.contains(from), "{from:?} is not in {}", path.display());
-    save(path, &text.replacen(from, to, 1));
-}
-
-/// A running `stylfab watch`, killed when dropped.
-struct Watch {
-    child: Child,
-    lines: Receiver<String>,
-    log: Vec<String>,
-}
-
-impl Watch {
-    fn start(cache: &Path, recipe: &Path, extra: &[&str]) -> Watch {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_stylfab"))
-            .arg("--cache")
-            .arg(cache)
-            .arg("watch")
-            .arg(recipe)
-            .args(extra)
-            .stdin(Stdio::null())
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped())
-            .spawn()
-            .expect("stylfab starts");
-        let stderr = child.stderr.take().unwrap();
-        let (tx, lines) = mpsc::channel();
-        std::thread::spawn(move || {
-            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
-                if tx.send(line).is_err() {
-                    break;
-                }
-            }
-        });
-        Watch {
-            child,
-            lines,
-            log: Vec::new(),
-        }
-    }
-
-    /// The next line that satisfies `want`, within a generous time.
-    fn wait_for(&mut self, what: &str, want: impl Fn(&str) -> bool) -> String {
-        let deadline = Instant::now() + Duration::from_secs(60);
-        while let Some(left) = deadline.checked_duration_since(Instant::now()) {
-            match self.lines.recv_timeout(left) {
-                Ok(line) => {
-                    self.log.push(line.clone());
-                    if want(&line) {
-                        return line;
-                    }
-                }
-                Err(_) => break,
-            }
-        }
-        panic!("no {what} from watch; it printed:\n{}", self.log.join("\n"));
-    }
-
-    fn run_line(&mut self, n: u32) -> String {
-        let prefix = format!("[watch] run {n}:");
-        self.wait_for(&prefix.clone(), move |l| l.starts_with(&prefix))
-    }
-
-    /// Every line printed during `d`.
-    fn lines_during(&mut self, d: Duration) -> Vec<String> {
-        let end = Instant::now() + d;
-        let mut got = Vec::new();
-        while let Some(left) = end.checked_duration_since(Instant::now()) {
-            if let Ok(line) = self.lines.recv_timeout(left) {
-                self.log.push(line.clone());
-                got.push(line);
-            }
-        }
-        got
-    }
-
-    fn assert_alive(&mut self) {
-        assert!(
-            self.child.try_wait().unwrap().is_none(),
-            "watch exited; it printed:\n{}",
-            self.log.join("\n")
-        );
-    }
-}
-
-impl Drop for Watch {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
+use common::{demo_copy, edit, read_json, repo, report_node, run_recipe, save, Watch};
 
 /// The nodes a run line says ran: `... 2 ran [closed, carve], ...`.
 fn ran(line: &str) -> BTreeSet<String> {
@@ -166,7 +50,7 @@ fn watch_reruns_exactly_the_nodes_whose_keys_changed() {
     let second = w.run_line(2);
     assert_eq!(ran(&second), set(&["closed", "carve"]), "{second}");
     assert!(second.contains("first node started"), "{second}");
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+    let json = read_json(&report);
     assert_eq!(
         (json["ran"].as_u64(), json["watch"]["run"].as_u64()),
         (Some(2), Some(2))
@@ -200,14 +84,8 @@ fn watch_reruns_exactly_the_nodes_whose_keys_changed() {
     );
     let after = w.lines_during(Duration::from_millis(800));
     assert!(after.iter().all(|l| !l.starts_with("[watch] run")), "{after:?}");
-    let json: serde_json::Value = serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
-    let dark = json["nodes"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .find(|n| n["name"] == "dark")
-        .unwrap();
-    assert_eq!(dark["status"], "ran");
+    let json = read_json(&report);
+    assert_eq!(report_node(&json, "dark")["status"], "ran");
 
     // a file the recipe reads: everything downstream of it
     std::fs::copy(
@@ -311,15 +189,7 @@ fn a_change_during_a_run_cancels_it_and_never_leaves_a_wrong_result() {
     eprintln!("{}", w.log.join("\n"));
     drop(w);
     let report = |cache: &Path| -> serde_json::Value {
-        let rep = cache.with_extension("json");
-        let out = Command::new(env!("CARGO_BIN_EXE_stylfab"))
-            .arg("--cache")
-            .arg(cache)
-            .args(["run", recipe.to_str().unwrap(), "--report", rep.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        serde_json::from_slice(&std::fs::read(&rep).unwrap()).unwrap()
+        run_recipe(common::bin(), cache, &recipe, &cache.with_extension("json"), &[])
     };
     let watched = report(&cache);
     assert_eq!(watched["ran"], 0, "watch left the final state computed");

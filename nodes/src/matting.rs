@@ -252,6 +252,8 @@ struct KdTree<'a> {
     points: &'a [[f32; 5]],
     /// The point indices, reordered so that every node owns a contiguous range.
     order: Vec<u32>,
+    /// The points in that order, so a leaf's points are read from one stretch of memory.
+    sorted: Vec<[f32; 5]>,
     nodes: Vec<Node>,
 }
 
@@ -272,11 +274,13 @@ impl<'a> KdTree<'a> {
         let mut tree = KdTree {
             points,
             order: (0..points.len() as u32).collect(),
+            sorted: Vec::new(),
             nodes: Vec::new(),
         };
         if !points.is_empty() {
             tree.build(0, points.len());
         }
+        tree.sorted = tree.order.iter().map(|&i| points[i as usize]).collect();
         tree
     }
 
@@ -331,7 +335,7 @@ impl<'a> KdTree<'a> {
     fn nearest(&self, q: &[f32; 5], k: usize, skip: u32, hint: &[u32]) -> Vec<u32> {
         let mut best: Vec<(f32, u32)> = Vec::with_capacity(k + 1);
         for &i in hint {
-            self.offer(q, k, skip, i, &mut best);
+            self.offer(q, k, skip, i, &self.points[i as usize], &mut best);
         }
         if k > 0 && !self.nodes.is_empty() {
             let mut off = [0f32; 5];
@@ -341,11 +345,10 @@ impl<'a> KdTree<'a> {
     }
 
     /// Keeps point `i` among the `k` best by (distance, index) if it belongs there.
-    fn offer(&self, q: &[f32; 5], k: usize, skip: u32, i: u32, best: &mut Vec<(f32, u32)>) {
+    fn offer(&self, q: &[f32; 5], k: usize, skip: u32, i: u32, p: &[f32; 5], best: &mut Vec<(f32, u32)>) {
         if i == skip || k == 0 {
             return;
         }
-        let p = &self.points[i as usize];
         let mut d = 0f32;
         for c in 0..5 {
             let t = p[c] - q[c];
@@ -378,8 +381,9 @@ impl<'a> KdTree<'a> {
     ) {
         let n = self.nodes[node as usize];
         if n.dim == usize::MAX {
-            for &i in &self.order[n.start as usize..n.end as usize] {
-                self.offer(q, k, skip, i, best);
+            let range = n.start as usize..n.end as usize;
+            for (&i, p) in self.order[range.clone()].iter().zip(&self.sorted[range]) {
+                self.offer(q, k, skip, i, p, best);
             }
             return;
         }
