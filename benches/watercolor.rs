@@ -6,21 +6,22 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use stylfab_nodes::api::{Context, FileInput, Inputs, ParamValue, Params, PrintSize, Value};
+use stylfab_nodes::api::{ParamValue, Value};
+
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use common::{file_param, print_width, repo};
 
 const STAGES: [&str; 5] = ["palette", "color-map", "crf", "smoothness", "analysis"];
 
-fn repo(path: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
-
 /// The photo and its scribbles at 800x534, PNG-encoded, and with a fifth region (the far shore).
 fn inputs() -> (Vec<u8>, Vec<u8>) {
-    let photo = image::open(repo("recipes/assets/sklearn_china_pagoda_lake.jpg")).unwrap();
+    let photo = image::open(repo().join("recipes/assets/sklearn_china_pagoda_lake.jpg")).unwrap();
     let photo = photo
         .resize_exact(800, 534, image::imageops::FilterType::Lanczos3)
         .to_rgb8();
-    let scrib = image::open(repo("recipes/assets/pagoda-scribbles.png")).unwrap();
+    let scrib = image::open(repo().join("recipes/assets/pagoda-scribbles.png")).unwrap();
     let mut scrib = scrib
         .resize_exact(800, 534, image::imageops::FilterType::Nearest)
         .to_rgb8();
@@ -37,36 +38,13 @@ fn inputs() -> (Vec<u8>, Vec<u8>) {
     (png(&photo), png(&scrib))
 }
 
-fn params(kind: &str, set: &[(&str, ParamValue)]) -> Params {
-    let k = stylfab_nodes::find(kind).unwrap();
-    let mut values = k.default_params();
-    for (name, v) in set {
-        values.insert(name.to_string(), v.clone());
-    }
-    Params::new(values)
-}
-
-fn file(bytes: &[u8], name: &str) -> ParamValue {
-    ParamValue::File(FileInput {
-        path: name.into(),
-        bytes: Arc::new(bytes.to_vec()),
-        hash: blake3::hash(bytes).to_hex().to_string(),
-    })
-}
-
-fn run(kind: &str, inputs: &[(&'static str, &Arc<Value>)], p: Params) -> BTreeMap<&'static str, Arc<Value>> {
-    let k = stylfab_nodes::find(kind).unwrap();
-    let ins = Inputs::new(inputs.iter().map(|(n, v)| (*n, (*v).clone())).collect());
-    let ctx = Context {
-        print: Some(PrintSize {
-            width_mm: Some(200.0),
-            height_mm: None,
-        }),
-        seed: 1,
-        ..Context::default()
-    };
-    let out = (k.run)(&ins, &p, &ctx).unwrap_or_else(|e| panic!("{kind}: {e}"));
-    out.into_iter().map(|(n, v)| (n, Arc::new(v))).collect()
+/// Runs a node kind with its default parameters and `set` on a print 200 mm wide (seed 1).
+fn run(
+    kind: &str,
+    inputs: &[(&'static str, &Arc<Value>)],
+    set: &[(&str, ParamValue)],
+) -> BTreeMap<&'static str, Arc<Value>> {
+    common::run_kind(kind, inputs, set, &print_width(200.0, 1))
 }
 
 fn peak_rss_mb() -> f64 {
@@ -88,14 +66,14 @@ fn stage(name: &str) {
     let photo = run(
         "load-image",
         &[],
-        params("load-image", &[("path", file(&photo_png, "photo.png"))]),
+        &[("path", file_param(&photo_png, "photo.png"))],
     )["image"]
         .clone();
     let scribbles = || {
         run(
             "scribbles",
             &[("image", &photo)],
-            params("scribbles", &[("path", file(&scrib_png, "scribbles.png"))]),
+            &[("path", file_param(&scrib_png, "scribbles.png"))],
         )["scribbles"]
             .clone()
     };
@@ -108,47 +86,33 @@ fn stage(name: &str) {
     };
     let (secs, mb) = match name {
         "palette" => timed(&|| {
-            run(
-                "palette",
-                &[("image", &photo)],
-                params("palette", &[("k", ParamValue::Int(5))]),
-            );
+            run("palette", &[("image", &photo)], &[("k", ParamValue::Int(5))]);
         }),
         "color-map" => {
-            let palette = run("palette", &[("image", &photo)], params("palette", &[]))["palette"].clone();
+            let palette = run("palette", &[("image", &photo)], &[])["palette"].clone();
             timed(&|| {
-                run(
-                    "color-map",
-                    &[("image", &photo), ("palette", &palette)],
-                    params("color-map", &[]),
-                );
+                run("color-map", &[("image", &photo), ("palette", &palette)], &[]);
             })
         }
         "crf" => {
             let s = scribbles();
             timed(&|| {
-                run("crf", &[("image", &photo), ("scribbles", &s)], params("crf", &[]));
+                run("crf", &[("image", &photo), ("scribbles", &s)], &[]);
             })
         }
         "smoothness" => timed(&|| {
-            run("smoothness", &[("image", &photo)], params("smoothness", &[]));
+            run("smoothness", &[("image", &photo)], &[]);
         }),
         _ => timed(&|| {
-            let palette = run("palette", &[("image", &photo)], params("palette", &[]))["palette"].clone();
-            run(
-                "color-map",
-                &[("image", &photo), ("palette", &palette)],
-                params("color-map", &[]),
-            );
+            let palette = run("palette", &[("image", &photo)], &[])["palette"].clone();
+            run("color-map", &[("image", &photo), ("palette", &palette)], &[]);
             let s = scribbles();
-            let semantic =
-                run("crf", &[("image", &photo), ("scribbles", &s)], params("crf", &[]))["labels"].clone();
-            let smooth =
-                run("smoothness", &[("image", &photo)], params("smoothness", &[]))["smoothness"].clone();
+            let semantic = run("crf", &[("image", &photo), ("scribbles", &s)], &[])["labels"].clone();
+            let smooth = run("smoothness", &[("image", &photo)], &[])["smoothness"].clone();
             run(
                 "water-map",
                 &[("smoothness", &smooth), ("regions", &semantic)],
-                params("water-map", &[]),
+                &[],
             );
         }),
     };

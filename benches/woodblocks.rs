@@ -8,43 +8,16 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Instant;
 
-use stylfab_nodes::api::{Context, FileInput, Inputs, ParamValue, Params, PrintSize, Value};
+use stylfab_nodes::api::{ParamValue, Value};
 
-fn repo(path: &str) -> std::path::PathBuf {
-    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(path)
-}
+#[path = "../tests/common/mod.rs"]
+mod common;
 
-fn params(kind: &str) -> Params {
-    let k = stylfab_nodes::find(kind).unwrap();
-    let values: BTreeMap<String, ParamValue> = k
-        .params
-        .iter()
-        .filter_map(|p| Some((p.name.to_string(), p.default_value()?)))
-        .collect();
-    Params::new(values)
-}
+use common::{file_param, print_width, repo};
 
+/// Runs a node kind with its default parameters on a print 200 mm wide (seed 1).
 fn run(kind: &str, inputs: &[(&'static str, &Arc<Value>)]) -> BTreeMap<&'static str, Arc<Value>> {
-    run_with(kind, inputs, params(kind))
-}
-
-fn run_with(
-    kind: &str,
-    inputs: &[(&'static str, &Arc<Value>)],
-    p: Params,
-) -> BTreeMap<&'static str, Arc<Value>> {
-    let k = stylfab_nodes::find(kind).unwrap();
-    let ins = Inputs::new(inputs.iter().map(|(n, v)| (*n, (*v).clone())).collect());
-    let ctx = Context {
-        print: Some(PrintSize {
-            width_mm: Some(200.0),
-            height_mm: None,
-        }),
-        seed: 1,
-        ..Context::default()
-    };
-    let out = (k.run)(&ins, &p, &ctx).unwrap_or_else(|e| panic!("{kind}: {e}"));
-    out.into_iter().map(|(n, v)| (n, Arc::new(v))).collect()
+    common::run_kind(kind, inputs, &[], &print_width(200.0, 1))
 }
 
 fn main() {
@@ -52,7 +25,7 @@ fn main() {
         println!("woodblocks: bench");
         return;
     }
-    let photo = image::open(repo("recipes/assets/sklearn_china_pagoda_lake.jpg")).unwrap();
+    let photo = image::open(repo().join("recipes/assets/sklearn_china_pagoda_lake.jpg")).unwrap();
     let photo = photo
         .resize_exact(800, 534, image::imageops::FilterType::Lanczos3)
         .to_rgb8();
@@ -60,27 +33,14 @@ fn main() {
     let mut png = std::io::Cursor::new(Vec::new());
     photo.write_to(&mut png, image::ImageFormat::Png).unwrap();
     let png = png.into_inner();
-    let mut load = params("load-image");
-    let mut values: BTreeMap<String, ParamValue> = load.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
-    values.insert(
-        "path".into(),
-        ParamValue::File(FileInput {
-            path: "pagoda-800.png".into(),
-            hash: blake3::hash(&png).to_hex().to_string(),
-            bytes: Arc::new(png),
-        }),
-    );
-    load = Params::new(values);
-    let image = run_with("load-image", &[], load)["image"].clone();
+    let load = [("path", file_param(&png, "pagoda-800.png"))];
+    let image = common::run_kind("load-image", &[], &load, &print_width(200.0, 1))["image"].clone();
     let palette = run("palette", &[("image", &image)])["palette"].clone();
     let colors = run("color-map", &[("image", &image), ("palette", &palette)])["labels"].clone();
     let gray = run("grayscale", &[("image", &image)])["gray"].clone();
-    let mut level: BTreeMap<String, ParamValue> = params("threshold")
-        .iter()
-        .map(|(k, v)| (k.clone(), v.clone()))
-        .collect();
-    level.insert("level".into(), ParamValue::Float(0.45));
-    let water = run_with("threshold", &[("map", &gray)], Params::new(level))["mask"].clone();
+    let level = [("level", ParamValue::Float(0.45))];
+    let water =
+        common::run_kind("threshold", &[("map", &gray)], &level, &print_width(200.0, 1))["mask"].clone();
 
     let mut totals = Vec::new();
     let mut per_stage: BTreeMap<&str, Vec<f64>> = BTreeMap::new();

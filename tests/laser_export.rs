@@ -10,7 +10,6 @@
 //! and the mask's pixel staircase differ by 2-3% of the area (real potrace 1.16 scores the
 //! same IoU as this tracer there, 0.973 and 0.979), so the 0.99 bound is checked on (b).
 
-use std::path::Path;
 use std::process::Command;
 
 use std::collections::BTreeMap;
@@ -20,8 +19,12 @@ use ndarray::Array2;
 use stylfab::exec;
 use stylfab::filehash::FileHasher;
 use stylfab::graph;
-use stylfab::nodes::api::{Context, Inputs, Length, ParamValue, Params, PrintSize, Value};
+use stylfab::nodes::api::{Inputs, Length, ParamValue, Params, Value};
 use stylfab::store::Store;
+
+mod common;
+
+use common::{files_with_extension, print_width, repo};
 
 const BLOCK: [f64; 2] = [200.0, 150.0];
 /// 0.1 mm per pixel.
@@ -38,7 +41,7 @@ struct Export {
 /// Runs the cat recipe with the given `laser-export` parameter lines.
 fn export_recipe(extra: &str) -> Export {
     let dir = tempfile::tempdir().unwrap();
-    let photo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recipes/assets/skimage_chelsea_cat.png");
+    let photo = repo().join("recipes/assets/skimage_chelsea_cat.png");
     let recipe = format!(
         r#"
 [print]
@@ -127,7 +130,7 @@ registration = "none"
 /// The cat upsampled 4x (bilinear), blurred (sigma 6 px) and thresholded, exported by the
 /// node directly, 150 mm wide.
 fn export_fine(extra: &[(&str, ParamValue)]) -> Export {
-    let photo = Path::new(env!("CARGO_MANIFEST_DIR")).join("recipes/assets/skimage_chelsea_cat.png");
+    let photo = repo().join("recipes/assets/skimage_chelsea_cat.png");
     let gray = image::open(photo).unwrap().to_luma8();
     let big = image::imageops::resize(&gray, 1804, 1200, image::imageops::FilterType::Triangle);
     let soft = image::imageops::blur(&big, 6.0);
@@ -145,15 +148,7 @@ fn export_fine(extra: &[(&str, ParamValue)]) -> Export {
         params.insert(k.to_string(), v.clone());
     }
     let inputs = Inputs::new(BTreeMap::from([("mask", Arc::new(Value::Mask(mask.clone())))]));
-    let ctx = Context {
-        print: Some(PrintSize {
-            width_mm: Some(150.0),
-            height_mm: None,
-        }),
-        seed: 0,
-        ..Context::default()
-    };
-    let mut out = (kind.run)(&inputs, &Params::new(params), &ctx).unwrap();
+    let mut out = (kind.run)(&inputs, &Params::new(params), &print_width(150.0, 0)).unwrap();
     let (Some(Value::Vector(svg)), Some(Value::Document(pdf)), Some(Value::Document(png))) =
         (out.remove("svg"), out.remove("pdf"), out.remove("png"))
     else {
@@ -235,15 +230,8 @@ fn render_pdf(pdf: &[u8]) -> Option<Vec<Array2<bool>>> {
         .status()
         .unwrap();
     assert!(status.success());
-    let mut pages: Vec<_> = std::fs::read_dir(dir.path())
-        .unwrap()
-        .flatten()
-        .map(|e| e.path())
-        .filter(|p| p.extension().is_some_and(|x| x == "png"))
-        .collect();
-    pages.sort();
     Some(
-        pages
+        files_with_extension(dir.path(), "png")
             .iter()
             .map(|p| {
                 let img = image::open(p).unwrap().to_luma8();

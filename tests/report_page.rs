@@ -23,14 +23,23 @@ const DEMO: &[(&str, &[&str])] = &[
     ("carve", &["mask"]),
 ];
 
+/// The `<tag ...>...` element (up to its closing tag) around the first `marker` in `html`;
+/// `what` names it when it is missing.
+fn element<'a>(html: &'a str, marker: &str, tag: &str, what: &str) -> &'a str {
+    let at = html.find(marker).unwrap_or_else(|| panic!("no {what}"));
+    let start = html[..at].rfind(&format!("<{tag}")).unwrap();
+    let end = at + html[at..].find(&format!("</{tag}>")).unwrap();
+    &html[start..end]
+}
+
 /// The text of one node's `<article>`.
 fn article<'a>(html: &'a str, node: &str) -> &'a str {
-    let at = html
-        .find(&format!("id=\"node-{node}\""))
-        .unwrap_or_else(|| panic!("no article for node {node}"));
-    let start = html[..at].rfind("<article").unwrap();
-    let end = start + html[start..].find("</article>").unwrap();
-    &html[start..end]
+    element(
+        html,
+        &format!("id=\"node-{node}\""),
+        "article",
+        &format!("article for node {node}"),
+    )
 }
 
 /// Every `src="..."` in a piece of HTML.
@@ -41,13 +50,14 @@ fn sources(html: &str) -> Vec<String> {
         .collect()
 }
 
+/// The table row of one parameter in an article.
 fn param_row<'a>(art: &'a str, param: &str) -> &'a str {
-    let at = art
-        .find(&format!("data-param=\"{param}\""))
-        .unwrap_or_else(|| panic!("no row for {param}"));
-    let start = art[..at].rfind("<tr").unwrap();
-    let end = at + art[at..].find("</tr>").unwrap();
-    &art[start..end]
+    element(
+        art,
+        &format!("data-param=\"{param}\""),
+        "tr",
+        &format!("row for {param}"),
+    )
 }
 
 #[test]

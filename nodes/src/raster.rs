@@ -19,6 +19,10 @@ pub fn squared_edt(features: &Array2<bool>) -> Array2<u64> {
     if h == 0 || w == 0 {
         return Array2::zeros((h, w));
     }
+    assert!(
+        h < MAX_SIDE && w < MAX_SIDE,
+        "a {w}x{h} raster is beyond the distance transform's {MAX_SIDE} px per side"
+    );
     // Columns first: work on the transpose so every column is a contiguous slice.
     let columns = features.t().as_standard_layout().into_owned();
     let columns = columns.as_slice().expect("standard layout");
@@ -41,13 +45,16 @@ pub fn squared_edt(features: &Array2<bool>) -> Array2<u64> {
     Array2::from_shape_vec((h, w), out).expect("shape matches")
 }
 
+/// The longest side [`squared_edt`] takes (its integer arithmetic is exact below it).
+pub const MAX_SIDE: usize = 1 << 20;
+
 /// The lower envelope of the parabolas `y = (x - q)² + f(q)` of one line, reused between lines.
 struct Envelope {
     /// The sites (indices) of the parabolas on the envelope, left to right.
     sites: Vec<usize>,
     /// Where each site's parabola starts to be lowest, a fraction `(numerator, denominator)`
     /// with a positive denominator; `None` for the first, lowest from minus infinity.
-    starts: Vec<Option<(i128, i128)>>,
+    starts: Vec<Option<(i64, i64)>>,
 }
 
 impl Envelope {
@@ -62,7 +69,10 @@ impl Envelope {
     fn transform(&mut self, f: &[u64], out: &mut [u64]) {
         self.sites.clear();
         self.starts.clear();
-        let height = |q: usize| f[q] as i128 + (q as i128) * (q as i128);
+        // exact in i64: lines are shorter than MAX_SIDE = 2^20 px, so f < 2^41 (a squared
+        // distance within the raster), heights < 2^42 and every product below < 2^63
+        debug_assert!(f.len() < MAX_SIDE);
+        let height = |q: usize| f[q] as i64 + (q as i64) * (q as i64);
         for (q, &fq) in f.iter().enumerate() {
             if fq == NO_FEATURE {
                 continue;
@@ -72,7 +82,7 @@ impl Envelope {
                     break None;
                 };
                 // where parabola q starts to be below parabola p (q > p)
-                let s = (height(q) - height(p), 2 * (q as i128 - p as i128));
+                let s = (height(q) - height(p), 2 * (q as i64 - p as i64));
                 match self.starts.last().copied().flatten() {
                     // p is nowhere lowest: q overtakes it before p overtakes its predecessor
                     Some((n, d)) if s.0 * d <= n * s.1 => {
@@ -92,7 +102,7 @@ impl Envelope {
         let mut k = 0;
         for (x, o) in out.iter_mut().enumerate() {
             while let Some(Some((n, d))) = self.starts.get(k + 1) {
-                if *n < x as i128 * *d {
+                if *n < x as i64 * *d {
                     k += 1;
                 } else {
                     break;

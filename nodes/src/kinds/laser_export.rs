@@ -888,7 +888,33 @@ struct Thin {
 
 /// The parts of `solid` thinner than `2 r` px: removed by an opening with the disk of
 /// radius `r` and farther than `r` from what the opening keeps. Outside the grid is empty.
+/// Works on the bounding box of the solid pixels (all of it lies there), so a small element
+/// on a large sheet costs what its own box does.
 fn thin_parts(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
+    let rows: Vec<usize> = (0..solid.nrows())
+        .filter(|&y| solid.row(y).iter().any(|&b| b))
+        .collect();
+    let cols: Vec<usize> = (0..solid.ncols())
+        .filter(|&x| solid.column(x).iter().any(|&b| b))
+        .collect();
+    let (Some(&y0), Some(&y1), Some(&x0), Some(&x1)) = (rows.first(), rows.last(), cols.first(), cols.last())
+    else {
+        return Vec::new();
+    };
+    let boxed = solid.slice(ndarray::s![y0..=y1, x0..=x1]).to_owned();
+    let (dx, dy) = (x0 as f64, y0 as f64);
+    thin_parts_in(&boxed, r)
+        .into_iter()
+        .map(|t| Thin {
+            centre: [t.centre[0] + dx, t.centre[1] + dy],
+            bbox: [t.bbox[0] + dx, t.bbox[1] + dy, t.bbox[2] + dx, t.bbox[3] + dy],
+            width: t.width,
+        })
+        .collect()
+}
+
+/// [`thin_parts`] over the whole of `solid`.
+fn thin_parts_in(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
     let (h, w) = solid.dim();
     let pad = r.ceil() as usize + 2;
     let (ph, pw) = (h + 2 * pad, w + 2 * pad);
