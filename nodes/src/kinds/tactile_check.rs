@@ -1128,8 +1128,32 @@ struct Texture {
 }
 
 /// Spacing samples of a texture layer (see the module doc), marching up to `2 * hi` px.
+/// Measured on the bounding box of the layer's raised pixels (everything outside it is
+/// background, which the box's skeleton assumes too), in the layer's own coordinates.
 fn texture(mask: &Array2<bool>, hi: f64) -> Texture {
+    let rows: Vec<usize> = (0..mask.nrows())
+        .filter(|&y| mask.row(y).iter().any(|&b| b))
+        .collect();
+    let cols: Vec<usize> = (0..mask.ncols())
+        .filter(|&x| mask.column(x).iter().any(|&b| b))
+        .collect();
+    let (y0, y1, x0, x1) = match (rows.first(), rows.last(), cols.first(), cols.last()) {
+        (Some(&y0), Some(&y1), Some(&x0), Some(&x1)) => (y0, y1, x0, x1),
+        _ => (0, 0, 0, 0),
+    };
+    let boxed = mask
+        .slice(ndarray::s![
+            y0..=y1.min(mask.nrows().saturating_sub(1)),
+            x0..=x1.min(mask.ncols().saturating_sub(1))
+        ])
+        .to_owned();
+    texture_in(&boxed, hi, (x0, y0), mask.dim())
+}
+
+/// [`texture`] on `mask`, the box of a layer `full` = (height, width) px at `origin` = (x, y).
+fn texture_in(mask: &Array2<bool>, hi: f64, origin: (usize, usize), full: (usize, usize)) -> Texture {
     let (h, w) = mask.dim();
+    let (ox, oy) = origin;
     let sk = skeleton(mask);
     let (labels, n) = components(mask);
     // per component: bbox and widest ridge
@@ -1143,8 +1167,8 @@ fn texture(mask: &Array2<bool>, hi: f64) -> Texture {
         *b = [b[0].min(y), b[1].min(x), b[2].max(y), b[3].max(x)];
         let s = &mut sum[l as usize];
         s[0] += 1.0;
-        s[1] += x as f64;
-        s[2] += y as f64;
+        s[1] += (x + ox) as f64;
+        s[2] += (y + oy) as f64;
     }
     let mut widest = vec![1.0f64; n];
     for r in &sk.ridge {
@@ -1209,19 +1233,23 @@ fn texture(mask: &Array2<bool>, hi: f64) -> Texture {
             let ang = (-t[1]).atan2(t[0]).to_degrees().rem_euclid(180.0);
             hist[((ang + 7.5) / 15.0).floor() as usize % 12] += 1;
         }
+        // in the layer's coordinates: off the layer is unknown, off the box background
         let inside = |x: f64, y: f64| -> Option<bool> {
             let (cx, cy) = (x.round(), y.round());
-            if cx < 0.0 || cy < 0.0 || cx >= w as f64 || cy >= h as f64 {
-                None
-            } else {
-                Some(mask[[cy as usize, cx as usize]])
+            if cx < 0.0 || cy < 0.0 || cx >= full.1 as f64 || cy >= full.0 as f64 {
+                return None;
             }
+            let (bx, by) = (cx as usize, cy as usize);
+            if bx < ox || by < oy || bx >= ox + w || by >= oy + h {
+                return Some(false);
+            }
+            Some(mask[[by - oy, bx - ox]])
         };
         let reach = 2.0 * hi + mw;
         let per: Vec<Vec<Sample>> = keep
             .par_iter()
             .map(|r| {
-                let (x0, y0) = (r.x as f64, r.y as f64);
+                let (x0, y0) = ((r.x + ox) as f64, (r.y + oy) as f64);
                 let mut out = Vec::new();
                 // the first sample after `from` (steps of 0.25 px) in state `want`
                 let flip = |u: [f64; 2], from: f64, want: bool, max_t: f64| -> Option<f64> {
