@@ -329,23 +329,24 @@ pub fn index_html(m: &Manifest) -> String {
             );
         }
     }
-    h.push_str("</table>\n<h2>recipe files</h2>\n<table><tr><th>file</th><th>blake3</th></tr>\n");
-    for r in &m.recipes {
+    let recipes = m.recipes.iter().map(|r| (&r.path, &r.blake3));
+    let inputs = m.inputs.iter().map(|f| (&f.path, &f.blake3));
+    for (title, files) in [
+        ("recipe files", recipes.collect::<Vec<_>>()),
+        ("input files", inputs.collect()),
+    ] {
         let _ = writeln!(
             h,
-            "<tr><td><a href=\"{INPUTS}/{p}\">{p}</a></td><td><code>{}</code></td></tr>",
-            escape(&r.blake3),
-            p = escape(&r.path)
+            "</table>\n<h2>{title}</h2>\n<table><tr><th>file</th><th>blake3</th></tr>"
         );
-    }
-    h.push_str("</table>\n<h2>input files</h2>\n<table><tr><th>file</th><th>blake3</th></tr>\n");
-    for f in &m.inputs {
-        let _ = writeln!(
-            h,
-            "<tr><td><a href=\"{INPUTS}/{p}\">{p}</a></td><td><code>{}</code></td></tr>",
-            escape(&f.blake3),
-            p = escape(&f.path)
-        );
+        for (path, blake3) in files {
+            let _ = writeln!(
+                h,
+                "<tr><td><a href=\"{INPUTS}/{p}\">{p}</a></td><td><code>{}</code></td></tr>",
+                escape(blake3),
+                p = escape(path)
+            );
+        }
     }
     h.push_str(
         "</table>\n<h2>nodes</h2>\n<table><tr><th>node</th><th>kind</th><th>parameters</th><th>key</th></tr>\n",

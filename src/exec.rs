@@ -338,6 +338,18 @@ impl<'a> Exec<'a> {
         Ok(KeyMaterial::new(node, inputs, self.graph.print))
     }
 
+    /// Node `i`'s `run` (status cached) with the outputs of a stored `record`, its values
+    /// read back when the caller keeps values.
+    fn reuse(&self, i: usize, mut run: NodeRun, record: Record, key: &str) -> NodeRun {
+        run.outputs = record.outputs;
+        if self.opts.keep_values {
+            self.materialize(i, &run.outputs, key)
+                .map_err(|e| e.into_store_error())
+                .ok();
+        }
+        run
+    }
+
     fn process(&self, i: usize) -> Result<NodeRun, StoreError> {
         let node = &self.graph.nodes[i];
         let material = match self.material(i) {
@@ -365,15 +377,7 @@ impl<'a> Exec<'a> {
         };
         if !self.forced(i) {
             match self.store.get_record(&key)? {
-                Ok(Some(record)) => {
-                    run.outputs = record.outputs;
-                    if self.opts.keep_values {
-                        self.materialize(i, &run.outputs, &key)
-                            .map_err(|e| e.into_store_error())
-                            .ok();
-                    }
-                    return Ok(run);
-                }
+                Ok(Some(record)) => return Ok(self.reuse(i, run, record, &key)),
                 Ok(None) => {}
                 Err(path) => run.warnings.push(format!(
                     "damaged store entry {} removed; recomputing",
@@ -396,13 +400,7 @@ impl<'a> Exec<'a> {
         let lock = self.store.lock_key(&key, HOLDING.with(|h| h.get()) == 0)?;
         if lock.is_some() && !self.forced(i) {
             if let Ok(Some(record)) = self.store.get_record(&key)? {
-                run.outputs = record.outputs;
-                if self.opts.keep_values {
-                    self.materialize(i, &run.outputs, &key)
-                        .map_err(|e| e.into_store_error())
-                        .ok();
-                }
-                return Ok(run);
+                return Ok(self.reuse(i, run, record, &key));
             }
         }
         let running = self.running.fetch_add(1, Ordering::SeqCst) + 1;
@@ -631,7 +629,7 @@ mod tests {
     use crate::diag::Loc;
     use crate::graph::{Node, Wire};
     use crate::recipe::Recipe;
-    use stylfab_nodes::api::{NodeError, NodeKind, Outputs, PortSpec, PortType};
+    use stylfab_nodes::api::{NodeError, NodeKind, Outputs, PortSpec, PortType, RunFn};
 
     fn source(_: &Inputs, _: &Params, _: &Context) -> Result<Outputs, NodeError> {
         Ok(Outputs::from([("out", Value::Data(serde_json::json!(1)))]))
@@ -641,33 +639,21 @@ mod tests {
     }
     const OUT: &[PortSpec] = &[PortSpec::new("out", PortType::Data, "a number")];
     const IN: &[PortSpec] = &[PortSpec::new("in", PortType::Data, "a number")];
-    static SOURCE: NodeKind = NodeKind {
-        name: "source",
-        version: 1,
-        doc: "d",
-        inputs: &[],
-        outputs: OUT,
-        params: &[],
-        run: source,
-    };
-    static EXPLODE: NodeKind = NodeKind {
-        name: "explode",
-        version: 1,
-        doc: "d",
-        inputs: &[],
-        outputs: OUT,
-        params: &[],
-        run: explode,
-    };
-    static PASS: NodeKind = NodeKind {
-        name: "pass",
-        version: 1,
-        doc: "d",
-        inputs: IN,
-        outputs: OUT,
-        params: &[],
-        run: source,
-    };
+    /// A test kind of one `out` port, no parameters.
+    const fn kind(name: &'static str, inputs: &'static [PortSpec], run: RunFn) -> NodeKind {
+        NodeKind {
+            name,
+            version: 1,
+            doc: "d",
+            inputs,
+            outputs: OUT,
+            params: &[],
+            run,
+        }
+    }
+    static SOURCE: NodeKind = kind("source", &[], source);
+    static EXPLODE: NodeKind = kind("explode", &[], explode);
+    static PASS: NodeKind = kind("pass", IN, source);
 
     fn node(name: &str, kind: &'static NodeKind, inputs: Vec<Wire>) -> Node {
         let loc = Loc {
@@ -686,26 +672,32 @@ mod tests {
         }
     }
 
-    #[test]
-    fn a_panicking_node_fails_alone() {
-        let wire = |node| {
-            vec![Wire {
-                port: "in",
-                node,
-                output: "out",
-            }]
-        };
-        let graph = Graph {
+    /// The wire from node `node`'s `out` to the `in` port.
+    fn wire(node: usize) -> Vec<Wire> {
+        vec![Wire {
+            port: "in",
+            node,
+            output: "out",
+        }]
+    }
+
+    fn graph(nodes: Vec<Node>) -> Graph {
+        Graph {
             recipe: Recipe::default(),
             print: None,
             limits: Default::default(),
-            nodes: vec![
-                node("boom", &EXPLODE, vec![]),
-                node("fine", &SOURCE, vec![]),
-                node("after-boom", &PASS, wire(0)),
-                node("after-fine", &PASS, wire(1)),
-            ],
-        };
+            nodes,
+        }
+    }
+
+    #[test]
+    fn a_panicking_node_fails_alone() {
+        let graph = graph(vec![
+            node("boom", &EXPLODE, vec![]),
+            node("fine", &SOURCE, vec![]),
+            node("after-boom", &PASS, wire(0)),
+            node("after-fine", &PASS, wire(1)),
+        ]);
         let dir = tempfile::tempdir().unwrap();
         let store = Store::open(dir.path()).unwrap();
         let result = run(&graph, &store, &Options::default(), None).unwrap();
@@ -729,19 +721,7 @@ mod tests {
 
     #[test]
     fn a_cancelled_run_computes_nothing_new_and_caches_nothing_wrong() {
-        let wire = |node| {
-            vec![Wire {
-                port: "in",
-                node,
-                output: "out",
-            }]
-        };
-        let graph = Graph {
-            recipe: Recipe::default(),
-            print: None,
-            limits: Default::default(),
-            nodes: vec![node("a", &SOURCE, vec![]), node("b", &PASS, wire(0))],
-        };
+        let graph = graph(vec![node("a", &SOURCE, vec![]), node("b", &PASS, wire(0))]);
         let dir = tempfile::tempdir().unwrap();
         let store = Store::open(dir.path()).unwrap();
         let cancel = Arc::new(AtomicBool::new(true));

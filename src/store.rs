@@ -808,6 +808,17 @@ impl Store {
 mod tests {
     use super::*;
 
+    /// A record whose one output `out` is the 3-byte object `hash`.
+    fn record_of(hash: &str) -> Record {
+        Record {
+            kind: "k".into(),
+            version: 1,
+            outputs: [("out".to_string(), hash.to_string())].into(),
+            sizes: [("out".to_string(), 3)].into(),
+            ms: 1.0,
+        }
+    }
+
     #[test]
     fn corrupt_objects_are_reported_and_removed() {
         let dir = tempfile::tempdir().unwrap();
@@ -826,13 +837,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let store = Store::open(dir.path()).unwrap();
         let hash = store.put_object(b"abc").unwrap();
-        let record = Record {
-            kind: "k".into(),
-            version: 1,
-            outputs: [("out".to_string(), hash.clone())].into(),
-            sizes: [("out".to_string(), 3)].into(),
-            ms: 1.0,
-        };
+        let record = record_of(&hash);
         let key = "ab".repeat(32);
         store.put_record(&key, &record).unwrap();
         assert_eq!(store.get_record(&key).unwrap().unwrap(), Some(record.clone()));
@@ -901,13 +906,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let store = Store::open(dir.path()).unwrap();
         let hash = store.put_object(b"abc").unwrap();
-        let record = Record {
-            kind: "k".into(),
-            version: 1,
-            outputs: [("out".to_string(), hash.clone())].into(),
-            sizes: [("out".to_string(), 3)].into(),
-            ms: 1.0,
-        };
+        let record = record_of(&hash);
         let key = "ef".repeat(32);
         store.put_record(&key, &record).unwrap();
         assert!(store.verify().corrupt.is_empty());

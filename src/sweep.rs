@@ -272,6 +272,26 @@ pub struct SweepResult {
     pub variants: Vec<VariantRun>,
 }
 
+impl VariantRun {
+    /// Variant `index` with its `params`, `ok` and nothing run yet.
+    fn new(index: usize, params: Vec<(String, String)>) -> VariantRun {
+        VariantRun {
+            index,
+            params,
+            status: "ok",
+            error: None,
+            ms: 0.0,
+            ran: 0,
+            cached: 0,
+            failed: 0,
+            skipped: 0,
+            ran_nodes: Vec::new(),
+            outputs: BTreeMap::new(),
+            image: None,
+        }
+    }
+}
+
 impl SweepResult {
     /// Exit code: 0 all ok, 1 a node failed, 2 a variant was invalid.
     pub fn exit_code(&self) -> u8 {
@@ -379,20 +399,7 @@ pub fn run(
             .collect();
         let mut set = base.to_vec();
         set.extend(overrides.iter().cloned());
-        let mut v = VariantRun {
-            index,
-            params,
-            status: "ok",
-            error: None,
-            ms: 0.0,
-            ran: 0,
-            cached: 0,
-            failed: 0,
-            skipped: 0,
-            ran_nodes: Vec::new(),
-            outputs: BTreeMap::new(),
-            image: None,
-        };
+        let mut v = VariantRun::new(index, params);
         let graph = match graph::load(recipe, &set, &hasher) {
             Ok(g) => g,
             Err(d) => {
@@ -817,20 +824,10 @@ mod tests {
 
     #[test]
     fn captions_are_cut_to_the_cell() {
-        let v = VariantRun {
-            index: 7,
-            params: vec![("a.b".into(), "0.5".into()), ("long.name".into(), "x".repeat(80))],
-            status: "ok",
-            error: None,
-            ms: 0.0,
-            ran: 0,
-            cached: 0,
-            failed: 0,
-            skipped: 0,
-            ran_nodes: vec![],
-            outputs: BTreeMap::new(),
-            image: None,
-        };
+        let v = VariantRun::new(
+            7,
+            vec![("a.b".into(), "0.5".into()), ("long.name".into(), "x".repeat(80))],
+        );
         let lines = caption_lines(&v, 80);
         assert_eq!(lines[0], "variant 7");
         assert_eq!(lines[1], "a.b=0.5");

@@ -171,11 +171,7 @@ impl<'a> Reader<'a> {
         Ok(s.to_string())
     }
     fn u32s(&mut self, n: usize) -> Result<Vec<u32>, DecodeError> {
-        let raw = self.take(n.checked_mul(4).ok_or_else(|| err("size overflow"))?)?;
-        Ok(raw
-            .chunks_exact(4)
-            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
-            .collect())
+        self.words(n, u32::from_le_bytes)
     }
     fn u32(&mut self) -> Result<u32, DecodeError> {
         Ok(u32::from_le_bytes(self.take(4)?.try_into().unwrap()))
@@ -225,11 +221,12 @@ impl<'a> Reader<'a> {
         Array2::from_shape_vec((h as usize, w as usize), pixels).map_err(|_| err("bad mask shape"))
     }
     fn f32s(&mut self, n: usize) -> Result<Vec<f32>, DecodeError> {
+        self.words(n, f32::from_le_bytes)
+    }
+    /// `n` little-endian 4-byte words, each read by `from`.
+    fn words<T>(&mut self, n: usize, from: fn([u8; 4]) -> T) -> Result<Vec<T>, DecodeError> {
         let raw = self.take(n.checked_mul(4).ok_or_else(|| err("size overflow"))?)?;
-        Ok(raw
-            .chunks_exact(4)
-            .map(|c| f32::from_le_bytes(c.try_into().unwrap()))
-            .collect())
+        Ok(raw.chunks_exact(4).map(|c| from(c.try_into().unwrap())).collect())
     }
     fn finish(&self) -> Result<(), DecodeError> {
         if self.bytes.is_empty() {

@@ -36,7 +36,7 @@ use serde_json::json;
 
 use crate::api::*;
 use crate::color;
-use crate::kinds::dilate::check_size;
+use crate::kinds::dilate::{check_size, optional_mask};
 use crate::raster::{squared_edt, NO_FEATURE};
 
 pub const KIND: NodeKind = NodeKind {
@@ -167,16 +167,6 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         Some(_) => palette_colors(inputs.data("palette")?, colors.regions())?,
         None => colors.colors.clone(),
     };
-    let mask_input = |port: &str| -> Result<Option<&Array2<bool>>, NodeError> {
-        match inputs.get(port) {
-            Some(_) => {
-                let m = inputs.mask(port)?;
-                check_size(port, m.dim(), (h, w))?;
-                Ok(Some(m))
-            }
-            None => Ok(None),
-        }
-    };
     let layers_input = |port: &str, on: bool| -> Result<Vec<(usize, &Array2<bool>)>, NodeError> {
         if !on || inputs.get(port).is_none() {
             return Ok(Vec::new());
@@ -204,12 +194,12 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             .collect()
     };
     let edges = if params.bool("mask_edges")? {
-        mask_input("edges")?
+        optional_mask(inputs, "edges", "edges", (h, w))?
     } else {
         None
     };
     let highlights = if params.bool("use_highlights")? {
-        mask_input("highlights")?
+        optional_mask(inputs, "highlights", "highlights", (h, w))?
     } else {
         None
     };

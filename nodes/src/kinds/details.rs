@@ -18,7 +18,7 @@ use ndarray::Array2;
 use serde_json::json;
 
 use crate::api::*;
-use crate::kinds::dilate::{check_size, paint_hex};
+use crate::kinds::dilate::{check_size, optional_mask, paint_hex};
 use crate::kinds::shading::{detail_map, smoothed_gray};
 use crate::superpixels;
 
@@ -97,19 +97,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let colors = inputs.labels("colors")?;
     let (h, w) = colors.labels.dim();
     check_size("photo", (image.height(), image.width()), (h, w))?;
-    let optional = |port: &str, what: &str| -> Result<Option<&Array2<bool>>, NodeError> {
-        match inputs.get(port) {
-            Some(_) => {
-                let m = inputs.mask(port)?;
-                check_size(what, m.dim(), (h, w))?;
-                Ok(Some(m))
-            }
-            None => Ok(None),
-        }
-    };
-    let water = optional("water", "water map")?;
+    let water = optional_mask(inputs, "water", "water map", (h, w))?;
     let edges = if params.bool("dry_edges")? {
-        optional("edges", "edge mask")?
+        optional_mask(inputs, "edges", "edge mask", (h, w))?
     } else {
         None
     };

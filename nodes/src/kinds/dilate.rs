@@ -85,13 +85,10 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let water = inputs.mask("water")?;
     let (h, w) = colors.labels.dim();
     check_size("water map", water.dim(), (h, w))?;
-    let edges = match inputs.get("edges") {
-        Some(_) if params.bool("stop_at_edges")? => {
-            let e = inputs.mask("edges")?;
-            check_size("edge mask", e.dim(), (h, w))?;
-            Some(e)
-        }
-        _ => None,
+    let edges = if params.bool("stop_at_edges")? {
+        optional_mask(inputs, "edges", "edge mask", (h, w))?
+    } else {
+        None
     };
     let r = params.length("radius")?.to_px(ctx.scale_for(w, h));
     let mode = params.choice("mode")?;
@@ -113,6 +110,24 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         ("blocks", Value::Layers(layers)),
         ("overlap", Value::Mask(count.mapv(|c| c >= 2))),
     ]))
+}
+
+/// The mask on the optional input `port`, `None` when it is not wired; it must be `size`
+/// (`what` names it in the error).
+pub(crate) fn optional_mask<'a>(
+    inputs: &'a Inputs,
+    port: &str,
+    what: &str,
+    size: (usize, usize),
+) -> Result<Option<&'a Array2<bool>>, NodeError> {
+    match inputs.get(port) {
+        Some(_) => {
+            let m = inputs.mask(port)?;
+            check_size(what, m.dim(), size)?;
+            Ok(Some(m))
+        }
+        None => Ok(None),
+    }
 }
 
 pub(crate) fn check_size(what: &str, got: (usize, usize), want: (usize, usize)) -> Result<(), NodeError> {

@@ -468,11 +468,21 @@ mod tests {
         [0, 1, 2].map(|c| (img[[y, x, c]] * 255.0).round() as u8)
     }
 
+    /// `layers` (role, colour) each over the whole `n` x `n` sheet, no diffusion or texture,
+    /// scattering `s`.
+    fn everywhere(layers: &[(&str, [u8; 3])], n: usize, s: f64) -> Array3<f32> {
+        let all = Array2::from_elem((n, n), true);
+        let inks: Vec<Ink> = layers
+            .iter()
+            .map(|&(role, rgb)| ink(role, rgb, all.clone()))
+            .collect();
+        simulate(&inks, (n, n), 0.0, s, None)
+    }
+
     #[test]
     fn a_unit_layer_over_white_is_the_paint() {
-        let all = Array2::from_elem((4, 4), true);
         for rgb in [[250, 210, 60], [40, 90, 160], [128, 128, 128]] {
-            let img = simulate(&[ink("dry", rgb, all.clone())], (4, 4), 0.0, 1.0, None);
+            let img = everywhere(&[("dry", rgb)], 4, 1.0);
             let got = px(&img, 1, 1);
             for c in 0..3 {
                 assert!((got[c] as i32 - rgb[c] as i32).abs() <= 1, "{got:?} vs {rgb:?}");
@@ -482,23 +492,10 @@ mod tests {
 
     #[test]
     fn mixing_is_subtractive_and_the_last_colour_dominates() {
-        let all = Array2::from_elem((2, 2), true);
         let yellow = [245, 220, 40];
         let blue = [40, 120, 220];
-        let yb = simulate(
-            &[ink("dry", yellow, all.clone()), ink("dry", blue, all.clone())],
-            (2, 2),
-            0.0,
-            0.2,
-            None,
-        );
-        let by = simulate(
-            &[ink("dry", blue, all.clone()), ink("dry", yellow, all.clone())],
-            (2, 2),
-            0.0,
-            0.2,
-            None,
-        );
+        let yb = everywhere(&[("dry", yellow), ("dry", blue)], 2, 0.2);
+        let by = everywhere(&[("dry", blue), ("dry", yellow)], 2, 0.2);
         let (yb, by) = (px(&yb, 0, 0), px(&by, 0, 0));
         // subtractive: greenish and much darker than the RGB average (142, 170, 130)
         for m in [yb, by] {
@@ -514,37 +511,15 @@ mod tests {
 
     #[test]
     fn overlapping_wet_colours_share_one_load_of_paint() {
-        let all = Array2::from_elem((3, 3), true);
         let (a, b) = ([230, 200, 60], [200, 60, 60]);
-        let wet = simulate(
-            &[ink("wet", a, all.clone()), ink("wet", b, all.clone())],
-            (3, 3),
-            0.0,
-            0.2,
-            None,
-        );
-        let dry = simulate(
-            &[ink("dry", a, all.clone()), ink("dry", b, all.clone())],
-            (3, 3),
-            0.0,
-            0.2,
-            None,
-        );
+        let wet = everywhere(&[("wet", a), ("wet", b)], 3, 0.2);
+        let dry = everywhere(&[("dry", a), ("dry", b)], 3, 0.2);
         let (wet, dry) = (px(&wet, 1, 1), px(&dry, 1, 1));
         // an intermediate colour: between the two paints in green, lighter than the double layer
         assert!(wet[1] > b[1] && wet[1] < a[1], "{wet:?}");
         assert!(wet[1] > dry[1] && wet[0] >= dry[0], "{wet:?} {dry:?}");
         // a shadow adds on top and darkens
-        let shaded = simulate(
-            &[
-                ink("wet", a, all.clone()),
-                ink("shadow", [150, 120, 20], all.clone()),
-            ],
-            (3, 3),
-            0.0,
-            0.2,
-            None,
-        );
+        let shaded = everywhere(&[("wet", a), ("shadow", [150, 120, 20])], 3, 0.2);
         assert!(px(&shaded, 1, 1)[1] < 200);
     }
 

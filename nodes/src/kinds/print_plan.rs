@@ -167,6 +167,11 @@ fn dilution(l: f64, s: &Settings) -> f64 {
     ((dark + t * (light - dark)) * 2.0).round() / 2.0
 }
 
+/// The string at `key` of a plan object, empty when it is missing or not a string.
+fn text<'a>(j: &'a Json, key: &str) -> &'a str {
+    j[key].as_str().unwrap_or("")
+}
+
 fn ratio(n: f64) -> String {
     if n.fract() == 0.0 {
         format!("1:{}", n as i64)
@@ -246,13 +251,7 @@ fn plan(blocks: &[Layer], s: &Settings) -> Result<Json, NodeError> {
     if !paints.is_empty() {
         let list: Vec<String> = paints
             .iter()
-            .map(|p| {
-                format!(
-                    "{} at {} (paint:water)",
-                    p["paint"].as_str().unwrap_or(""),
-                    p["dilution"].as_str().unwrap_or("")
-                )
-            })
+            .map(|p| format!("{} at {} (paint:water)", text(p, "paint"), text(p, "dilution")))
             .collect();
         step(
             "mix",
@@ -267,37 +266,37 @@ fn plan(blocks: &[Layer], s: &Settings) -> Result<Json, NodeError> {
                 .iter()
                 .map(|i| {
                     let part = if inks.len() > 1 {
-                        format!(
-                            " on the part shown in ink guide {}.png",
-                            i["ink"].as_str().unwrap_or("")
-                        )
+                        format!(" on the part shown in ink guide {}.png", text(i, "ink"))
                     } else {
                         String::new()
                     };
-                    format!(
-                        "{} diluted {}{part}",
-                        i["paint"].as_str().unwrap_or(""),
-                        i["dilution"].as_str().unwrap_or("")
-                    )
+                    format!("{} diluted {}{part}", text(i, "paint"), text(i, "dilution"))
                 })
                 .collect();
             step(
                 "print",
                 format!(
                     "Ink the relief of block {} with {}; place it against the corner on the {paper} paper and press once at {pressure} pressure; lift it straight up.",
-                    b["file"].as_str().unwrap_or(""),
+                    text(b, "file"),
                     how.join(" and ")
                 ),
                 json!({"role": role, "block": b["block"], "file": b["file"], "inks": inks, "pressure": pressure, "presses": 1, "paper": paper}),
             );
         }
     };
+    let dry_sheet = |step: &mut dyn FnMut(&str, String, Json)| {
+        step(
+            "dry",
+            format!("Let the sheet dry flat for {} minutes.", s.drying),
+            json!({"minutes": s.drying}),
+        )
+    };
     if let Some(m) = by_role.get("masking").and_then(|m| m.first()) {
         step(
             "mask",
             format!(
                 "Brush masking fluid over the relief of block {}, place it against the corner on the dry paper and press at low pressure; repeat brushing and pressing until it has been pressed {} times.",
-                m["file"].as_str().unwrap_or(""),
+                text(m, "file"),
                 s.presses_masking
             ),
             json!({"role": "masking", "block": m["block"], "file": m["file"], "paint": "masking fluid", "pressure": "low", "presses": s.presses_masking, "paper": "dry"}),
@@ -328,11 +327,7 @@ fn plan(blocks: &[Layer], s: &Settings) -> Result<Json, NodeError> {
             ),
             json!({"sprays": s.sprays_after, "purpose": "diffusion"}),
         );
-        step(
-            "dry",
-            format!("Let the sheet dry flat for {} minutes.", s.drying),
-            json!({"minutes": s.drying}),
-        );
+        dry_sheet(&mut step);
     }
     if has("masking") {
         step(
@@ -354,11 +349,7 @@ fn plan(blocks: &[Layer], s: &Settings) -> Result<Json, NodeError> {
     }
     if has("detail") {
         if has("dry") {
-            step(
-                "dry",
-                format!("Let the sheet dry flat for {} minutes.", s.drying),
-                json!({"minutes": s.drying}),
-            );
+            dry_sheet(&mut step);
         }
         printing("detail", "high", "dry", &mut step);
     }
@@ -401,8 +392,8 @@ fn markdown(plan: &Json) -> String {
     for p in plan["paints"].as_array().into_iter().flatten() {
         md.push_str(&format!(
             "| {} | {} | {:.0} |\n",
-            p["paint"].as_str().unwrap_or(""),
-            p["dilution"].as_str().unwrap_or(""),
+            text(p, "paint"),
+            text(p, "dilution"),
             p["lightness"].as_f64().unwrap_or(0.0)
         ));
     }
@@ -412,7 +403,7 @@ fn markdown(plan: &Json) -> String {
             .as_array()
             .into_iter()
             .flatten()
-            .map(|i| i["paint"].as_str().unwrap_or("").to_string())
+            .map(|i| text(i, "paint").to_string())
             .collect();
         let inks = if inks.is_empty() {
             "masking fluid".to_string()
@@ -421,8 +412,8 @@ fn markdown(plan: &Json) -> String {
         };
         md.push_str(&format!(
             "| {} | {} | {} |\n",
-            b["file"].as_str().unwrap_or(""),
-            b["role"].as_str().unwrap_or(""),
+            text(b, "file"),
+            text(b, "role"),
             inks
         ));
     }
@@ -431,7 +422,7 @@ fn markdown(plan: &Json) -> String {
         md.push_str(&format!(
             "{}. {}\n",
             s["step"].as_u64().unwrap_or(0),
-            s["instruction"].as_str().unwrap_or("")
+            text(s, "instruction")
         ));
     }
     md
@@ -466,6 +457,15 @@ mod tests {
         }
     }
 
+    fn actions(plan: &Json) -> Vec<&str> {
+        plan["steps"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| s["action"].as_str().unwrap())
+            .collect()
+    }
+
     #[test]
     fn steps_follow_the_thesis_sequence() {
         let blocks = vec![
@@ -477,12 +477,7 @@ mod tests {
             block("06-detail-401008", "detail", &[("#401008", 10.0)]),
         ];
         let p = plan(&blocks, &settings()).unwrap();
-        let actions: Vec<&str> = p["steps"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|s| s["action"].as_str().unwrap())
-            .collect();
+        let actions = actions(&p);
         assert_eq!(
             actions,
             [
@@ -511,12 +506,7 @@ mod tests {
     fn all_dry_needs_no_water_steps() {
         let blocks = vec![block("01-dry-808080", "dry", &[("#808080", 54.0)])];
         let p = plan(&blocks, &settings()).unwrap();
-        let actions: Vec<&str> = p["steps"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|s| s["action"].as_str().unwrap())
-            .collect();
+        let actions = actions(&p);
         assert_eq!(actions, ["prepare", "mix", "spray", "print", "dry"]);
         let bad = vec![block("x", "paint", &[])];
         assert!(plan(&bad, &settings())

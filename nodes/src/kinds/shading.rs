@@ -414,6 +414,16 @@ mod tests {
         assert_eq!(grow_shadows(&sp, &seeds, 1.1, 0), seeds);
     }
 
+    /// One gray colour region over the whole `n` x `n` sheet, all of it in the wet area.
+    fn one_wet_region(n: usize) -> (LabelMap, Array2<bool>) {
+        let colors = LabelMap {
+            labels: Array2::zeros((n, n)),
+            colors: vec![[128, 128, 128]],
+            names: vec![],
+        };
+        (colors, Array2::from_elem((n, n), true))
+    }
+
     fn image_from_gray(g: &Array2<u8>) -> Image {
         Image {
             rgb: Array3::from_shape_fn((g.dim().0, g.dim().1, 3), |(y, x, _)| g[[y, x]] as f32 / 255.0),
@@ -474,12 +484,7 @@ mod tests {
     fn a_minimum_covering_most_of_its_region_is_no_shadow() {
         // a region that is mostly one dark plateau with a small bright patch
         let g = Array2::from_shape_fn((10, 10), |(y, x)| if y < 2 && x < 2 { 200u8 } else { 100 });
-        let colors = LabelMap {
-            labels: Array2::zeros((10, 10)),
-            colors: vec![[128, 128, 128]],
-            names: vec![],
-        };
-        let water = Array2::from_elem((10, 10), true);
+        let (colors, water) = one_wet_region(10);
         let (all, _, _) = shading(&image_from_gray(&g), &colors, &water, &settings());
         assert_eq!(all.len(), 1);
         let mut s = settings();
@@ -491,12 +496,7 @@ mod tests {
     #[test]
     fn a_uniform_region_has_no_shadow() {
         let g = Array2::from_elem((10, 10), 128u8);
-        let colors = LabelMap {
-            labels: Array2::zeros((10, 10)),
-            colors: vec![[128, 128, 128]],
-            names: vec![],
-        };
-        let water = Array2::from_elem((10, 10), true);
+        let (colors, water) = one_wet_region(10);
         let (shadows, _, highlights) = shading(&image_from_gray(&g), &colors, &water, &settings());
         assert!(shadows.is_empty());
         assert!(highlights.iter().all(|&b| !b));
