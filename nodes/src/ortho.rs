@@ -13,7 +13,8 @@ use glam::DVec3;
 use ndarray::Array2;
 use serde_json::{json, Value as Json};
 
-use crate::api::Mesh;
+use crate::api::{Mesh, NodeError};
+use crate::sheet::r6;
 
 /// The id of an empty pixel in [`Raster::triangle`] and [`Raster::part_ids`].
 pub const NONE: u32 = u32::MAX;
@@ -25,14 +26,6 @@ pub struct View {
     pub up: DVec3,
     pub right: DVec3,
     pub center: DVec3,
-}
-
-fn r6(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return 0.0;
-    }
-    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
-    (x * mag).round() / mag
 }
 
 impl View {
@@ -192,6 +185,32 @@ pub fn bounds(mesh: &Mesh, triangles: &[u32], view: &View) -> [f64; 4] {
 pub fn vertex(mesh: &Mesh, v: u32) -> DVec3 {
     let p = mesh.vertices[v as usize];
     DVec3::new(p[0] as f64, p[1] as f64, p[2] as f64)
+}
+
+/// Checks that every triangle of `mesh` has a part index, its vertex indices are in range and
+/// its part is one the mesh names (what every kind that walks a mesh's parts relies on).
+pub fn check_indices(mesh: &Mesh) -> Result<(), NodeError> {
+    if mesh.triangle_parts.len() != mesh.triangles.len() {
+        return Err(NodeError::new(
+            "the mesh has a part index for fewer or more triangles than it has",
+        ));
+    }
+    let nv = mesh.vertices.len() as u32;
+    if mesh.triangles.iter().flatten().any(|&i| i >= nv) {
+        return Err(NodeError::new(
+            "a triangle of the mesh has a vertex index out of range",
+        ));
+    }
+    if let Some(&p) = mesh
+        .triangle_parts
+        .iter()
+        .find(|&&p| p as usize >= mesh.part_names.len())
+    {
+        return Err(NodeError::new(format!(
+            "a triangle belongs to part {p}, which the mesh does not name"
+        )));
+    }
+    Ok(())
 }
 
 /// The triangle indices of each part, in `part_names` order.

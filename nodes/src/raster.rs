@@ -1,4 +1,5 @@
-//! Shared raster helpers: the exact Euclidean distance transform and the mirrored border.
+//! Shared raster helpers: the exact Euclidean distance transform, the nearest-feature
+//! transform, 8-connected components and the mirrored border.
 
 use ndarray::Array2;
 use rayon::prelude::*;
@@ -48,8 +49,17 @@ pub fn squared_edt(features: &Array2<bool>) -> Array2<u64> {
 /// The longest side [`squared_edt`] takes (its integer arithmetic is exact below it).
 pub const MAX_SIDE: usize = 1 << 20;
 
+/// Which of two equally near sites of a line the envelope's scan picks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ties {
+    /// The smaller index (column).
+    Left,
+    /// The larger index (column).
+    Right,
+}
+
 /// The lower envelope of the parabolas `y = (x - q)² + f(q)` of one line, reused between lines.
-struct Envelope {
+pub(crate) struct Envelope {
     /// The sites (indices) of the parabolas on the envelope, left to right.
     sites: Vec<usize>,
     /// Where each site's parabola starts to be lowest, a fraction `(numerator, denominator)`
@@ -58,31 +68,32 @@ struct Envelope {
 }
 
 impl Envelope {
-    fn with_capacity(n: usize) -> Self {
+    pub(crate) fn with_capacity(n: usize) -> Self {
         Envelope {
             sites: Vec::with_capacity(n),
             starts: Vec::with_capacity(n),
         }
     }
 
-    /// `out[x] = min over q of (x - q)² + f[q]`, skipping sites with `f[q] == NO_FEATURE`.
-    fn transform(&mut self, f: &[u64], out: &mut [u64]) {
+    /// Builds the envelope of the sites `q` in `0..n` that have an `f(q)` (`None`: no parabola
+    /// there); false when none has. `f(q)` must be below 2^41 (a squared distance within a
+    /// raster under [`MAX_SIDE`] px a side) so the arithmetic is exact in `i64`.
+    pub(crate) fn build(&mut self, n: usize, f: impl Fn(usize) -> Option<i64>) -> bool {
         self.sites.clear();
         self.starts.clear();
-        // exact in i64: lines are shorter than MAX_SIDE = 2^20 px, so f < 2^41 (a squared
-        // distance within the raster), heights < 2^42 and every product below < 2^63
-        debug_assert!(f.len() < MAX_SIDE);
-        let height = |q: usize| f[q] as i64 + (q as i64) * (q as i64);
-        for (q, &fq) in f.iter().enumerate() {
-            if fq == NO_FEATURE {
-                continue;
-            }
+        // exact in i64: lines are shorter than MAX_SIDE = 2^20 px, so f < 2^41, heights
+        // < 2^42 and every product below < 2^63
+        debug_assert!(n < MAX_SIDE);
+        for q in 0..n {
+            let Some(fq) = f(q) else { continue };
+            let hq = fq + (q as i64) * (q as i64);
             let start = loop {
                 let Some(&p) = self.sites.last() else {
                     break None;
                 };
+                let hp = f(p).expect("sites have parabolas") + (p as i64) * (p as i64);
                 // where parabola q starts to be below parabola p (q > p)
-                let s = (height(q) - height(p), 2 * (q as i64 - p as i64));
+                let s = (hq - hp, 2 * (q as i64 - p as i64));
                 match self.starts.last().copied().flatten() {
                     // p is nowhere lowest: q overtakes it before p overtakes its predecessor
                     Some((n, d)) if s.0 * d <= n * s.1 => {
@@ -95,24 +106,198 @@ impl Envelope {
             self.sites.push(q);
             self.starts.push(start);
         }
-        if self.sites.is_empty() {
-            out.fill(NO_FEATURE);
-            return;
-        }
+        !self.sites.is_empty()
+    }
+
+    /// Calls `visit(x, q)` for every `x` in `0..n`, left to right, with the site `q` whose
+    /// parabola is lowest at `x` (`ties` says which of two equally low). The envelope must
+    /// have been built with at least one site.
+    pub(crate) fn for_each_lowest(&self, n: usize, ties: Ties, mut visit: impl FnMut(usize, usize)) {
         let mut k = 0;
-        for (x, o) in out.iter_mut().enumerate() {
-            while let Some(Some((n, d))) = self.starts.get(k + 1) {
-                if *n < x as i64 * *d {
+        for x in 0..n {
+            while let Some(Some((num, den))) = self.starts.get(k + 1) {
+                let at = x as i64 * *den;
+                let next = match ties {
+                    Ties::Left => *num < at,
+                    Ties::Right => *num <= at,
+                };
+                if next {
                     k += 1;
                 } else {
                     break;
                 }
             }
-            let q = self.sites[k];
-            let dx = x.abs_diff(q) as u64;
-            *o = dx * dx + f[q];
+            visit(x, self.sites[k]);
         }
     }
+
+    /// `out[x] = min over q of (x - q)² + f[q]`, skipping sites with `f[q] == NO_FEATURE`.
+    fn transform(&mut self, f: &[u64], out: &mut [u64]) {
+        if !self.build(f.len(), |q| (f[q] != NO_FEATURE).then(|| f[q] as i64)) {
+            out.fill(NO_FEATURE);
+            return;
+        }
+        self.for_each_lowest(out.len(), Ties::Left, |x, q| {
+            let dx = x.abs_diff(q) as u64;
+            out[x] = dx * dx + f[q];
+        });
+    }
+}
+
+/// No pixel: what [`nearest_feature`] gives where there is no feature and [`components`]
+/// outside the mask.
+pub const NO_PIXEL: u32 = u32::MAX;
+
+/// For every pixel the flat index (`row * width + column`) of the nearest `true` pixel of
+/// `features` (exact Euclidean distance between pixel centres; of two equally near columns
+/// the one `ties` says, of two equally near rows in a column the upper), [`NO_PIXEL`]
+/// everywhere when there is none.
+///
+/// Separable like [`squared_edt`]: the nearest feature row down every column (two linear
+/// scans), then the lower [`Envelope`] of parabolas along every row, in exact integer
+/// arithmetic.
+pub fn nearest_feature(features: &Array2<bool>, ties: Ties) -> Array2<u32> {
+    let (h, w) = features.dim();
+    if h == 0 || w == 0 {
+        return Array2::from_elem((h, w), NO_PIXEL);
+    }
+    let columns = features.t().as_standard_layout().into_owned();
+    let columns = columns.as_slice().expect("standard layout");
+    // per column (contiguous), the nearest feature row of every pixel
+    let mut near_row = vec![NO_PIXEL; w * h];
+    near_row
+        .par_chunks_mut(h)
+        .zip(columns.par_chunks(h))
+        .for_each(|(out, col)| {
+            let mut last: Option<usize> = None;
+            for y in 0..h {
+                if col[y] {
+                    last = Some(y);
+                }
+                if let Some(l) = last {
+                    out[y] = l as u32;
+                }
+            }
+            let mut next: Option<usize> = None;
+            for y in (0..h).rev() {
+                if col[y] {
+                    next = Some(y);
+                }
+                if let Some(n) = next {
+                    let up = out[y];
+                    if up == NO_PIXEL || (n - y) < (y - up as usize) {
+                        out[y] = n as u32;
+                    }
+                }
+            }
+        });
+    let near_row = Array2::from_shape_vec((w, h), near_row).expect("shape matches");
+    let rows = near_row.t().as_standard_layout().into_owned();
+    let rows = rows.as_slice().expect("standard layout");
+    let mut out = vec![NO_PIXEL; w * h];
+    out.par_chunks_mut(w)
+        .zip(rows.par_chunks(w))
+        .enumerate()
+        .for_each_init(
+            || Envelope::with_capacity(w),
+            |env, (y, (out, nr))| {
+                let f = |q: usize| {
+                    (nr[q] != NO_PIXEL).then(|| {
+                        let d = y as i64 - nr[q] as i64;
+                        d * d
+                    })
+                };
+                if env.build(w, f) {
+                    env.for_each_lowest(w, ties, |x, q| out[x] = nr[q] * w as u32 + q as u32);
+                }
+            },
+        );
+    Array2::from_shape_vec((h, w), out).expect("shape matches")
+}
+
+/// Where the nearest-feature regions of differently labelled features touch along row `y`:
+/// for every pixel of the row and its right, then its lower neighbour whose nearest features
+/// (`near`, from [`nearest_feature`] of the labelled pixels) carry different `labels`, calls
+/// `visit(pa, pb, la, lb)` with the two features' (row, column) and labels, left to right.
+pub fn for_each_touching(
+    labels: &Array2<u32>,
+    near: &Array2<u32>,
+    y: usize,
+    mut visit: impl FnMut((usize, usize), (usize, usize), u32, u32),
+) {
+    let (h, w) = labels.dim();
+    let at = |i: u32| ((i as usize) / w, (i as usize) % w);
+    for x in 0..w {
+        let a = near[[y, x]];
+        if a == NO_PIXEL {
+            continue;
+        }
+        for (ny, nx) in [(y, x + 1), (y + 1, x)] {
+            if ny >= h || nx >= w {
+                continue;
+            }
+            let b = near[[ny, nx]];
+            let (pa, pb) = (at(a), at(b));
+            let (la, lb) = (labels[pa], labels[pb]);
+            if la != lb {
+                visit(pa, pb, la, lb);
+            }
+        }
+    }
+}
+
+/// The bounding box `(y0, y1, x0, x1)`, inclusive, of the `true` pixels of a mask (`None`
+/// when there is none).
+pub fn true_bbox(mask: &Array2<bool>) -> Option<(usize, usize, usize, usize)> {
+    let rows: Vec<usize> = (0..mask.nrows())
+        .filter(|&y| mask.row(y).iter().any(|&b| b))
+        .collect();
+    let cols: Vec<usize> = (0..mask.ncols())
+        .filter(|&x| mask.column(x).iter().any(|&b| b))
+        .collect();
+    match (rows.first(), rows.last(), cols.first(), cols.last()) {
+        (Some(&y0), Some(&y1), Some(&x0), Some(&x1)) => Some((y0, y1, x0, x1)),
+        _ => None,
+    }
+}
+
+/// 8-connected parts of a mask, numbered from 0 in raster order (of their first pixel), and
+/// how many there are; [`NO_PIXEL`] outside the mask.
+pub fn components(mask: &Array2<bool>) -> (Array2<u32>, u32) {
+    let (h, w) = mask.dim();
+    let mut label = Array2::from_elem((h, w), NO_PIXEL);
+    let mut n = 0u32;
+    let mut stack = Vec::new();
+    for y in 0..h {
+        for x in 0..w {
+            if !mask[[y, x]] || label[[y, x]] != NO_PIXEL {
+                continue;
+            }
+            label[[y, x]] = n;
+            stack.push((y, x));
+            while let Some((cy, cx)) = stack.pop() {
+                for (ny, nx) in neighbours8(cy, cx, h, w) {
+                    if mask[[ny, nx]] && label[[ny, nx]] == NO_PIXEL {
+                        label[[ny, nx]] = n;
+                        stack.push((ny, nx));
+                    }
+                }
+            }
+            n += 1;
+        }
+    }
+    (label, n)
+}
+
+/// The up to 8 neighbours of pixel (y, x) inside an h x w raster, row by row.
+pub fn neighbours8(y: usize, x: usize, h: usize, w: usize) -> impl Iterator<Item = (usize, usize)> {
+    (-1i64..=1)
+        .flat_map(|dy| (-1i64..=1).map(move |dx| (dy, dx)))
+        .filter(|&d| d != (0, 0))
+        .filter_map(move |(dy, dx)| {
+            let (ny, nx) = (y as i64 + dy, x as i64 + dx);
+            (ny >= 0 && nx >= 0 && ny < h as i64 && nx < w as i64).then_some((ny as usize, nx as usize))
+        })
 }
 
 /// The index `i`, which may lie outside `0..n`, mirrored into it about the edge pixels
@@ -134,7 +319,7 @@ pub fn reflect101(i: isize, n: usize) -> usize {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn lcg(state: &mut u64) -> u64 {
@@ -158,21 +343,102 @@ mod tests {
         })
     }
 
+    /// Pseudo-random masks from a fixed LCG started at `seed`: `reps` of each (height, width,
+    /// density) in turn, a pixel set with probability about 1 / density (never for 0).
+    pub(crate) fn random_masks(seed: u64, shapes: &[(usize, usize, u64)], reps: usize) -> Vec<Array2<bool>> {
+        let mut state = seed;
+        let mut out = Vec::new();
+        for &(h, w, density) in shapes {
+            for _ in 0..reps {
+                out.push(Array2::from_shape_fn((h, w), |_| {
+                    let r = lcg(&mut state);
+                    density > 0 && r.is_multiple_of(density)
+                }));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn nearest_feature_is_exact_and_breaks_ties_as_told() {
+        let shapes = [
+            (1, 1, 2),
+            (9, 1, 3),
+            (1, 11, 3),
+            (17, 23, 9),
+            (29, 31, 50),
+            (12, 40, 2),
+        ];
+        for m in random_masks(3, &shapes, 4) {
+            let (h, w) = m.dim();
+            let feats: Vec<(usize, usize)> = m.indexed_iter().filter(|(_, &b)| b).map(|(p, _)| p).collect();
+            for ties in [Ties::Left, Ties::Right] {
+                let near = nearest_feature(&m, ties);
+                for ((y, x), &i) in near.indexed_iter() {
+                    // brute force: the nearest features, then the column `ties` says and the
+                    // upper row
+                    let d2 = |(fy, fx): (usize, usize)| fy.abs_diff(y).pow(2) + fx.abs_diff(x).pow(2);
+                    let Some(best) = feats.iter().map(|&p| d2(p)).min() else {
+                        assert_eq!(i, NO_PIXEL);
+                        continue;
+                    };
+                    let want = feats
+                        .iter()
+                        .filter(|&&p| d2(p) == best)
+                        .min_by_key(|&&(fy, fx)| match ties {
+                            Ties::Left => (fx as i64, fy),
+                            Ties::Right => (-(fx as i64), fy),
+                        })
+                        .unwrap();
+                    let got = (i as usize / w, i as usize % w);
+                    assert_eq!(got, *want, "{h}x{w} at {y},{x}, {ties:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn true_bbox_spans_the_true_pixels() {
+        let mut m = Array2::from_elem((6, 7), false);
+        assert_eq!(true_bbox(&m), None);
+        m[[1, 5]] = true;
+        assert_eq!(true_bbox(&m), Some((1, 1, 5, 5)));
+        m[[4, 2]] = true;
+        assert_eq!(true_bbox(&m), Some((1, 4, 2, 5)));
+    }
+
+    #[test]
+    fn components_are_8_connected_and_numbered_in_raster_order() {
+        let m = Array2::from_shape_fn((5, 6), |(y, x)| {
+            [(0, 4), (1, 5), (1, 0), (2, 1), (4, 0), (4, 1), (3, 3)].contains(&(y, x))
+        });
+        let (label, n) = components(&m);
+        assert_eq!(n, 4);
+        // (0,4)-(1,5) diagonal: 0; (1,0)-(2,1) diagonal: 1; (3,3): 2; (4,0)-(4,1): 3
+        for ((y, x), &l) in label.indexed_iter() {
+            let want = match (y, x) {
+                (0, 4) | (1, 5) => 0,
+                (1, 0) | (2, 1) => 1,
+                (3, 3) => 2,
+                (4, 0) | (4, 1) => 3,
+                _ => NO_PIXEL,
+            };
+            assert_eq!(l, want, "at {y},{x}");
+        }
+    }
+
     #[test]
     fn edt_matches_brute_force_on_random_masks() {
-        let mut state = 7;
-        for (h, w, density) in [
+        let shapes = [
             (1, 1, 2),
             (1, 9, 3),
             (13, 1, 4),
             (17, 23, 10),
             (31, 29, 60),
             (8, 40, 2),
-        ] {
-            for _ in 0..5 {
-                let m = Array2::from_shape_fn((h, w), |_| lcg(&mut state).is_multiple_of(density));
-                assert_eq!(squared_edt(&m), brute_force(&m), "{h}x{w} mask {m:?}");
-            }
+        ];
+        for m in random_masks(7, &shapes, 5) {
+            assert_eq!(squared_edt(&m), brute_force(&m), "mask {m:?}");
         }
     }
 

@@ -21,7 +21,7 @@
 use ndarray::{s, Array2, Array3};
 use serde_json::json;
 
-use crate::api::{Default, Image, NodeError, ParamSpec, ParamType, Params, PrintSize};
+use crate::api::{Default, Image, NodeError, ParamSpec, ParamType, Params, PixelScale, PrintSize};
 
 /// One paper size, portrait (width <= height).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -267,6 +267,28 @@ pub fn r6(x: f64) -> f64 {
     }
     let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
     (x * mag).round() / mag
+}
+
+/// The `Length` parameter `name` in pixels at `scale`, which must be finite and at least 0.
+pub fn length_px(params: &Params, name: &str, scale: PixelScale) -> Result<f64, NodeError> {
+    let l = params.length(name)?;
+    let v = l.to_px(scale);
+    if v.is_finite() && v >= 0.0 {
+        Ok(v)
+    } else {
+        Err(NodeError::new(format!(
+            "parameter {name:?} ({l}) is not a finite length of at least 0"
+        )))
+    }
+}
+
+/// `s` with the characters XML gives a meaning to (`& < > "`) escaped, for SVG text and
+/// attribute values.
+pub fn xml_escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
 }
 
 /// A binary raster over a window of the sheet's pixel grid: `mask[[r, c]]` is sheet pixel
@@ -821,9 +843,10 @@ const FAR: u32 = u32::MAX;
 /// The exact squared Euclidean distance in px² from every pixel to the nearest `true` pixel
 /// ([`FAR`] when there is none): the same values as [`crate::raster::squared_edt`] (a test
 /// checks it), computed faster for binary masks: the column pass is two linear scans (the
-/// 1-D distance to the nearest feature), the row pass the lower envelope of parabolas with
-/// exact `i64` arithmetic (values stay below 2^62 for rasters under 2^20 px a side).
+/// 1-D distance to the nearest feature), the row pass the lower [`crate::raster::Envelope`] of
+/// parabolas with exact `i64` arithmetic (values stay below 2^62 for rasters under 2^20 px a side).
 fn edt(features: &Array2<bool>) -> Array2<u32> {
+    use crate::raster::{Envelope, Ties};
     use rayon::prelude::*;
     let (h, w) = features.dim();
     let mut out = Array2::from_elem((h, w), FAR);
@@ -858,44 +881,17 @@ fn edt(features: &Array2<bool>) -> Array2<u32> {
     }
     let slice = out.as_slice_mut().expect("standard layout");
     slice.par_chunks_mut(w).zip(g.par_chunks(w)).for_each_init(
-        || (Vec::with_capacity(w), Vec::with_capacity(w)),
-        |(sites, starts): &mut (Vec<usize>, Vec<(i64, i64)>), (out, g)| {
-            sites.clear();
-            starts.clear();
-            let f = |q: usize| -> i64 { (g[q] as i64) * (g[q] as i64) + (q as i64) * (q as i64) };
-            for (q, &gq) in g.iter().enumerate() {
-                if gq == FAR {
-                    continue;
-                }
-                let start = loop {
-                    let Some(&p) = sites.last() else {
-                        break (i64::MIN, 1);
-                    };
-                    let s = (f(q) - f(p), 2 * (q as i64 - p as i64));
-                    let &(n, d) = starts.last().expect("one start per site");
-                    if n != i64::MIN && s.0 * d <= n * s.1 {
-                        sites.pop();
-                        starts.pop();
-                    } else {
-                        break s;
-                    }
-                };
-                sites.push(q);
-                starts.push(start);
-            }
-            if sites.is_empty() {
+        || Envelope::with_capacity(w),
+        |env, (out, g)| {
+            let f = |q: usize| (g[q] != FAR).then(|| (g[q] as i64) * (g[q] as i64));
+            if !env.build(w, f) {
                 return;
             }
-            let mut k = 0;
-            for (x, o) in out.iter_mut().enumerate() {
-                while k + 1 < sites.len() && starts[k + 1].0 < x as i64 * starts[k + 1].1 {
-                    k += 1;
-                }
-                let q = sites[k];
+            env.for_each_lowest(w, Ties::Left, |x, q| {
                 let dx = x.abs_diff(q) as u64;
                 let gq = g[q] as u64;
-                *o = (dx * dx + gq * gq).min(FAR as u64 - 1) as u32;
-            }
+                out[x] = (dx * dx + gq * gq).min(FAR as u64 - 1) as u32;
+            });
         },
     );
     out
@@ -1026,23 +1022,17 @@ mod tests {
 
     #[test]
     fn fast_edt_equals_the_raster_edt() {
-        let mut state = 12345u64;
-        for (h, w, density) in [
+        let shapes = [
             (1, 1, 2),
             (7, 1, 3),
             (1, 9, 3),
             (37, 53, 20),
             (64, 64, 200),
             (50, 80, 0),
-        ] {
-            let m = Array2::from_shape_fn((h, w), |_| {
-                state = state
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                density > 0 && (state >> 33).is_multiple_of(density)
-            });
+        ];
+        for m in crate::raster::tests::random_masks(12345, &shapes, 1) {
             let want = squared_edt(&m).mapv(|d| if d == NO_FEATURE { FAR } else { d as u32 });
-            assert_eq!(edt(&m), want, "{h} x {w}");
+            assert_eq!(edt(&m), want, "{:?}", m.dim());
         }
     }
 

@@ -220,17 +220,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     paper.check_print(ctx.print)?;
     let s = params.float("resolution")?;
     let scale_px = PixelScale { px_per_mm: s };
-    let px = |name: &str| -> Result<f64, NodeError> {
-        let l = params.length(name)?;
-        let v = l.to_px(scale_px);
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(NodeError::new(format!(
-                "parameter {name:?} ({l}) is not a finite length of at least 0"
-            )))
-        }
-    };
+    let px = |name: &str| sheet::length_px(params, name, scale_px);
     let outline_px = px("outline_width")?;
     let line_px = px("texture_width")?;
     let pattern = Pattern {
@@ -593,38 +583,8 @@ fn graph_neighbours(inputs: &Inputs, mesh: &Mesh) -> Result<BTreeSet<(usize, usi
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinds::layout::tests::boxes;
     use std::sync::Arc;
-
-    /// A mesh of axis-aligned boxes, one part each.
-    fn boxes(parts: &[(&str, [f32; 3], [f32; 3])]) -> Mesh {
-        let mut m = Mesh {
-            vertices: vec![],
-            triangles: vec![],
-            triangle_parts: vec![],
-            part_names: vec![],
-        };
-        for (k, (name, lo, hi)) in parts.iter().enumerate() {
-            let b = m.vertices.len() as u32;
-            for i in 0..8 {
-                let pick = |bit: usize, a: usize| if i >> bit & 1 == 1 { hi[a] } else { lo[a] };
-                m.vertices.push([pick(0, 0), pick(1, 1), pick(2, 2)]);
-            }
-            for [a, c, d, e] in [
-                [0, 1, 3, 2],
-                [4, 6, 7, 5],
-                [0, 4, 5, 1],
-                [2, 3, 7, 6],
-                [0, 2, 6, 4],
-                [1, 5, 7, 3],
-            ] {
-                m.triangles.push([b + a, b + c, b + d]);
-                m.triangles.push([b + a, b + d, b + e]);
-                m.triangle_parts.extend([k as u32, k as u32]);
-            }
-            m.part_names.push(name.to_string());
-        }
-        m
-    }
 
     fn chair() -> Mesh {
         boxes(&[
@@ -643,11 +603,7 @@ mod tests {
     }
 
     fn params(extra: &[(&str, ParamValue)]) -> Params {
-        let mut m: BTreeMap<String, ParamValue> = KIND
-            .params
-            .iter()
-            .map(|p| (p.name.to_string(), p.default_value().expect("all have defaults")))
-            .collect();
+        let mut m = KIND.default_params();
         m.insert("resolution".into(), ParamValue::Float(4.0));
         for (k, v) in extra {
             m.insert(k.to_string(), v.clone());

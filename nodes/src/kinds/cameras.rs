@@ -72,6 +72,7 @@ use serde_json::{json, Value as Json};
 
 use crate::api::*;
 use crate::ortho::{self, Frame, View, NONE};
+use crate::sheet::r6;
 use crate::trace;
 
 const ATTRIBUTES: &[&str] = &[
@@ -170,15 +171,6 @@ pub const KIND: NodeKind = NodeKind {
     run,
 };
 
-/// Rounds to 6 significant digits for the JSON output.
-fn r6(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return 0.0;
-    }
-    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
-    (x * mag).round() / mag
-}
-
 /// A unit-scale vector for the JSON: components below 1e-9 (rounding noise of rotations)
 /// written as 0, the rest to 6 digits.
 fn j3(v: DVec3) -> Json {
@@ -213,57 +205,16 @@ fn part_index(names: &[String], name: &str) -> Option<usize> {
 }
 
 fn read_graph(g: &Json, names: &[String]) -> Result<GraphIn, NodeError> {
-    let parts = g
-        .get("parts")
-        .and_then(Json::as_array)
-        .ok_or_else(|| NodeError::new("graph: no `parts` array (wire the `graph` output of a parts node)"))?;
-    let mut center = vec![None; names.len()];
-    for p in parts {
-        let name = p
-            .get("name")
-            .and_then(Json::as_str)
-            .ok_or_else(|| NodeError::new("graph: a part has no `name`"))?;
-        let i = part_index(names, name).ok_or_else(|| {
-            NodeError::new(format!(
-                "graph: part {name:?} is not a part of the mesh (is the graph from this mesh?)"
-            ))
-        })?;
-        let c = p
-            .get("center")
-            .ok_or_else(|| NodeError::new(format!("graph: part {name:?} has no `center`")))?;
-        center[i] = Some(read_v3(c, &format!("graph: the centre of part {name:?}"))?);
-    }
-    let center = center
-        .into_iter()
-        .zip(names)
-        .map(|(c, n)| c.ok_or_else(|| NodeError::new(format!("graph: the mesh's part {n:?} is missing"))))
-        .collect::<Result<Vec<_>, _>>()?;
+    let pg = crate::part_graph::read(g, names, |name| part_index(names, name))?;
     let mut connections = vec![Vec::new(); names.len()];
-    if let Some(edges) = g.get("edges").and_then(Json::as_array) {
-        for (k, e) in edges.iter().enumerate() {
-            let pair: Vec<&str> = e
-                .get("parts")
-                .and_then(Json::as_array)
-                .map(|a| a.iter().filter_map(Json::as_str).collect())
-                .unwrap_or_default();
-            if pair.len() != 2 {
-                return Err(NodeError::new(format!("graph: edge {k} does not name two parts")));
-            }
-            let point = read_v3(
-                e.get("point").unwrap_or(&Json::Null),
-                &format!("graph: the connection point of {} and {}", pair[0], pair[1]),
-            )?;
-            for name in pair {
-                let i = part_index(names, name).ok_or_else(|| {
-                    NodeError::new(format!(
-                        "graph: edge {k} names {name:?}, which is not a part of the mesh"
-                    ))
-                })?;
-                connections[i].push(point);
-            }
-        }
+    for (i, j, point) in pg.edges {
+        connections[i].push(point);
+        connections[j].push(point);
     }
-    Ok(GraphIn { center, connections })
+    Ok(GraphIn {
+        center: pg.centers,
+        connections,
+    })
 }
 
 /// Per part (mesh order): its skeleton polylines.
@@ -330,26 +281,7 @@ fn scene(mesh: &Mesh) -> Result<Scene<'_>, NodeError> {
     if mesh.triangles.is_empty() {
         return Err(NodeError::new("the mesh has no triangles"));
     }
-    let nv = mesh.vertices.len() as u32;
-    if mesh.triangles.iter().flatten().any(|&i| i >= nv) {
-        return Err(NodeError::new(
-            "a triangle of the mesh has a vertex index out of range",
-        ));
-    }
-    if mesh.triangle_parts.len() != mesh.triangles.len() {
-        return Err(NodeError::new(
-            "the mesh has a part index for fewer or more triangles than it has",
-        ));
-    }
-    if let Some(&p) = mesh
-        .triangle_parts
-        .iter()
-        .find(|&&p| p as usize >= mesh.part_names.len())
-    {
-        return Err(NodeError::new(format!(
-            "a triangle belongs to part {p}, which the mesh does not name"
-        )));
-    }
+    ortho::check_indices(mesh)?;
     let (mut lo, mut hi) = (DVec3::INFINITY, DVec3::NEG_INFINITY);
     for t in &mesh.triangles {
         for &v in t {
@@ -1381,42 +1313,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::kinds::layout::tests::boxes_in_parts as boxes;
     use std::collections::BTreeMap;
     use std::sync::Arc;
-
-    /// Axis-aligned boxes, 12 outward triangles each, box k in part `part[k]`.
-    fn boxes(list: &[(usize, [f64; 3], [f64; 3])], names: &[&str]) -> Mesh {
-        let faces = [
-            [0, 3, 2, 1],
-            [4, 5, 6, 7],
-            [0, 1, 5, 4],
-            [2, 3, 7, 6],
-            [1, 2, 6, 5],
-            [0, 4, 7, 3],
-        ];
-        let mut m = Mesh {
-            vertices: vec![],
-            triangles: vec![],
-            triangle_parts: vec![],
-            part_names: names.iter().map(|s| s.to_string()).collect(),
-        };
-        for &(p, lo, hi) in list {
-            let base = m.vertices.len() as u32;
-            for k in 0..8 {
-                let x = if [1, 2, 5, 6].contains(&k) { hi[0] } else { lo[0] };
-                let y = if [2, 3, 6, 7].contains(&k) { hi[1] } else { lo[1] };
-                let z = if k >= 4 { hi[2] } else { lo[2] };
-                m.vertices.push([x as f32, y as f32, z as f32]);
-            }
-            for f in faces {
-                for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
-                    m.triangles.push(t.map(|i| base + i));
-                    m.triangle_parts.push(p as u32);
-                }
-            }
-        }
-        m
-    }
 
     /// Applies p -> f(p) to the vertices of part `part`.
     fn transform_part(m: &mut Mesh, part: u32, f: impl Fn(DVec3) -> DVec3) {

@@ -436,7 +436,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::kinds::layout::tests::{boxes, cameras, graph, run_layout};
+    use crate::kinds::layout::tests::{boxes, cameras, floats, graph, part_named, run_layout, strs};
     use crate::raster::squared_edt;
     use ndarray::Array2;
     use std::sync::Arc;
@@ -560,18 +560,7 @@ mod tests {
     /// The silhouette of a part on the sheet, filled independently of the node: every pixel
     /// centre inside the projected box's rectangle.
     fn rect_mask(layout: &Json, part: &str, res: f64, dims: (usize, usize)) -> Array2<bool> {
-        let p = layout["parts"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|q| q["name"] == part)
-            .unwrap();
-        let b: Vec<f64> = p["bounds_mm"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
+        let b = floats(&part_named(layout, part)["bounds_mm"]);
         Array2::from_shape_fn(dims, |(r, c)| {
             let (x, y) = ((c as f64 + 0.5) / res, (r as f64 + 0.5) / res);
             x >= b[0] && x < b[2] && y >= b[1] && y < b[3]
@@ -581,12 +570,7 @@ mod tests {
     #[test]
     fn nearer_box_hides_the_farther_behind_a_gap_and_outlines_are_1mm() {
         let (m, c, l) = two_boxes();
-        let order: Vec<&str> = l["order"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_str().unwrap())
-            .collect();
+        let order = strs(&l["order"]);
         assert_eq!(order, ["back", "front"]);
         let out = run_composite(&m, &c, &l, None, &[], None).unwrap();
         let Value::Mask(sheet) = &out["sheet"] else {
@@ -614,12 +598,7 @@ mod tests {
         // outline width: along a row through the middle of the front box, the outline runs
         // are 10 px (1 mm) at each side
         let fl = layer(&out, "front", "outline");
-        let fb = l["parts"][1]["bounds_mm"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect::<Vec<_>>();
+        let fb = floats(&l["parts"][1]["bounds_mm"]);
         let row = ((fb[1] + fb[3]) / 2.0 * res) as usize;
         let runs: Vec<usize> = {
             let mut runs = Vec::new();
@@ -670,12 +649,7 @@ mod tests {
         let tex = layer(&out, "back", "texture");
         assert!(tex.iter().any(|&b| b));
         let s = l["scale"].as_f64().unwrap();
-        let o: Vec<f64> = l["parts"][0]["origin_mm"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_f64().unwrap())
-            .collect();
+        let o = floats(&l["parts"][0]["origin_mm"]);
         let px = |x: f64, y: f64| (((o[1] - s * y) * 10.0) as usize, ((o[0] + s * x) * 10.0) as usize);
         // the first square's right edge (x = -0.6) is hidden inside the second square ...
         assert!(!tex[px(-0.6, 0.8)]);
@@ -715,28 +689,11 @@ mod tests {
             width_mm: Some(210.0),
             height_mm: Some(297.0),
         };
-        let a = run_composite(
-            &m,
-            &c,
-            &l,
-            None,
-            &[("resolution", ParamValue::Float(4.0))],
-            Some(good),
-        )
-        .unwrap();
+        let res = [("resolution", ParamValue::Float(4.0))];
+        let run = || run_composite(&m, &c, &l, None, &res, Some(good));
+        let a = run().unwrap();
         let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
-        let b = pool
-            .install(|| {
-                run_composite(
-                    &m,
-                    &c,
-                    &l,
-                    None,
-                    &[("resolution", ParamValue::Float(4.0))],
-                    Some(good),
-                )
-            })
-            .unwrap();
+        let b = pool.install(run).unwrap();
         assert_eq!(a, b);
         let Value::Mask(sheet) = &a["sheet"] else { panic!() };
         assert_eq!(sheet.dim(), (1188, 840));

@@ -58,7 +58,8 @@ use rayon::prelude::*;
 use serde_json::{json, Value as Json};
 
 use crate::api::*;
-use crate::raster::{squared_edt, NO_FEATURE};
+use crate::raster::{self, components, squared_edt, Ties, NO_FEATURE};
+use crate::sheet::xml_escape;
 use crate::trace::{self, Frozen, Outline, Point, Segment, TurnPolicy};
 
 pub const KIND: NodeKind = NodeKind {
@@ -348,17 +349,7 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
     let _ = lone_mask;
     let scale = ctx.scale_for(w, h);
     let s = scale.px_per_mm;
-    let mm = |name: &str| -> Result<f64, NodeError> {
-        let l = params.length(name)?;
-        let v = l.to_px(scale) / s;
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(NodeError::new(format!(
-                "parameter {name:?} ({l}) is not a finite length of at least 0"
-            )))
-        }
-    };
+    let mm = |name: &str| crate::sheet::length_px(params, name, scale).map(|v| v / s);
     let woodblock = params.choice("purpose")? == "woodblock";
     let mirror = match params.choice("mirror")? {
         "yes" => true,
@@ -565,13 +556,6 @@ fn svg_path(outlines: &[Outline]) -> String {
         d += "Z";
     }
     d
-}
-
-fn xml_escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 fn write_svg(setup: &Setup, traced: &[Traced]) -> String {
@@ -891,14 +875,7 @@ struct Thin {
 /// Works on the bounding box of the solid pixels (all of it lies there), so a small element
 /// on a large sheet costs what its own box does.
 fn thin_parts(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
-    let rows: Vec<usize> = (0..solid.nrows())
-        .filter(|&y| solid.row(y).iter().any(|&b| b))
-        .collect();
-    let cols: Vec<usize> = (0..solid.ncols())
-        .filter(|&x| solid.column(x).iter().any(|&b| b))
-        .collect();
-    let (Some(&y0), Some(&y1), Some(&x0), Some(&x1)) = (rows.first(), rows.last(), cols.first(), cols.last())
-    else {
+    let Some((y0, y1, x0, x1)) = raster::true_bbox(solid) else {
         return Vec::new();
     };
     let boxed = solid.slice(ndarray::s![y0..=y1, x0..=x1]).to_owned();
@@ -978,151 +955,32 @@ fn thin_parts_in(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
     out
 }
 
-/// For every pixel, the flat index of the nearest `true` pixel (`u32::MAX` if none):
-/// the separable exact transform, a nearest row down each column, then the lower envelope
-/// of parabolas along each row.
+/// For every pixel, the flat index of the nearest `true` pixel (`u32::MAX` if none; of two
+/// equally near columns the right one, of two rows the upper).
 fn nearest_feature(features: &Array2<bool>) -> Array2<u32> {
-    let (h, w) = features.dim();
-    // per column, the nearest feature row and its squared distance
-    let mut col_row = vec![u32::MAX; w * h];
-    let mut col_d = vec![f64::INFINITY; w * h];
-    for x in 0..w {
-        let mut last: Option<usize> = None;
-        for y in 0..h {
-            if features[[y, x]] {
-                last = Some(y);
-            }
-            if let Some(l) = last {
-                col_row[y * w + x] = l as u32;
-                col_d[y * w + x] = ((y - l) * (y - l)) as f64;
-            }
-        }
-        let mut next: Option<usize> = None;
-        for y in (0..h).rev() {
-            if features[[y, x]] {
-                next = Some(y);
-            }
-            if let Some(nr) = next {
-                let d = ((nr - y) * (nr - y)) as f64;
-                if d < col_d[y * w + x] {
-                    col_d[y * w + x] = d;
-                    col_row[y * w + x] = nr as u32;
-                }
-            }
-        }
-    }
-    let mut out = vec![u32::MAX; w * h];
-    out.par_chunks_mut(w).enumerate().for_each(|(y, line)| {
-        let f = &col_d[y * w..(y + 1) * w];
-        let mut sites: Vec<usize> = Vec::with_capacity(w);
-        let mut starts: Vec<f64> = Vec::with_capacity(w);
-        for q in 0..w {
-            if !f[q].is_finite() {
-                continue;
-            }
-            let hq = f[q] + (q * q) as f64;
-            loop {
-                let Some(&p) = sites.last() else {
-                    sites.push(q);
-                    starts.push(f64::NEG_INFINITY);
-                    break;
-                };
-                let hp = f[p] + (p * p) as f64;
-                let s = (hq - hp) / (2.0 * (q - p) as f64);
-                if s <= *starts.last().expect("as many starts as sites") {
-                    sites.pop();
-                    starts.pop();
-                    continue;
-                }
-                sites.push(q);
-                starts.push(s);
-                break;
-            }
-        }
-        if sites.is_empty() {
-            return;
-        }
-        let mut k = 0;
-        for (x, v) in line.iter_mut().enumerate() {
-            while k + 1 < sites.len() && starts[k + 1] <= x as f64 {
-                k += 1;
-            }
-            let q = sites[k];
-            *v = col_row[y * w + q] * w as u32 + q as u32;
-        }
-    });
-    Array2::from_shape_vec((h, w), out).expect("shape matches")
-}
-
-/// 8-connected parts of a mask, numbered from 0 in raster order; `u32::MAX` outside.
-fn components(mask: &Array2<bool>) -> (Array2<u32>, u32) {
-    let (h, w) = mask.dim();
-    let mut label = Array2::from_elem((h, w), u32::MAX);
-    let mut n = 0u32;
-    for y in 0..h {
-        for x in 0..w {
-            if !mask[[y, x]] || label[[y, x]] != u32::MAX {
-                continue;
-            }
-            let mut stack = vec![(y, x)];
-            label[[y, x]] = n;
-            while let Some((cy, cx)) = stack.pop() {
-                for dy in -1i64..=1 {
-                    for dx in -1i64..=1 {
-                        let (ny, nx) = (cy as i64 + dy, cx as i64 + dx);
-                        if ny < 0 || nx < 0 || ny >= h as i64 || nx >= w as i64 {
-                            continue;
-                        }
-                        let (ny, nx) = (ny as usize, nx as usize);
-                        if mask[[ny, nx]] && label[[ny, nx]] == u32::MAX {
-                            label[[ny, nx]] = n;
-                            stack.push((ny, nx));
-                        }
-                    }
-                }
-            }
-            n += 1;
-        }
-    }
-    (label, n)
+    raster::nearest_feature(features, Ties::Right)
 }
 
 /// The closest approach of every pair of differently labelled regions, when closer than
 /// `limit` px (gap measured between pixel centres, minus one pixel): (a, b, gap, midpoint).
 fn close_pairs(labels: &Array2<u32>, limit: f64) -> Vec<(u32, u32, f64, Point)> {
-    let (h, w) = labels.dim();
+    let h = labels.nrows();
     let near = nearest_feature(&labels.mapv(|l| l != u32::MAX));
     let mut best: std::collections::BTreeMap<(u32, u32), (f64, Point)> = std::collections::BTreeMap::new();
-    let at = |i: u32| ((i as usize) / w, (i as usize) % w);
     for y in 0..h {
-        for x in 0..w {
-            let a = near[[y, x]];
-            if a == u32::MAX {
-                continue;
+        raster::for_each_touching(labels, &near, y, |pa, pb, la, lb| {
+            let d = ((pa.0 as f64 - pb.0 as f64).powi(2) + (pa.1 as f64 - pb.1 as f64).powi(2)).sqrt();
+            let gap = (d - 1.0).max(0.0);
+            if gap >= limit {
+                return;
             }
-            for (ny, nx) in [(y, x + 1), (y + 1, x)] {
-                if ny >= h || nx >= w {
-                    continue;
-                }
-                let b = near[[ny, nx]];
-                let (pa, pb) = (at(a), at(b));
-                let (la, lb) = (labels[pa], labels[pb]);
-                if la == lb {
-                    continue;
-                }
-                let d = ((pa.0 as f64 - pb.0 as f64).powi(2) + (pa.1 as f64 - pb.1 as f64).powi(2)).sqrt();
-                let gap = (d - 1.0).max(0.0);
-                if gap >= limit {
-                    continue;
-                }
-                let key = (la.min(lb), la.max(lb));
-                let mid = [(pa.1 + pb.1) as f64 / 2.0 + 0.5, (pa.0 + pb.0) as f64 / 2.0 + 0.5];
-                let e = best.entry(key).or_insert((f64::INFINITY, mid));
-                if gap < e.0 {
-                    *e = (gap, mid);
-                }
+            let key = (la.min(lb), la.max(lb));
+            let mid = [(pa.1 + pb.1) as f64 / 2.0 + 0.5, (pa.0 + pb.0) as f64 / 2.0 + 0.5];
+            let e = best.entry(key).or_insert((f64::INFINITY, mid));
+            if gap < e.0 {
+                *e = (gap, mid);
             }
-        }
+        });
     }
     best.into_iter().map(|((a, b), (g, m))| (a, b, g, m)).collect()
 }
@@ -1281,11 +1139,7 @@ mod tests {
     use std::sync::Arc;
 
     fn params(extra: &[(&str, ParamValue)]) -> Params {
-        let mut m: BTreeMap<String, ParamValue> = KIND
-            .params
-            .iter()
-            .map(|p| (p.name.to_string(), p.default_value().expect("all have defaults")))
-            .collect();
+        let mut m = KIND.default_params();
         for (k, v) in extra {
             m.insert(k.to_string(), v.clone());
         }

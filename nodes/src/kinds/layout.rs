@@ -29,7 +29,7 @@ use serde_json::{json, Value as Json};
 
 use crate::api::*;
 use crate::ortho::{self, View};
-use crate::sheet::{r6, Paper, MARGIN_PARAM, ORIENTATION_PARAM, PAPER_PARAM};
+use crate::sheet::{r6, xml_escape as escape, Paper, MARGIN_PARAM, ORIENTATION_PARAM, PAPER_PARAM};
 
 pub const KIND: NodeKind = NodeKind {
     name: "layout",
@@ -121,10 +121,6 @@ pub(crate) struct Placement {
     pub components: Vec<Vec<usize>>,
 }
 
-fn vec3(v: &Json, what: &str) -> Result<DVec3, NodeError> {
-    crate::ortho::vec3_from_json(v, what).map_err(NodeError::new)
-}
-
 impl Scene {
     pub(crate) fn read(mesh: &Mesh, graph: &Json, cameras: &Json) -> Result<Scene, NodeError> {
         let names = mesh.part_names.clone();
@@ -178,59 +174,14 @@ impl Scene {
             .map(|(p, v)| v.ok_or_else(|| NodeError::new(format!("part {:?} has no camera", names[p]))))
             .collect::<Result<Vec<_>, _>>()?;
         // graph: centres and connections
-        let gparts = graph
-            .get("parts")
-            .and_then(Json::as_array)
-            .ok_or_else(|| NodeError::new("the graph input has no \"parts\" list"))?;
-        let mut centers: Vec<Option<DVec3>> = vec![None; names.len()];
-        for g in gparts {
-            let name = g
-                .get("name")
-                .and_then(Json::as_str)
-                .ok_or_else(|| NodeError::new("a part of the graph has no \"name\""))?;
-            let Some(&p) = index.get(name) else {
-                return Err(NodeError::new(format!(
-                    "the graph names a part {name:?} the mesh does not have"
-                )));
-            };
-            let c = g
-                .get("center")
-                .ok_or_else(|| NodeError::new(format!("graph part {name:?} has no \"center\"")))?;
-            centers[p] = Some(vec3(c, &format!("the centre of graph part {name:?}"))?);
-        }
-        let centers = centers
+        let graph = crate::part_graph::read(graph, &names, |n| index.get(n).copied())?;
+        let centers = graph.centers;
+        let connections = graph
+            .edges
             .into_iter()
-            .enumerate()
-            .map(|(p, c)| c.ok_or_else(|| NodeError::new(format!("part {:?} is not in the graph", names[p]))))
-            .collect::<Result<Vec<_>, _>>()?;
-        let mut connections = Vec::new();
-        for e in graph.get("edges").and_then(Json::as_array).into_iter().flatten() {
-            let pair = e
-                .get("parts")
-                .and_then(Json::as_array)
-                .filter(|a| a.len() == 2)
-                .ok_or_else(|| NodeError::new("a graph edge has no \"parts\" pair"))?;
-            let mut ij = [0; 2];
-            for (k, n) in pair.iter().enumerate() {
-                let n = n.as_str().unwrap_or("");
-                ij[k] = *index.get(n).ok_or_else(|| {
-                    NodeError::new(format!("a graph edge names a part {n:?} the mesh does not have"))
-                })?;
-            }
-            if ij[0] == ij[1] {
-                continue;
-            }
-            let what = format!(
-                "the connection point of {:?} and {:?}",
-                names[ij[0]], names[ij[1]]
-            );
-            let point = vec3(e.get("point").unwrap_or(&Json::Null), &what)?;
-            connections.push(Connection {
-                i: ij[0],
-                j: ij[1],
-                point,
-            });
-        }
+            .filter(|&(i, j, _)| i != j)
+            .map(|(i, j, point)| Connection { i, j, point })
+            .collect();
         Ok(Scene {
             names,
             master,
@@ -569,40 +520,6 @@ impl Placement {
     }
 }
 
-/// The convex hull (counter-clockwise, y up) of points, Andrew's monotone chain.
-fn hull(mut pts: Vec<DVec2>) -> Vec<DVec2> {
-    pts.sort_by(|a, b| a.x.total_cmp(&b.x).then(a.y.total_cmp(&b.y)));
-    pts.dedup();
-    if pts.len() < 3 {
-        return pts;
-    }
-    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
-    let mut h: Vec<DVec2> = Vec::with_capacity(2 * pts.len());
-    for pass in 0..2 {
-        let start = h.len();
-        let iter: Box<dyn Iterator<Item = &DVec2>> = if pass == 0 {
-            Box::new(pts.iter())
-        } else {
-            Box::new(pts.iter().rev())
-        };
-        for &p in iter {
-            while h.len() >= start + 2 && cross(h[h.len() - 2], h[h.len() - 1], p) <= 0.0 {
-                h.pop();
-            }
-            h.push(p);
-        }
-        h.pop();
-    }
-    h
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
-}
-
 fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
     let mesh = inputs.mesh("mesh")?;
     let scene = Scene::read(mesh, inputs.data("graph")?, inputs.data("cameras")?)?;
@@ -689,7 +606,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                 DVec2::new(q[0], q[1])
             })
             .collect();
-        let hl = hull(pts);
+        let hl = crate::geom::convex_hull(pts);
         let mut path = String::new();
         for q in &hl {
             let _ = write!(path, "{:.2},{:.2} ", q.x, q.y);
@@ -745,39 +662,63 @@ pub(crate) mod tests {
     use std::collections::BTreeMap;
     use std::sync::Arc;
 
-    /// Axis-aligned boxes, each its own part, 12 outward triangles each.
-    pub(crate) fn boxes(list: &[(&str, [f32; 3], [f32; 3])]) -> Mesh {
-        let faces = [
-            [0, 3, 2, 1],
-            [4, 5, 6, 7],
-            [0, 1, 5, 4],
-            [2, 3, 7, 6],
-            [1, 2, 6, 5],
-            [0, 4, 7, 3],
-        ];
+    /// The 12 outward triangles of a box whose corners are numbered as [`box_corners`] does.
+    pub(crate) const BOX_TRIANGLES: [[u32; 3]; 12] = [
+        [0, 3, 2],
+        [0, 2, 1],
+        [4, 5, 6],
+        [4, 6, 7],
+        [0, 1, 5],
+        [0, 5, 4],
+        [2, 3, 7],
+        [2, 7, 6],
+        [1, 2, 6],
+        [1, 6, 5],
+        [0, 4, 7],
+        [0, 7, 3],
+    ];
+
+    /// The 8 corners of the axis-aligned box `lo`..`hi`: the bottom face counter-clockwise
+    /// seen from above from `lo`, then the top face likewise.
+    pub(crate) fn box_corners<T: Copy>(lo: [T; 3], hi: [T; 3]) -> [[T; 3]; 8] {
+        std::array::from_fn(|k| {
+            [
+                if [1, 2, 5, 6].contains(&k) { hi[0] } else { lo[0] },
+                if [2, 3, 6, 7].contains(&k) { hi[1] } else { lo[1] },
+                if k >= 4 { hi[2] } else { lo[2] },
+            ]
+        })
+    }
+
+    /// Axis-aligned boxes, 12 outward triangles each, box k in part `list[k].0` of `names`.
+    pub(crate) fn boxes_in_parts(list: &[(usize, [f64; 3], [f64; 3])], names: &[&str]) -> Mesh {
         let mut m = Mesh {
             vertices: vec![],
             triangles: vec![],
             triangle_parts: vec![],
-            part_names: vec![],
+            part_names: names.iter().map(|s| s.to_string()).collect(),
         };
-        for (p, (name, lo, hi)) in list.iter().enumerate() {
+        for &(p, lo, hi) in list {
             let base = m.vertices.len() as u32;
-            for k in 0..8 {
-                let x = if [1, 2, 5, 6].contains(&k) { hi[0] } else { lo[0] };
-                let y = if [2, 3, 6, 7].contains(&k) { hi[1] } else { lo[1] };
-                let z = if k >= 4 { hi[2] } else { lo[2] };
-                m.vertices.push([x, y, z]);
+            m.vertices
+                .extend(box_corners(lo, hi).map(|c| c.map(|x| x as f32)));
+            for t in BOX_TRIANGLES {
+                m.triangles.push(t.map(|i| base + i));
+                m.triangle_parts.push(p as u32);
             }
-            for f in faces {
-                for t in [[f[0], f[1], f[2]], [f[0], f[2], f[3]]] {
-                    m.triangles.push(t.map(|i| base + i));
-                    m.triangle_parts.push(p as u32);
-                }
-            }
-            m.part_names.push(name.to_string());
         }
         m
+    }
+
+    /// Axis-aligned boxes, each its own part, 12 outward triangles each.
+    pub(crate) fn boxes(list: &[(&str, [f32; 3], [f32; 3])]) -> Mesh {
+        let boxes: Vec<_> = list
+            .iter()
+            .enumerate()
+            .map(|(p, (_, lo, hi))| (p, lo.map(f64::from), hi.map(f64::from)))
+            .collect();
+        let names: Vec<&str> = list.iter().map(|b| b.0).collect();
+        boxes_in_parts(&boxes, &names)
     }
 
     pub(crate) fn cam(d: [f64; 3], up: [f64; 3], c: [f64; 3]) -> Json {
@@ -861,21 +802,38 @@ pub(crate) mod tests {
         }
     }
 
+    /// The entry named `name` of `doc["parts"]`.
+    pub(crate) fn part_named<'a>(doc: &'a Json, name: &str) -> &'a Json {
+        doc["parts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|q| q["name"] == name)
+            .unwrap()
+    }
+
+    /// A JSON array of numbers.
+    pub(crate) fn floats(v: &Json) -> Vec<f64> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    }
+
+    /// A JSON array of strings.
+    pub(crate) fn strs(v: &Json) -> Vec<&str> {
+        v.as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_str().unwrap())
+            .collect()
+    }
+
     /// Sheet position of a 3D point of part `name` by the interfaces' formula.
     pub(crate) fn on_sheet(layout: &Json, cams: &Json, name: &str, p: [f64; 3]) -> [f64; 2] {
-        let part = layout["parts"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|q| q["name"] == name)
-            .unwrap();
-        let c = cams["parts"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .find(|q| q["name"] == name)
-            .unwrap();
-        let v = View::from_json(c).unwrap();
+        let part = part_named(layout, name);
+        let v = View::from_json(part_named(cams, name)).unwrap();
         let q = v.project(DVec3::from_array(p));
         let s = layout["scale"].as_f64().unwrap();
         let o = [
@@ -891,12 +849,7 @@ pub(crate) mod tests {
         let out = run_layout(&m, &g, &c, &[]).unwrap();
         let l = layout_of(&out);
         for e in g["edges"].as_array().unwrap() {
-            let a: Vec<f64> = e["point"]
-                .as_array()
-                .unwrap()
-                .iter()
-                .map(|x| x.as_f64().unwrap())
-                .collect();
+            let a = floats(&e["point"]);
             let (i, j) = (e["parts"][0].as_str().unwrap(), e["parts"][1].as_str().unwrap());
             let (u, v) = (
                 on_sheet(l, &c, i, [a[0], a[1], a[2]]),
@@ -912,12 +865,7 @@ pub(crate) mod tests {
             .iter()
             .all(|c| c["miss_mm"].as_f64().unwrap() < 1e-3));
         // the master looks along +y: the far legs (y = 0.7..1) come first, the top (y up to 1) too
-        let order: Vec<&str> = l["order"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_str().unwrap())
-            .collect();
+        let order = strs(&l["order"]);
         assert_eq!(order, ["top", "leg-c", "leg-d", "leg-a", "leg-b"]);
         assert!(matches!(&out["picture"], Value::Vector(s) if s.contains(">leg-a</text>")));
     }
@@ -975,12 +923,7 @@ pub(crate) mod tests {
         let want = ["leg-a", "leg-b", "leg-c", "leg-d", "top"];
         let names = ParamValue::Names(want.iter().map(|s| s.to_string()).collect());
         let out = run_layout(&m, &g, &c, &[("order", names)]).unwrap();
-        let order: Vec<&str> = layout_of(&out)["order"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|x| x.as_str().unwrap())
-            .collect();
+        let order = strs(&layout_of(&out)["order"]);
         assert_eq!(order, want);
         let e = run_layout(
             &m,

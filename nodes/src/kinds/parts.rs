@@ -23,6 +23,8 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use crate::api::*;
+use crate::geom::{axpy, cross, dist2, dot, sub, V3};
+use crate::sheet::{r6, xml_escape as escape};
 
 pub const KIND: NodeKind = NodeKind {
     name: "parts",
@@ -54,29 +56,6 @@ pub const KIND: NodeKind = NodeKind {
     }],
     run,
 };
-
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn axpy(s: f64, a: V3, b: V3) -> V3 {
-    [b[0] + s * a[0], b[1] + s * a[1], b[2] + s * a[2]]
-}
-fn dist2(a: V3, b: V3) -> f64 {
-    let d = sub(a, b);
-    dot(d, d)
-}
 
 /// The point of triangle (a, b, c) closest to p (Voronoi-region case analysis).
 fn closest_on_triangle(p: V3, a: V3, b: V3, c: V3) -> V3 {
@@ -176,22 +155,7 @@ pub(crate) fn part_graph(mesh: &Mesh, tolerance: f64) -> Result<Graph, NodeError
     if mesh.triangles.is_empty() {
         return Err(NodeError::new("the mesh has no triangles"));
     }
-    if mesh.triangle_parts.len() != mesh.triangles.len() {
-        return Err(NodeError::new(
-            "the mesh has a part index for fewer or more triangles than it has",
-        ));
-    }
-    let nv = mesh.vertices.len() as u32;
-    if mesh.triangles.iter().flatten().any(|&i| i >= nv) {
-        return Err(NodeError::new(
-            "a triangle of the mesh has a vertex index out of range",
-        ));
-    }
-    if let Some(&p) = mesh.triangle_parts.iter().find(|&&p| p as usize >= nparts) {
-        return Err(NodeError::new(format!(
-            "a triangle belongs to part {p}, which the mesh does not name"
-        )));
-    }
+    crate::ortho::check_indices(mesh)?;
     let tri = |t: usize| mesh.triangles[t].map(|i| mesh.vertices[i as usize].map(|x| x as f64));
     let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
     for v in &mesh.vertices {
@@ -441,15 +405,6 @@ fn sample_points(a: V3, b: V3, c: V3, n: usize) -> Vec<V3> {
     out
 }
 
-/// Rounds to 6 significant digits for the JSON output.
-fn r6(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return 0.0;
-    }
-    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
-    (x * mag).round() / mag
-}
-
 fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
     let mesh = inputs.mesh("mesh")?;
     let tolerance = params.float("tolerance")?;
@@ -488,13 +443,6 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         ("graph", Value::Data(graph)),
         ("picture", Value::Vector(svg)),
     ]))
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 /// The front view (x right, z up) of the graph, the mesh's extent fitted in 120 mm.

@@ -27,6 +27,7 @@ use serde_json::{json, Value as Json};
 
 use crate::api::*;
 use crate::ortho::View;
+use crate::sheet::{r6, xml_escape as escape};
 use crate::slice::{weld, Slicer};
 
 pub const KIND: NodeKind = NodeKind {
@@ -122,14 +123,6 @@ struct Sample {
     at: DVec3,
     normal: DVec3,
     index: usize,
-}
-
-fn r6(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return 0.0;
-    }
-    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
-    (x * mag).round() / mag
 }
 
 /// The point at arc length `s` of a polyline with cumulative lengths `cum`.
@@ -553,17 +546,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         end_skip: params.float("end_skip")?,
         keep_all: params.choice("keep")? == "all",
     };
-    if mesh.triangle_parts.len() != mesh.triangles.len() {
-        return Err(NodeError::new(
-            "the mesh has a part index for fewer or more triangles than it has",
-        ));
-    }
-    let nv = mesh.vertices.len() as u32;
-    if mesh.triangles.iter().flatten().any(|&i| i >= nv) {
-        return Err(NodeError::new(
-            "a triangle of the mesh has a vertex index out of range",
-        ));
-    }
+    crate::ortho::check_indices(mesh)?;
     let scale = layout
         .get("scale")
         .and_then(Json::as_f64)
@@ -571,16 +554,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         .ok_or_else(|| {
             NodeError::new("input \"layout\" has no positive `scale` (mm on paper per mesh unit)")
         })?;
-    let mut tris: Vec<Vec<u32>> = vec![Vec::new(); mesh.part_names.len()];
-    for (t, &p) in mesh.triangle_parts.iter().enumerate() {
-        tris.get_mut(p as usize)
-            .ok_or_else(|| {
-                NodeError::new(format!(
-                    "a triangle belongs to part {p}, which the mesh does not name"
-                ))
-            })?
-            .push(t as u32);
-    }
+    let tris = crate::ortho::part_triangles(mesh);
     let mut parts = Vec::with_capacity(mesh.part_names.len());
     for (name, triangles) in mesh.part_names.iter().zip(tris) {
         let sk = part_entry(skeleton, "skeleton", name)?;
@@ -645,13 +619,6 @@ fn rounded_loop(l: &[DVec2]) -> Vec<[f64; 2]> {
         out.pop();
     }
     out
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 /// Each part's sections at paper scale in its camera plane (y up), white-filled in painting

@@ -22,10 +22,13 @@ use std::cmp::Ordering;
 use std::collections::{BinaryHeap, HashMap, HashSet};
 use std::fmt::Write;
 
+use glam::DVec2;
 use rayon::prelude::*;
 use serde_json::json;
 
 use crate::api::*;
+use crate::geom::{convex_hull, cross, dist, dot, lerp, sub, V3};
+use crate::sheet::{r6, xml_escape as escape};
 
 pub const KIND: NodeKind = NodeKind {
     name: "skeleton",
@@ -94,29 +97,6 @@ pub const KIND: NodeKind = NodeKind {
     ],
     run,
 };
-
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: V3, b: V3) -> V3 {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn dist(a: V3, b: V3) -> f64 {
-    let d = sub(a, b);
-    dot(d, d).sqrt()
-}
-fn lerp(a: V3, b: V3, t: f64) -> V3 {
-    [0, 1, 2].map(|k| a[k] + t * (b[k] - a[k]))
-}
 
 /// The skeleton's parameters, shares of the sizes they name.
 #[derive(Clone, Copy, Debug)]
@@ -647,8 +627,11 @@ fn plate_axis(points: &[V3], tris: &[[u32; 3]]) -> Option<V3> {
             })
     };
     let (t0, t1) = range(e3);
-    let flat: Vec<(f64, f64)> = points.iter().map(|&p| (dot(p, e1), dot(p, e2))).collect();
-    let hull = convex_hull(flat);
+    let flat: Vec<DVec2> = points
+        .iter()
+        .map(|&p| DVec2::new(dot(p, e1), dot(p, e2)))
+        .collect();
+    let hull: Vec<(f64, f64)> = convex_hull(flat).into_iter().map(|p| (p.x, p.y)).collect();
     if hull.len() < 3 {
         return None;
     }
@@ -682,35 +665,6 @@ fn plate_axis(points: &[V3], tris: &[[u32; 3]]) -> Option<V3> {
         let d = if length >= width { d } else { (-d.1, d.0) };
         [0, 1, 2].map(|k| d.0 * e1[k] + d.1 * e2[k])
     })
-}
-
-/// The convex hull of points in the plane, counter-clockwise, no collinear points (Andrew's
-/// monotone chain).
-fn convex_hull(mut pts: Vec<(f64, f64)>) -> Vec<(f64, f64)> {
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    pts.dedup();
-    if pts.len() < 3 {
-        return pts;
-    }
-    let turn =
-        |o: (f64, f64), a: (f64, f64), b: (f64, f64)| (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0);
-    let mut hull: Vec<(f64, f64)> = Vec::with_capacity(2 * pts.len());
-    for pass in 0..2 {
-        let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
-            Box::new(pts.iter())
-        } else {
-            Box::new(pts.iter().rev())
-        };
-        for &p in iter {
-            while hull.len() >= start + 2 && turn(hull[hull.len() - 2], hull[hull.len() - 1], p) <= 0.0 {
-                hull.pop();
-            }
-            hull.push(p);
-        }
-        hull.pop();
-    }
-    hull
 }
 
 /// The point at arc length `at` along a polyline (its last point beyond its length).
@@ -1027,36 +981,8 @@ fn fallback(pts: &[V3]) -> Vec<V3> {
     vec![a, b]
 }
 
-/// Rounds to 6 significant digits for the JSON output.
-fn r6(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return 0.0;
-    }
-    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
-    (x * mag).round() / mag
-}
-
 fn check(mesh: &Mesh) -> Result<(), NodeError> {
-    if mesh.triangle_parts.len() != mesh.triangles.len() {
-        return Err(NodeError::new(
-            "the mesh has a part index for fewer or more triangles than it has",
-        ));
-    }
-    let nv = mesh.vertices.len() as u32;
-    if mesh.triangles.iter().flatten().any(|&i| i >= nv) {
-        return Err(NodeError::new(
-            "a triangle of the mesh has a vertex index out of range",
-        ));
-    }
-    if let Some(&p) = mesh
-        .triangle_parts
-        .iter()
-        .find(|&&p| p as usize >= mesh.part_names.len())
-    {
-        return Err(NodeError::new(format!(
-            "a triangle belongs to part {p}, which the mesh does not name"
-        )));
-    }
+    crate::ortho::check_indices(mesh)?;
     if let Some(v) = mesh.vertices.iter().find(|v| v.iter().any(|x| !x.is_finite())) {
         return Err(NodeError::new(format!("the mesh has a non-finite vertex {v:?}")));
     }
@@ -1214,13 +1140,6 @@ fn cover_triangle(grid: &mut [bool], cols: usize, rows: usize, q: [(f64, f64); 3
             }
         }
     }
-}
-
-fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
-        .replace('<', "&lt;")
-        .replace('>', "&gt;")
-        .replace('"', "&quot;")
 }
 
 #[cfg(test)]
@@ -1406,28 +1325,8 @@ mod tests {
     }
 
     fn box_mesh(lo: V3, hi: V3) -> (Vec<V3>, Vec<[u32; 3]>) {
-        let v = (0..8)
-            .map(|k| {
-                [
-                    if [1, 2, 5, 6].contains(&k) { hi[0] } else { lo[0] },
-                    if [2, 3, 6, 7].contains(&k) { hi[1] } else { lo[1] },
-                    if k >= 4 { hi[2] } else { lo[2] },
-                ]
-            })
-            .collect();
-        let mut t = Vec::new();
-        for f in [
-            [0, 3, 2, 1],
-            [4, 5, 6, 7],
-            [0, 1, 5, 4],
-            [2, 3, 7, 6],
-            [1, 2, 6, 5],
-            [0, 4, 7, 3],
-        ] {
-            t.push([f[0], f[1], f[2]]);
-            t.push([f[0], f[2], f[3]]);
-        }
-        (v, t)
+        use crate::kinds::layout::tests::{box_corners, BOX_TRIANGLES};
+        (box_corners(lo, hi).to_vec(), BOX_TRIANGLES.to_vec())
     }
 
     #[test]

@@ -55,6 +55,8 @@ use rayon::prelude::*;
 use serde_json::{json, Value as Json};
 
 use crate::api::*;
+use crate::raster::{self, neighbours8, Ties};
+use crate::sheet::r6;
 
 pub const KIND: NodeKind = NodeKind {
     name: "tactile-check",
@@ -137,7 +139,7 @@ pub const KIND: NodeKind = NodeKind {
     run,
 };
 
-const NONE: u32 = u32::MAX;
+const NONE: u32 = raster::NO_PIXEL;
 
 /// Where the thesis takes each limit from, for the report.
 const SOURCE_LINE: &str =
@@ -146,147 +148,19 @@ const SOURCE_GAP: &str = "thesis sec 4.3.6 and 4.5: 3 mm wide gap between parts,
 const SOURCE_TEXTURE: &str =
     "thesis sec 4.3.4: BANA [315] recommends 2 mm to 3 mm between elements to be distinguishable by hand";
 
-fn r6(x: f64) -> f64 {
-    if x == 0.0 || !x.is_finite() {
-        return 0.0;
-    }
-    let mag = 10f64.powi(5 - x.abs().log10().floor() as i32);
-    (x * mag).round() / mag
-}
-
 // ---------------------------------------------------------------------------------------
 // Transforms
 
-/// For every pixel the flat index (`row * width + column`) of the nearest `true` pixel of
-/// `features` (exact Euclidean distance between pixel centres; ties to the smaller column,
+/// For every pixel the flat index of the nearest `true` pixel (ties to the smaller column,
 /// then the upper row), [`NONE`] everywhere when there is none.
-///
-/// Separable like [`crate::raster::squared_edt`]: the nearest feature row down every column,
-/// then the lower envelope of parabolas along every row, in exact integer arithmetic.
 pub(crate) fn nearest_feature(features: &Array2<bool>) -> Array2<u32> {
-    let (h, w) = features.dim();
-    if h == 0 || w == 0 {
-        return Array2::from_elem((h, w), NONE);
-    }
-    let columns = features.t().as_standard_layout().into_owned();
-    let columns = columns.as_slice().expect("standard layout");
-    // per column (contiguous), the nearest feature row of every pixel
-    let mut near_row = vec![NONE; w * h];
-    near_row
-        .par_chunks_mut(h)
-        .zip(columns.par_chunks(h))
-        .for_each(|(out, col)| {
-            let mut last: Option<usize> = None;
-            for y in 0..h {
-                if col[y] {
-                    last = Some(y);
-                }
-                if let Some(l) = last {
-                    out[y] = l as u32;
-                }
-            }
-            let mut next: Option<usize> = None;
-            for y in (0..h).rev() {
-                if col[y] {
-                    next = Some(y);
-                }
-                if let Some(n) = next {
-                    let up = out[y];
-                    if up == NONE || (n - y) < (y - up as usize) {
-                        out[y] = n as u32;
-                    }
-                }
-            }
-        });
-    let near_row = Array2::from_shape_vec((w, h), near_row).expect("shape matches");
-    let rows = near_row.t().as_standard_layout().into_owned();
-    let rows = rows.as_slice().expect("standard layout");
-    let mut out = vec![NONE; w * h];
-    out.par_chunks_mut(w)
-        .zip(rows.par_chunks(w))
-        .enumerate()
-        .for_each(|(y, (out, nr))| {
-            let f = |q: usize| -> Option<i128> {
-                (nr[q] != NONE).then(|| {
-                    let d = y as i128 - nr[q] as i128;
-                    d * d
-                })
-            };
-            let mut sites: Vec<usize> = Vec::new();
-            // where each site starts to be lowest, as (numerator, denominator > 0)
-            let mut starts: Vec<Option<(i128, i128)>> = Vec::new();
-            for q in 0..w {
-                let Some(fq) = f(q) else { continue };
-                let hq = fq + (q * q) as i128;
-                let start = loop {
-                    let Some(&p) = sites.last() else { break None };
-                    let hp = f(p).expect("sites are features") + (p * p) as i128;
-                    let s = (hq - hp, 2 * (q as i128 - p as i128));
-                    match starts.last().copied().flatten() {
-                        Some((n, d)) if s.0 * d <= n * s.1 => {
-                            sites.pop();
-                            starts.pop();
-                        }
-                        _ => break Some(s),
-                    }
-                };
-                sites.push(q);
-                starts.push(start);
-            }
-            if sites.is_empty() {
-                return;
-            }
-            let mut k = 0;
-            for (x, o) in out.iter_mut().enumerate() {
-                while let Some(Some((n, d))) = starts.get(k + 1) {
-                    if *n < x as i128 * *d {
-                        k += 1;
-                    } else {
-                        break;
-                    }
-                }
-                let q = sites[k];
-                *o = nr[q] * w as u32 + q as u32;
-            }
-        });
-    Array2::from_shape_vec((h, w), out).expect("shape matches")
+    raster::nearest_feature(features, Ties::Left)
 }
 
-/// 8-connected parts of a mask, numbered from 0 in raster order; [`NONE`] outside.
+/// 8-connected parts of a mask, numbered from 0 in raster order, and how many; [`NONE`] outside.
 fn components(mask: &Array2<bool>) -> (Array2<u32>, usize) {
-    let (h, w) = mask.dim();
-    let mut label = Array2::from_elem((h, w), NONE);
-    let mut n = 0u32;
-    let mut stack = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            if !mask[[y, x]] || label[[y, x]] != NONE {
-                continue;
-            }
-            label[[y, x]] = n;
-            stack.push((y, x));
-            while let Some((cy, cx)) = stack.pop() {
-                for (ny, nx) in neighbours8(cy, cx, h, w) {
-                    if mask[[ny, nx]] && label[[ny, nx]] == NONE {
-                        label[[ny, nx]] = n;
-                        stack.push((ny, nx));
-                    }
-                }
-            }
-            n += 1;
-        }
-    }
-    (label, n as usize)
-}
-
-fn neighbours8(y: usize, x: usize, h: usize, w: usize) -> impl Iterator<Item = (usize, usize)> {
-    (-1i64..=1)
-        .flat_map(|dy| (-1i64..=1).map(move |dx| (dy, dx)))
-        .filter(|&d| d != (0, 0))
-        .filter_map(move |(dy, dx)| {
-            let (ny, nx) = (y as i64 + dy, x as i64 + dx);
-            (ny >= 0 && nx >= 0 && ny < h as i64 && nx < w as i64).then_some((ny as usize, nx as usize))
-        })
+    let (labels, n) = raster::components(mask);
+    (labels, n as usize)
 }
 
 // ---------------------------------------------------------------------------------------
@@ -586,17 +460,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let s = Scale {
         px_per_mm: scale.px_per_mm,
     };
-    let px = |name: &str| -> Result<f64, NodeError> {
-        let l = params.length(name)?;
-        let v = l.to_px(scale);
-        if v.is_finite() && v >= 0.0 {
-            Ok(v)
-        } else {
-            Err(NodeError::new(format!(
-                "parameter {name:?} ({l}) is not a finite length of at least 0"
-            )))
-        }
-    };
+    let px = |name: &str| crate::sheet::length_px(params, name, scale);
     let min_line = px("min_line")?;
     let min_gap = px("min_gap")?;
     let (spacing_lo, spacing_hi) = (px("texture_spacing_min")?, px("texture_spacing_max")?);
@@ -1060,49 +924,32 @@ fn elements(
 
 /// The closest approach of every pair of elements whose nearest-pixel regions touch.
 fn close_pairs(labels: &Array2<u32>) -> BTreeMap<(u32, u32), Pair> {
-    let (h, w) = labels.dim();
     let near = nearest_feature(&labels.mapv(|l| l != NONE));
-    let at = |i: u32| ((i as usize) / w, (i as usize) % w);
-    let per_row: Vec<BTreeMap<(u32, u32), Pair>> = (0..h)
+    let per_row: Vec<BTreeMap<(u32, u32), Pair>> = (0..labels.nrows())
         .into_par_iter()
         .map(|y| {
             let mut best: BTreeMap<(u32, u32), Pair> = BTreeMap::new();
-            for x in 0..w {
-                let a = near[[y, x]];
-                if a == NONE {
-                    continue;
+            raster::for_each_touching(labels, &near, y, |pa, pb, la, lb| {
+                let (pa, pb, la, lb) = if la < lb {
+                    (pa, pb, la, lb)
+                } else {
+                    (pb, pa, lb, la)
+                };
+                let dy = pa.0 as i64 - pb.0 as i64;
+                let dx = pa.1 as i64 - pb.1 as i64;
+                let p = Pair {
+                    a: la,
+                    b: lb,
+                    d2: (dy * dy + dx * dx) as u64,
+                    pa,
+                    pb,
+                    overlap: false,
+                };
+                let e = best.entry((la, lb)).or_insert(p);
+                if p.key() < e.key() {
+                    *e = p;
                 }
-                for (ny, nx) in [(y, x + 1), (y + 1, x)] {
-                    if ny >= h || nx >= w {
-                        continue;
-                    }
-                    let b = near[[ny, nx]];
-                    let (pa, pb) = (at(a), at(b));
-                    let (la, lb) = (labels[pa], labels[pb]);
-                    if la == lb {
-                        continue;
-                    }
-                    let (pa, pb, la, lb) = if la < lb {
-                        (pa, pb, la, lb)
-                    } else {
-                        (pb, pa, lb, la)
-                    };
-                    let dy = pa.0 as i64 - pb.0 as i64;
-                    let dx = pa.1 as i64 - pb.1 as i64;
-                    let p = Pair {
-                        a: la,
-                        b: lb,
-                        d2: (dy * dy + dx * dx) as u64,
-                        pa,
-                        pb,
-                        overlap: false,
-                    };
-                    let e = best.entry((la, lb)).or_insert(p);
-                    if p.key() < e.key() {
-                        *e = p;
-                    }
-                }
-            }
+            });
             best
         })
         .collect();
@@ -1131,16 +978,7 @@ struct Texture {
 /// Measured on the bounding box of the layer's raised pixels (everything outside it is
 /// background, which the box's skeleton assumes too), in the layer's own coordinates.
 fn texture(mask: &Array2<bool>, hi: f64) -> Texture {
-    let rows: Vec<usize> = (0..mask.nrows())
-        .filter(|&y| mask.row(y).iter().any(|&b| b))
-        .collect();
-    let cols: Vec<usize> = (0..mask.ncols())
-        .filter(|&x| mask.column(x).iter().any(|&b| b))
-        .collect();
-    let (y0, y1, x0, x1) = match (rows.first(), rows.last(), cols.first(), cols.last()) {
-        (Some(&y0), Some(&y1), Some(&x0), Some(&x1)) => (y0, y1, x0, x1),
-        _ => (0, 0, 0, 0),
-    };
+    let (y0, y1, x0, x1) = raster::true_bbox(mask).unwrap_or((0, 0, 0, 0));
     let boxed = mask
         .slice(ndarray::s![
             y0..=y1.min(mask.nrows().saturating_sub(1)),
@@ -1357,11 +1195,7 @@ mod tests {
     const S: f64 = 10.0;
 
     fn params(extra: &[(&str, ParamValue)]) -> Params {
-        let mut m: BTreeMap<String, ParamValue> = KIND
-            .params
-            .iter()
-            .map(|p| (p.name.to_string(), p.default_value().expect("all have defaults")))
-            .collect();
+        let mut m = KIND.default_params();
         for (k, v) in extra {
             m.insert(k.to_string(), v.clone());
         }
@@ -1429,50 +1263,6 @@ mod tests {
     /// A horizontal bar `height` px high.
     fn bar(h: usize, w: usize, y0: usize, height: usize, x0: usize, x1: usize) -> Array2<bool> {
         Array2::from_shape_fn((h, w), |(y, x)| y >= y0 && y < y0 + height && x >= x0 && x < x1)
-    }
-
-    fn lcg(state: &mut u64) -> u64 {
-        *state = state
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        *state >> 33
-    }
-
-    #[test]
-    fn nearest_feature_is_exact() {
-        let mut state = 3;
-        for (h, w, density) in [
-            (1, 1, 2),
-            (9, 1, 3),
-            (1, 11, 3),
-            (17, 23, 9),
-            (29, 31, 50),
-            (12, 40, 2),
-        ] {
-            for _ in 0..4 {
-                let m = Array2::from_shape_fn((h, w), |_| lcg(&mut state).is_multiple_of(density));
-                let near = nearest_feature(&m);
-                for ((y, x), &i) in near.indexed_iter() {
-                    let best = m
-                        .indexed_iter()
-                        .filter(|(_, &b)| b)
-                        .map(|((fy, fx), _)| fy.abs_diff(y).pow(2) + fx.abs_diff(x).pow(2))
-                        .min();
-                    match best {
-                        None => assert_eq!(i, NONE),
-                        Some(b) => {
-                            let (fy, fx) = (i as usize / w, i as usize % w);
-                            assert!(m[[fy, fx]]);
-                            assert_eq!(
-                                fy.abs_diff(y).pow(2) + fx.abs_diff(x).pow(2),
-                                b,
-                                "{h}x{w} at {y},{x}"
-                            );
-                        }
-                    }
-                }
-            }
-        }
     }
 
     #[test]
