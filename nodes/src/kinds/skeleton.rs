@@ -32,7 +32,7 @@ use crate::sheet::{r6, xml_escape as escape};
 
 pub const KIND: NodeKind = NodeKind {
     name: "skeleton",
-    version: 2,
+    version: 3,
     doc: "a curve skeleton per part: level sets of the geodesic distance from an end (Reeb graph), pruned and smoothed",
     inputs: &[PortSpec::new(
         "mesh",
@@ -81,11 +81,11 @@ pub const KIND: NodeKind = NodeKind {
             doc: "vertices closer than this share of the part's bounding-box diagonal are welded into one",
         },
         ParamSpec {
-            name: "plates",
+            name: "compact",
             ty: ParamType::Choice(&["principal-axis", "geodesic"]),
             default: Default::Choice("principal-axis"),
             unit: "",
-            doc: "level sets on plate-like components: across their long in-plane axis (a straight centre line) or of the geodesic distance like every other component (corner to corner)",
+            doc: "level sets on compact components (boxes, plates, straight rods, balls: each projection along their frame covers 70% of its rectangle): across their long axis, a straight centre line, or of the geodesic distance like bent parts (a plate's runs corner to corner)",
         },
         ParamSpec {
             name: "min_component",
@@ -106,8 +106,8 @@ pub(crate) struct Settings {
     pub smoothing: usize,
     pub weld: f64,
     pub min_component: f64,
-    /// Plate-like components take the height along their long in-plane axis as f.
-    pub plate_axis: bool,
+    /// Compact components take the height along their long axis as f.
+    pub compact_axis: bool,
 }
 
 impl std::default::Default for Settings {
@@ -118,7 +118,7 @@ impl std::default::Default for Settings {
             smoothing: 4,
             weld: 0.001,
             min_component: 0.05,
-            plate_axis: true,
+            compact_axis: true,
         }
     }
 }
@@ -384,9 +384,9 @@ fn component_skeleton(points: &[V3], tris: &[[u32; 3]], s: &Settings) -> Vec<Vec
     let d0 = dijkstra(&start, &adj, first);
     let source = argmax(d0.iter().map(|&d| if d.is_finite() { d } else { -1.0 }));
     let mut f = dijkstra(&start, &adj, source);
-    if s.plate_axis {
-        if let Some(axis) = plate_axis(points, tris) {
-            // the height along the plate's long axis, rising away from the sweep's end
+    if s.compact_axis {
+        if let Some(axis) = compact_axis(points, tris) {
+            // the height along the long axis, rising away from the sweep's end
             let along = |p: V3| dot(p, axis);
             let sign = if along(points[source]) > points.iter().map(|&p| along(p)).sum::<f64>() / n as f64 {
                 -1.0
@@ -582,19 +582,20 @@ fn component_skeleton(points: &[V3], tris: &[[u32; 3]], s: &Settings) -> Vec<Vec
         .collect()
 }
 
-/// A component is a plate when its extent along the minor principal axis is under this share
-/// of its narrowest in-plane width ...
-const PLATE_THICKNESS: f64 = 0.25;
-/// ... and half its surface area covers at least this share of its footprint (the smallest
-/// rectangle around its outline in the principal plane): a bent rod or strip in a plane (a
-/// handle, a headband) is thin too but covers little of its footprint.
-const PLATE_FILL: f64 = 0.7;
+/// A component is compact (a box, a plate, a straight rod, a ball, an open box like a drawer)
+/// when its projection along each of the three axes of its frame covers at least this share of
+/// the rectangle around it; a bent rod or strip (a handle, a headband, a spout) covers much
+/// less of the rectangle in its bending plane, a ring little of its square.
+const COMPACT_COVER: f64 = 0.7;
+/// Cells along each side of the rectangles the coverage is counted on.
+const COVER_CELLS: usize = 32;
 
-/// For a plate-like component, the unit in-plane direction its level sets should run along:
-/// the side of the narrowest enclosing rectangle of its outline in the principal plane (the
-/// long axis of a rectangle, edge-aligned for a square, where the principal axes are not
-/// defined). `None` for any other shape.
-fn plate_axis(points: &[V3], tris: &[[u32; 3]]) -> Option<V3> {
+/// For a compact component, the unit direction its level sets should run along: the long side
+/// of the narrowest rectangle around its outline in its principal plane (the plane of the two
+/// largest spreads; the long axis of a rectangle, a side of a square, where the principal axes
+/// are not defined). The frame is that side, the rectangle's other side and the minor
+/// principal axis. `None` for any other shape.
+fn compact_axis(points: &[V3], tris: &[[u32; 3]]) -> Option<V3> {
     // area-weighted second moments of the surface
     let (mut area, mut m1, mut m2) = (0.0, [0.0; 3], [[0.0; 3]; 3]);
     for t in tris {
@@ -618,15 +619,6 @@ fn plate_axis(points: &[V3], tris: &[[u32; 3]]) -> Option<V3> {
         std::array::from_fn(|i| std::array::from_fn(|j| m2[i][j] / area - mean[i] * mean[j]));
     let (_, axes) = crate::ortho::eigen_symmetric(cov);
     let [e1, e2, e3] = axes.map(|e| e.to_array());
-    let range = |e: V3| {
-        points
-            .iter()
-            .map(|&p| dot(p, e))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
-                (l.min(x), h.max(x))
-            })
-    };
-    let (t0, t1) = range(e3);
     let flat: Vec<DVec2> = points
         .iter()
         .map(|&p| DVec2::new(dot(p, e1), dot(p, e2)))
@@ -658,13 +650,49 @@ fn plate_axis(points: &[V3], tris: &[[u32; 3]]) -> Option<V3> {
         }
     }
     let (width, length, d) = best?;
-    let thin = t1 - t0 < PLATE_THICKNESS * width;
-    let filled = 0.5 * area >= PLATE_FILL * width * length;
-    (thin && filled).then(|| {
-        // the rectangle's longer side
-        let d = if length >= width { d } else { (-d.1, d.0) };
-        [0, 1, 2].map(|k| d.0 * e1[k] + d.1 * e2[k])
-    })
+    // the rectangle's longer side, its shorter side, the minor axis
+    let d = if length >= width { d } else { (-d.1, d.0) };
+    let along: V3 = [0, 1, 2].map(|k| d.0 * e1[k] + d.1 * e2[k]);
+    let across: V3 = [0, 1, 2].map(|k| -d.1 * e1[k] + d.0 * e2[k]);
+    let frame = [along, across, e3];
+    let ranges = frame.map(|e| {
+        points
+            .iter()
+            .map(|&p| dot(p, e))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+                (l.min(x), h.max(x))
+            })
+    });
+    let size = ranges.iter().map(|r| r.1 - r.0).fold(0.0, f64::max);
+    // a flat axis (an open sheet has no thickness) is one cell across
+    let cells = |a: usize| {
+        if ranges[a].1 - ranges[a].0 > 1e-9 * size {
+            COVER_CELLS
+        } else {
+            1
+        }
+    };
+    let compact = [(0, 1), (0, 2), (1, 2)].iter().all(|&(i, j)| {
+        let (cols, rows) = (cells(i), cells(j));
+        let at = |p: V3, a: usize, n: usize| {
+            let (lo, hi) = ranges[a];
+            if n == 1 {
+                0.5
+            } else {
+                (dot(p, frame[a]) - lo) / (hi - lo) * n as f64
+            }
+        };
+        let mut grid = vec![false; cols * rows];
+        for t in tris {
+            let q = t.map(|v| {
+                let p = points[v as usize];
+                (at(p, i, cols), at(p, j, rows))
+            });
+            cover_triangle(&mut grid, cols, rows, q);
+        }
+        grid.iter().filter(|&&c| c).count() as f64 >= COMPACT_COVER * (cols * rows) as f64
+    });
+    compact.then_some(along)
 }
 
 /// The point at arc length `at` along a polyline (its last point beyond its length).
@@ -1010,7 +1038,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         smoothing: params.int("smoothing")?.max(0) as usize,
         weld: params.float("weld")?,
         min_component: params.float("min_component")?,
-        plate_axis: params.choice("plates")? == "principal-axis",
+        compact_axis: params.choice("compact")? == "principal-axis",
     };
     if mesh.triangles.is_empty() {
         return Err(NodeError::new("the mesh has no triangles"));
@@ -1268,7 +1296,7 @@ mod tests {
         // a half torus (a handle): centre circle of radius 1 from 0 to 180 degrees
         let (big, r) = (1.0, 0.15);
         let (v, t) = tube(&arc(big, 0.0, PI, 60), r, 20, false);
-        assert!(plate_axis(&v, &t).is_none(), "a handle taken for a plate");
+        assert!(compact_axis(&v, &t).is_none(), "a handle taken for compact");
         let sk = one(&mesh(&[("handle", v, t)]));
         assert_eq!(sk.polylines.len(), 1);
         let off = |p: V3| ((p[0].hypot(p[1]) - big).powi(2) + p[2] * p[2]).sqrt();
@@ -1368,7 +1396,7 @@ mod tests {
             .map(|p| [c * p[0] - s * p[1], s * p[0] + c * p[1], p[2]])
             .collect();
         let along = [c, s, 0.0];
-        let axis = plate_axis(&v, &t).expect("a plate");
+        let axis = compact_axis(&v, &t).expect("a plate is compact");
         assert!(dot(axis, along).abs() > 0.9999, "{axis:?}");
         let m = mesh(&[("seat", v, t)]);
         let sk = one(&m);
@@ -1381,11 +1409,43 @@ mod tests {
         assert!(span > 1.6 && span <= 2.0 + 1e-9, "{span}");
         // the geodesic level sets run corner to corner instead
         let geodesic = Settings {
-            plate_axis: false,
+            compact_axis: false,
             ..Settings::default()
         };
         let sk = skeletons(&m, &geodesic).unwrap().remove(0);
         assert!(off_line(&sk, [0.0, 0.0, 0.02], along) > 0.1);
+    }
+
+    #[test]
+    fn open_box_is_compact_and_bent_parts_are_not() {
+        // a drawer: a box without its top, 0.8 x 0.5 x 0.2
+        let (v, t) = box_mesh([0.0, 0.0, 0.0], [0.8, 0.5, 0.2]);
+        let t: Vec<[u32; 3]> = t
+            .into_iter()
+            .filter(|f| f.iter().any(|&i| v[i as usize][2] < 0.1))
+            .collect();
+        assert_eq!(t.len(), 10);
+        let axis = compact_axis(&v, &t).expect("an open box is compact");
+        assert!(axis[0].abs() > 0.9999, "{axis:?}");
+        let sk = one(&mesh(&[("drawer", v, t)]));
+        assert_eq!(sk.polylines.len(), 1);
+        let l = &sk.polylines[0];
+        let span = (l[l.len() - 1][0] - l[0][0]).abs();
+        assert!(span > 0.6, "{span}");
+        for p in l {
+            assert!((p[1] - 0.25).abs() < 0.01, "{p:?} off the drawer's middle");
+        }
+        // a straight rod is compact; a ring and an elbow are not
+        let (v, t) = tube(&line([0.0; 3], [0.0, 0.0, 1.0], 10), 0.05, 16, false);
+        assert!(compact_axis(&v, &t).is_some_and(|a| a[2].abs() > 0.999));
+        let mut path = arc(1.0, 0.0, 2.0 * PI, 72);
+        path.pop();
+        let (v, t) = tube(&path, 0.12, 16, true);
+        assert!(compact_axis(&v, &t).is_none(), "a ring taken for compact");
+        let mut elbow = line([0.0, 1.0, 0.0], [0.0, 0.0, 0.0], 10);
+        elbow.extend(line([0.0; 3], [1.0, 0.0, 0.0], 10).into_iter().skip(1));
+        let (v, t) = tube(&elbow, 0.1, 16, false);
+        assert!(compact_axis(&v, &t).is_none(), "an elbow taken for compact");
     }
 
     #[test]
@@ -1425,7 +1485,7 @@ mod tests {
                 t.push([base + k, base + 4 + k1, base + k1]);
             }
         }
-        assert!(plate_axis(&v, &t).is_none(), "a bent strip taken for a plate");
+        assert!(compact_axis(&v, &t).is_none(), "a bent strip taken for compact");
         let sk = one(&mesh(&[("band", v, t)]));
         for p in all_points(&sk) {
             let r = p[0].hypot(p[1]);
