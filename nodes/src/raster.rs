@@ -62,6 +62,8 @@ pub enum Ties {
 pub(crate) struct Envelope {
     /// The sites (indices) of the parabolas on the envelope, left to right.
     sites: Vec<usize>,
+    /// Each site's height at 0, `f(q) + q²`.
+    heights: Vec<i64>,
     /// Where each site's parabola starts to be lowest, a fraction `(numerator, denominator)`
     /// with a positive denominator; `None` for the first, lowest from minus infinity.
     starts: Vec<Option<(i64, i64)>>,
@@ -71,6 +73,7 @@ impl Envelope {
     pub(crate) fn with_capacity(n: usize) -> Self {
         Envelope {
             sites: Vec::with_capacity(n),
+            heights: Vec::with_capacity(n),
             starts: Vec::with_capacity(n),
         }
     }
@@ -80,6 +83,7 @@ impl Envelope {
     /// raster under [`MAX_SIDE`] px a side) so the arithmetic is exact in `i64`.
     pub(crate) fn build(&mut self, n: usize, f: impl Fn(usize) -> Option<i64>) -> bool {
         self.sites.clear();
+        self.heights.clear();
         self.starts.clear();
         // exact in i64: lines are shorter than MAX_SIDE = 2^20 px, so f < 2^41, heights
         // < 2^42 and every product below < 2^63
@@ -88,22 +92,23 @@ impl Envelope {
             let Some(fq) = f(q) else { continue };
             let hq = fq + (q as i64) * (q as i64);
             let start = loop {
-                let Some(&p) = self.sites.last() else {
+                let (Some(&p), Some(&hp)) = (self.sites.last(), self.heights.last()) else {
                     break None;
                 };
-                let hp = f(p).expect("sites have parabolas") + (p as i64) * (p as i64);
                 // where parabola q starts to be below parabola p (q > p)
                 let s = (hq - hp, 2 * (q as i64 - p as i64));
                 match self.starts.last().copied().flatten() {
                     // p is nowhere lowest: q overtakes it before p overtakes its predecessor
                     Some((n, d)) if s.0 * d <= n * s.1 => {
                         self.sites.pop();
+                        self.heights.pop();
                         self.starts.pop();
                     }
                     _ => break Some(s),
                 }
             };
             self.sites.push(q);
+            self.heights.push(hq);
             self.starts.push(start);
         }
         !self.sites.is_empty()
@@ -249,16 +254,13 @@ pub fn for_each_touching(
 /// The bounding box `(y0, y1, x0, x1)`, inclusive, of the `true` pixels of a mask (`None`
 /// when there is none).
 pub fn true_bbox(mask: &Array2<bool>) -> Option<(usize, usize, usize, usize)> {
-    let rows: Vec<usize> = (0..mask.nrows())
-        .filter(|&y| mask.row(y).iter().any(|&b| b))
-        .collect();
-    let cols: Vec<usize> = (0..mask.ncols())
-        .filter(|&x| mask.column(x).iter().any(|&b| b))
-        .collect();
-    match (rows.first(), rows.last(), cols.first(), cols.last()) {
-        (Some(&y0), Some(&y1), Some(&x0), Some(&x1)) => Some((y0, y1, x0, x1)),
-        _ => None,
-    }
+    let row = |y: usize| mask.row(y).iter().any(|&b| b);
+    let col = |x: usize| mask.column(x).iter().any(|&b| b);
+    let y0 = (0..mask.nrows()).find(|&y| row(y))?;
+    let y1 = (0..mask.nrows()).rfind(|&y| row(y))?;
+    let x0 = (0..mask.ncols()).find(|&x| col(x))?;
+    let x1 = (0..mask.ncols()).rfind(|&x| col(x))?;
+    Some((y0, y1, x0, x1))
 }
 
 /// 8-connected parts of a mask, numbered from 0 in raster order (of their first pixel), and

@@ -383,23 +383,20 @@ fn component_skeleton(points: &[V3], tris: &[[u32; 3]], s: &Settings) -> Vec<Vec
     let first = argmax(points.iter().map(|&p| dist(p, centre)));
     let d0 = dijkstra(&start, &adj, first);
     let source = argmax(d0.iter().map(|&d| if d.is_finite() { d } else { -1.0 }));
-    let mut f = dijkstra(&start, &adj, source);
-    if s.compact_axis {
-        if let Some(axis) = compact_axis(points, tris) {
-            // the height along the long axis, rising away from the sweep's end
+    let f = match s.compact_axis.then(|| compact_axis(points, tris)).flatten() {
+        // the height along the long axis, rising away from the sweep's end
+        Some(axis) => {
             let along = |p: V3| dot(p, axis);
-            let sign = if along(points[source]) > points.iter().map(|&p| along(p)).sum::<f64>() / n as f64 {
-                -1.0
-            } else {
-                1.0
-            };
+            let mean = points.iter().map(|&p| along(p)).sum::<f64>() / n as f64;
+            let sign = if along(points[source]) > mean { -1.0 } else { 1.0 };
             let low = points
                 .iter()
                 .map(|&p| sign * along(p))
                 .fold(f64::INFINITY, f64::min);
-            f = points.iter().map(|&p| sign * along(p) - low).collect();
+            points.iter().map(|&p| sign * along(p) - low).collect()
         }
-    }
+        None => dijkstra(&start, &adj, source),
+    };
     let fmax = f.iter().copied().filter(|d| d.is_finite()).fold(0.0, f64::max);
     if diag.partial_cmp(&0.0) != Some(Ordering::Greater) || fmax.partial_cmp(&0.0) != Some(Ordering::Greater)
     {
@@ -623,25 +620,24 @@ fn compact_axis(points: &[V3], tris: &[[u32; 3]]) -> Option<V3> {
         .iter()
         .map(|&p| DVec2::new(dot(p, e1), dot(p, e2)))
         .collect();
-    let hull: Vec<(f64, f64)> = convex_hull(flat).into_iter().map(|p| (p.x, p.y)).collect();
+    let hull = convex_hull(flat);
     if hull.len() < 3 {
         return None;
     }
-    // the narrowest enclosing rectangle has a side on a hull edge
-    let mut best: Option<(f64, f64, (f64, f64))> = None; // (width, length, direction)
-    for i in 0..hull.len() {
-        let (p, q) = (hull[i], hull[(i + 1) % hull.len()]);
-        let (dx, dy) = (q.0 - p.0, q.1 - p.1);
-        let l = (dx * dx + dy * dy).sqrt();
+    // the narrowest enclosing rectangle has a side on a hull edge: (width, length, direction)
+    let mut best: Option<(f64, f64, DVec2)> = None;
+    for (i, &p) in hull.iter().enumerate() {
+        let e = hull[(i + 1) % hull.len()] - p;
+        let l = e.length();
         if l <= 0.0 {
             continue;
         }
-        let d = (dx / l, dy / l);
+        let d = e / l;
         let (mut width, mut lo, mut hi) = (0.0f64, f64::INFINITY, f64::NEG_INFINITY);
-        for r in &hull {
-            let (rx, ry) = (r.0 - p.0, r.1 - p.1);
-            width = width.max((rx * d.1 - ry * d.0).abs());
-            let along = rx * d.0 + ry * d.1;
+        for &r in &hull {
+            let v = r - p;
+            width = width.max((v.x * d.y - v.y * d.x).abs());
+            let along = v.x * d.x + v.y * d.y;
             lo = lo.min(along);
             hi = hi.max(along);
         }
@@ -651,9 +647,9 @@ fn compact_axis(points: &[V3], tris: &[[u32; 3]]) -> Option<V3> {
     }
     let (width, length, d) = best?;
     // the rectangle's longer side, its shorter side, the minor axis
-    let d = if length >= width { d } else { (-d.1, d.0) };
-    let along: V3 = [0, 1, 2].map(|k| d.0 * e1[k] + d.1 * e2[k]);
-    let across: V3 = [0, 1, 2].map(|k| -d.1 * e1[k] + d.0 * e2[k]);
+    let d = if length >= width { d } else { d.perp() };
+    let along: V3 = [0, 1, 2].map(|k| d.x * e1[k] + d.y * e2[k]);
+    let across: V3 = [0, 1, 2].map(|k| -d.y * e1[k] + d.x * e2[k]);
     let frame = [along, across, e3];
     let ranges = frame.map(|e| {
         points

@@ -965,7 +965,8 @@ fn close_pairs(labels: &Array2<u32>) -> BTreeMap<(u32, u32), Pair> {
     all
 }
 
-/// What one texture layer measures.
+/// What one texture layer measures (nothing, for a layer without a raised pixel).
+#[derive(Default)]
 struct Texture {
     samples: Vec<Sample>,
     lines: usize,
@@ -978,13 +979,10 @@ struct Texture {
 /// Measured on the bounding box of the layer's raised pixels (everything outside it is
 /// background, which the box's skeleton assumes too), in the layer's own coordinates.
 fn texture(mask: &Array2<bool>, hi: f64) -> Texture {
-    let (y0, y1, x0, x1) = raster::true_bbox(mask).unwrap_or((0, 0, 0, 0));
-    let boxed = mask
-        .slice(ndarray::s![
-            y0..=y1.min(mask.nrows().saturating_sub(1)),
-            x0..=x1.min(mask.ncols().saturating_sub(1))
-        ])
-        .to_owned();
+    let Some((y0, y1, x0, x1)) = raster::true_bbox(mask) else {
+        return Texture::default();
+    };
+    let boxed = mask.slice(ndarray::s![y0..=y1, x0..=x1]).to_owned();
     texture_in(&boxed, hi, (x0, y0), mask.dim())
 }
 
