@@ -3,6 +3,7 @@
 use std::path::{Path, PathBuf};
 
 use image::{ImageBuffer, Luma, Rgb, Rgba};
+use rayon::prelude::*;
 use stylfab_nodes::api::{Value, UNLABELED};
 
 /// Why an output could not be written.
@@ -46,13 +47,8 @@ pub fn encode_files(value: &Value) -> Vec<(String, Vec<u8>)> {
     match value {
         Value::Layers(layers) => {
             let mut files: Vec<(String, Vec<u8>)> = layers
-                .iter()
-                .map(|l| {
-                    (
-                        format!("{}.png", l.name),
-                        encode_file(&Value::Mask(l.mask.clone())),
-                    )
-                })
+                .par_iter()
+                .map(|l| (format!("{}.png", l.name), mask_png(&l.mask)))
                 .collect();
             let index: Vec<_> = layers
                 .iter()
@@ -116,13 +112,7 @@ pub fn encode_file(value: &Value) -> Vec<u8> {
             ImageBuffer::from_fn(w, h, |x, y| Luma([to_u16(m[[y as usize, x as usize]])]))
                 .write_to(&mut out, png)
         }
-        Value::Mask(m) => {
-            let (h, w) = (m.dim().0 as u32, m.dim().1 as u32);
-            ImageBuffer::from_fn(w, h, |x, y| {
-                Luma([if m[[y as usize, x as usize]] { 255u8 } else { 0 }])
-            })
-            .write_to(&mut out, png)
-        }
+        Value::Mask(m) => return mask_png(m),
         Value::Labels(l) => {
             let (h, w) = (l.labels.dim().0 as u32, l.labels.dim().1 as u32);
             ImageBuffer::from_fn(w, h, |x, y| {
@@ -147,18 +137,53 @@ pub fn encode_file(value: &Value) -> Vec<u8> {
             // a preview: each pixel in the colour of the last layer covering it, else white
             // an empty set (a print without details, say) previews as one white pixel
             let (h, w) = layers.first().map_or((1, 1), |l| l.mask.dim());
+            let mut top = vec![u32::MAX; w * h];
+            for (i, l) in layers.iter().enumerate() {
+                for ((y, x), &b) in l.mask.indexed_iter() {
+                    if b && y < h && x < w {
+                        top[y * w + x] = i as u32;
+                    }
+                }
+            }
+            let colors: Vec<[u8; 3]> = (0..layers.len()).map(fallback_color).collect();
             ImageBuffer::from_fn(w as u32, h as u32, |x, y| {
-                let p = [y as usize, x as usize];
-                let top = layers
-                    .iter()
-                    .rposition(|l| l.mask.get(p).copied().unwrap_or(false));
-                Rgb(top.map_or([255, 255, 255], fallback_color))
+                let t = top[y as usize * w + x as usize];
+                Rgb(if t == u32::MAX { [255, 255, 255] } else { colors[t as usize] })
             })
             .write_to(&mut out, png)
         }
     }
     .expect("encoding a png in memory cannot fail");
     out.into_inner()
+}
+
+/// A mask as a 1-bit gray PNG (white inside, black outside), fast compression: masks are
+/// long runs of one value, which compress well at any level, and a sheet at the laser's
+/// resolution has tens of millions of pixels. Decoders expand it to 8-bit 0 and 255.
+fn mask_png(m: &ndarray::Array2<bool>) -> Vec<u8> {
+    let (h, w) = m.dim();
+    let mut out = Vec::new();
+    let stride = w.div_ceil(8);
+    let mut data = vec![0u8; stride * h];
+    for (y, row) in m.rows().into_iter().enumerate() {
+        let line = &mut data[y * stride..(y + 1) * stride];
+        for (x, &b) in row.iter().enumerate() {
+            if b {
+                line[x / 8] |= 0x80 >> (x % 8);
+            }
+        }
+    }
+    let mut enc = png::Encoder::new(&mut out, w.max(1) as u32, h.max(1) as u32);
+    enc.set_color(png::ColorType::Grayscale);
+    enc.set_depth(png::BitDepth::One);
+    enc.set_compression(png::Compression::Fast);
+    if w == 0 || h == 0 {
+        data = vec![0u8; 1];
+    }
+    enc.write_header()
+        .and_then(|mut wr| wr.write_image_data(&data))
+        .expect("encoding a png in memory cannot fail");
+    out
 }
 
 /// A mesh as Wavefront OBJ, one `o` per part, z up as stored.

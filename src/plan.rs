@@ -146,6 +146,7 @@ fn default_json(d: &ParamDefault) -> serde_json::Value {
         ParamDefault::Length(l) => json!(l.to_string()),
         ParamDefault::Color([r, g, b]) => json!(format!("#{r:02x}{g:02x}{b:02x}")),
         ParamDefault::Empty => json!([]),
+        ParamDefault::Auto => json!("auto"),
     }
 }
 

@@ -22,7 +22,7 @@ const REFERENCE_PATTERN: &str = "^[A-Za-z0-9_-]+(\\.[A-Za-z0-9_-]+)?$";
 
 fn default_json(d: &ParamDefault) -> Option<Value> {
     Some(match d {
-        ParamDefault::Required => return None,
+        ParamDefault::Required | ParamDefault::Auto => return None,
         ParamDefault::Int(v) => json!(v),
         ParamDefault::Float(v) => json!(v),
         ParamDefault::Bool(v) => json!(v),
@@ -119,6 +119,7 @@ fn param_schema(p: &ParamSpec) -> Value {
             s.insert("default".into(), d.clone());
             format!("default {d}")
         }
+        None if matches!(p.default, ParamDefault::Auto) => "default auto: chosen by the node".to_string(),
         None => "required".to_string(),
     };
     s.insert(

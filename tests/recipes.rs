@@ -106,3 +106,63 @@ fn every_recipe_runs_and_then_is_cached() {
         assert_eq!(rep["ran"], 0, "{}: second run re-ran nodes", r.display());
     }
 }
+
+/// Every fabrication check in a repository recipe passes at the recipe's settings: each
+/// `laser-export`'s `checks` reports no violation and each `tactile-check` (and
+/// `woodblock-check`) report passes, so no shipped recipe makes a sheet or block set that
+/// fails its own rules.
+#[test]
+fn every_recipe_passes_its_fabrication_checks() {
+    use stylfab::exec;
+    use stylfab::filehash::FileHasher;
+    use stylfab::graph;
+    use stylfab::store::Store;
+    use stylfab_nodes::api::Value;
+
+    let dir = tempfile::tempdir().unwrap();
+    let store = Store::open(&dir.path().join("cache")).unwrap();
+    let hasher = FileHasher::new(None);
+    let mut failures = Vec::new();
+    let mut checked = 0;
+    for r in recipes() {
+        if skip(&r) {
+            continue;
+        }
+        let g = graph::load(&r, &[], &hasher).unwrap_or_else(|d| panic!("{}: {d}", r.display()));
+        let checks: Vec<(usize, &'static str, &'static str)> = g
+            .nodes
+            .iter()
+            .enumerate()
+            .filter_map(|(i, n)| match n.kind.name {
+                "laser-export" => Some((i, "checks", "ok")),
+                "tactile-check" | "woodblock-check" => Some((i, "report", "pass")),
+                _ => None,
+            })
+            .collect();
+        if checks.is_empty() {
+            continue;
+        }
+        let opts = exec::Options {
+            keep_values: true,
+            ..Default::default()
+        };
+        let result = exec::run(&g, &store, &opts, None).unwrap();
+        for (i, port, verdict) in checks {
+            checked += 1;
+            let name = &g.nodes[i].name;
+            let Some(values) = result.values[i].as_ref() else {
+                failures.push(format!("{}: node {name} did not run: {:?}", r.display(), result.nodes[i].error));
+                continue;
+            };
+            let Value::Data(report) = &values[port] else {
+                panic!("{name}.{port} is not data")
+            };
+            if report[verdict] != serde_json::json!(true) {
+                let brief: String = report.to_string().chars().take(600).collect();
+                failures.push(format!("{}: {name} fails: {brief}", r.display()));
+            }
+        }
+    }
+    assert!(checked > 0, "no recipe has a fabrication check");
+    assert!(failures.is_empty(), "{} failing checks:\n{}", failures.len(), failures.join("\n"));
+}

@@ -308,6 +308,9 @@ pub enum Default {
     Color([u8; 3]),
     /// An empty list or table.
     Empty,
+    /// Optional: unset unless the recipe sets it, and the node then chooses the value from
+    /// its other parameters and inputs (its doc says how). `Params::get` is `None` for it.
+    Auto,
 }
 
 /// One parameter of a node kind.
@@ -322,10 +325,11 @@ pub struct ParamSpec {
 }
 
 impl ParamSpec {
-    /// The default as a value, or `None` when the parameter is required.
+    /// The default as a value, or `None` when the parameter is required or chosen by the
+    /// node when unset ([`Default::Auto`]).
     pub fn default_value(&self) -> Option<ParamValue> {
         Some(match self.default {
-            Default::Required => return None,
+            Default::Required | Default::Auto => return None,
             Default::Int(v) => ParamValue::Int(v),
             Default::Float(v) => ParamValue::Float(v),
             Default::Bool(v) => ParamValue::Bool(v),

@@ -214,12 +214,31 @@ pub fn trace(mask: &Array2<bool>, opts: &TraceOptions) -> Vec<Outline> {
 
 /// The adjusted polygons of the true pixels of `mask` (steps 1 to 3).
 pub fn polygons(mask: &Array2<bool>, opts: &TraceOptions) -> Vec<Polygon> {
+    traced_polygons(mask, opts, true)
+}
+
+/// The optimal polygons of the true pixels of `mask` with their vertices left on the pixel
+/// lattice (steps 1 and 2; no vertex adjustment). Adjustment may move a vertex up to half a
+/// pixel across the boundary, which on a line a few pixels wide takes half a pixel off each
+/// side wherever the line's ends pull the fitted edges in; on the lattice every straight
+/// run of the boundary stays exactly where the pixels end.
+pub fn lattice_polygons(mask: &Array2<bool>, opts: &TraceOptions) -> Vec<Polygon> {
+    traced_polygons(mask, opts, false)
+}
+
+fn traced_polygons(mask: &Array2<bool>, opts: &TraceOptions, adjust: bool) -> Vec<Polygon> {
     let (h, w) = mask.dim();
     paths(mask, opts.turnpolicy, opts.turdsize)
         .iter()
         .map(|p| {
             let idx = optimal_polygon(&p.points);
-            let mut points = adjust_vertices(&p.points, &idx, w as i64, h as i64);
+            let mut points = if adjust {
+                adjust_vertices(&p.points, &idx, w as i64, h as i64)
+            } else {
+                idx.iter()
+                    .map(|&i| [p.points[i][0] as f64, p.points[i][1] as f64])
+                    .collect()
+            };
             if p.hole {
                 // traced with the hole on the right: turn round so black is on the right
                 points.reverse();

@@ -9,12 +9,19 @@
 //! silhouette's pixels within `outline_width` of its outside (exact EDT); its sections, in
 //! their painting order, are each white-filled (even-odd over the section's loops, so later
 //! sections hide earlier ones) and then stroked `texture_width` wide with round joins, and
-//! the texture is clipped to the silhouette minus the outline. Then, in painting order, each
+//! the texture is clipped to the silhouette minus the outline. Where a section's line comes
+//! within `section_gap` (2 mm, BANA's least space between lines) of the lines already drawn,
+//! as the arcs of sections seen edge-on crowd together near a silhouette, that stretch of it
+//! is left out, and so are the stubs shorter than the gap that this leaves (`section_gap =
+//! 0` draws every line whole, as the thesis). Then, in painting order, each
 //! part erases from every farther part's lines the pixels within `gap` + 1 px of its
 //! silhouette, so between what is left of a farther part and any nearer part's silhouette
 //! (and so its lines) lie `gap` mm of paper, pixel edge to pixel edge. Last, each layer is
 //! opened by a disk a pixel narrower than a texture line, so no sliver thinner than a line
-//! (what the cuts and clipping leave) is raised. The sheet is the union of what is left.
+//! (what the cuts and clipping leave) is raised; the pixels next to what the disk keeps come
+//! back (the square corners of cut line ends: a rounded one-pixel step there makes a tracer
+//! draw the whole line half a pixel thinner), and pixels in no raised 2 x 2 block go (the
+//! one-pixel nibs of rasterised round caps). The sheet is the union of what is left.
 //!
 //! `texture = "uniform"` fills each part instead with one of the baseline's five uniform
 //! textures (largest silhouettes first), and `"none"` leaves parts outlined only: with the
@@ -29,11 +36,12 @@ use serde_json::{json, Value as Json};
 use crate::api::*;
 use crate::kinds::baseline::{Pattern, TEXTURES};
 use crate::ortho::{self, View};
+use crate::raster;
 use crate::sheet::{mask_image, Canvas, Paper};
 
 pub const KIND: NodeKind = NodeKind {
     name: "composite",
-    version: 3,
+    version: 4,
     doc: "the multi-projection tactile sheet: part outlines and section textures placed by the layout, nearer parts hiding farther ones behind a gap",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -84,6 +92,13 @@ pub const KIND: NodeKind = NodeKind {
             doc: "blank kept between a nearer part and the farther lines it covers (BANA: 3 mm)",
         },
         ParamSpec {
+            name: "section_gap",
+            ty: ParamType::Length { min: 0.0, max: 30.0 },
+            default: Default::Length(Length::mm(2.0)),
+            unit: "mm",
+            doc: "a section line is left out where it comes closer than this to an earlier one of its part (the crowded arcs near a silhouette; BANA's 2 mm between lines); 0 draws every line whole, as the thesis",
+        },
+        ParamSpec {
             name: "texture",
             ty: ParamType::Choice(&["sections", "uniform", "none"]),
             default: Default::Choice("sections"),
@@ -93,9 +108,9 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "texture_spacing",
             ty: ParamType::Length { min: 0.1, max: 50.0 },
-            default: Default::Length(Length::mm(2.5)),
+            default: Default::Length(Length::mm(3.0)),
             unit: "mm",
-            doc: "uniform textures only: lines and dots centre to centre (BANA: 2-3 mm), as the baseline's",
+            doc: "uniform textures only: lines and dots centre to centre, as the baseline's (3 mm: 0.5 mm lines leave 2.5 mm of paper, the middle of BANA's 2-3 mm)",
         },
     ],
     run,
@@ -233,8 +248,8 @@ fn read(
 }
 
 /// Draws one part before occlusion.
-fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f64; 3]) -> Drawn {
-    let [outline_px, texture_px, gap_px] = widths;
+fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f64; 4]) -> Drawn {
+    let [outline_px, texture_px, gap_px, section_gap_px] = widths;
     let to_sheet = |x: f64, y: f64| [p.origin[0] + scale * x, p.origin[1] - scale * y];
     let mut vs: Vec<u32> = tris.iter().flat_map(|&t| mesh.triangles[t as usize]).collect();
     vs.sort_unstable();
@@ -264,9 +279,19 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
             .map(|r| r.iter().map(|q| to_sheet(q[0], q[1])).collect())
             .collect();
         texture.fill_polygon(&rings, false);
-        for r in &rings {
-            texture.stroke_polyline(r, true, texture_px, true);
+        if section_gap_px <= 0.0 {
+            for r in &rings {
+                texture.stroke_polyline(r, true, texture_px, true);
+            }
+            continue;
         }
+        let mut line = Canvas::new(res, silhouette.window());
+        for r in &rings {
+            line.stroke_polyline(r, true, texture_px, true);
+        }
+        line.keep_within(&silhouette);
+        trim_crowded(&mut line, &texture, &outline, section_gap_px, texture_px);
+        texture.paint(&line, true);
     }
     texture.keep_within(&silhouette);
     texture.paint(&outline, false);
@@ -276,6 +301,53 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
         outline,
         texture,
     }
+}
+
+/// Leaves out of a new section line what lies closer than `gap_px` (between the pixels'
+/// edges) to the lines already drawn; where it runs along its part's outline within that
+/// gap for longer than twice the gap (a section seen edge-on at the silhouette, which would
+/// merge with the outline into one wide band), that run too; and then its pieces shorter
+/// than the gap (stubs a finger reads as dots). A line meeting the outline end on keeps its
+/// end. Only the line's own bounding box is looked at.
+fn trim_crowded(line: &mut Canvas, drawn: &Canvas, outline: &Canvas, gap_px: f64, width_px: f64) {
+    let content = line.content();
+    if content.is_empty() {
+        return;
+    }
+    let reach = gap_px + 1.0;
+    let around = content.grown(reach.ceil() as i64 + 1);
+    line.paint(&drawn.reframed(around).grown(reach), false);
+    let mut along = line.clone();
+    along.keep_within(&outline.reframed(around).grown(reach));
+    let long = pieces(&along, |extent| extent > 2.0 * gap_px + width_px);
+    line.paint(&long, false);
+    let short = pieces(line, |extent| extent < gap_px);
+    line.paint(&short, false);
+}
+
+/// The connected pieces of `c` (8-connected) whose extent, the longer side of their
+/// bounding box in px, satisfies `pick`.
+fn pieces(c: &Canvas, pick: impl Fn(f64) -> bool) -> Canvas {
+    let mut out = Canvas::new(c.px_per_mm, c.window());
+    let (labels, n) = raster::components(&c.mask);
+    if n == 0 {
+        return out;
+    }
+    let mut bbox = vec![[usize::MAX, usize::MAX, 0, 0]; n as usize];
+    for ((y, x), &l) in labels.indexed_iter() {
+        if l != raster::NO_PIXEL {
+            let b = &mut bbox[l as usize];
+            *b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+        }
+    }
+    let picked: Vec<bool> = bbox
+        .iter()
+        .map(|b| pick(((b[2] - b[0]).max(b[3] - b[1]) + 1) as f64))
+        .collect();
+    for (m, &l) in out.mask.iter_mut().zip(labels.iter()) {
+        *m = l != raster::NO_PIXEL && picked[l as usize];
+    }
+    out
 }
 
 /// What fills each part inside its outline.
@@ -293,7 +365,7 @@ fn composite(
     order: &[usize],
     scale: f64,
     res: f64,
-    widths: [f64; 3],
+    widths: [f64; 4],
     fill: Fill,
 ) -> Vec<(Canvas, Canvas)> {
     let tris = ortho::part_triangles(mesh);
@@ -360,12 +432,42 @@ fn composite(
     let radius = (widths[1] - 1.0) / 2.0;
     drawn
         .into_par_iter()
-        .map(|d| (opened(d.outline, radius), opened(d.texture, radius)))
+        .map(|d| (without_nibs(opened(d.outline, radius)), without_nibs(opened(d.texture, radius))))
         .collect()
 }
 
-/// A morphological opening by a disk of `radius` px: what a disk of that size cannot reach
-/// inside the raised pixels is removed.
+/// Keeps only the raised pixels that belong to a raised 2 x 2 block: the one-pixel nib a
+/// round cap rasterises to where its end falls between pixel centres goes (a tracer turns
+/// it into a long taper thinner than the line, which the laser's rules reject), and so do
+/// one-pixel diagonal bridges; anything two pixels wide or more is unchanged.
+fn without_nibs(mut c: Canvas) -> Canvas {
+    let m = &c.mask;
+    let (h, w) = m.dim();
+    if h < 2 || w < 2 {
+        c.mask.fill(false);
+        return c;
+    }
+    // blocks[y][x]: the 2 x 2 block with top-left (y, x) is all raised
+    let mut keep = ndarray::Array2::from_elem((h, w), false);
+    for y in 0..h - 1 {
+        for x in 0..w - 1 {
+            if m[[y, x]] && m[[y, x + 1]] && m[[y + 1, x]] && m[[y + 1, x + 1]] {
+                keep[[y, x]] = true;
+                keep[[y, x + 1]] = true;
+                keep[[y + 1, x]] = true;
+                keep[[y + 1, x + 1]] = true;
+            }
+        }
+    }
+    c.mask = keep;
+    c
+}
+
+/// A morphological opening by a disk of `radius` px (what a disk of that size cannot reach
+/// inside the raised pixels is removed), after which the raised pixels next to what it kept
+/// (8-neighbours) come back: the square corners of a line's cut end, which the disk rounds
+/// off into a one-pixel step that a tracer reads as the line's edge and so draws the whole
+/// line half a pixel thinner. Slivers the disk removed whole stay removed.
 fn opened(c: Canvas, radius: f64) -> Canvas {
     if radius <= 0.0 {
         return c;
@@ -374,7 +476,20 @@ fn opened(c: Canvas, radius: f64) -> Canvas {
     eroded.paint(&c.inner_outline(radius), false);
     let mut o = eroded.grown(radius);
     o.keep_within(&c);
-    o
+    let kept = o.reframed(c.window());
+    let (h, w) = kept.mask.dim();
+    let mut out = c;
+    for y in 0..h {
+        for x in 0..w {
+            if !out.mask[[y, x]] || kept.mask[[y, x]] {
+                continue;
+            }
+            let near = (y.saturating_sub(1)..(y + 2).min(h))
+                .any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| kept.mask[[yy, xx]]));
+            out.mask[[y, x]] = near;
+        }
+    }
+    out
 }
 
 fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
@@ -391,11 +506,11 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     paper.check_print(ctx.print)?;
     let res = params.float("resolution")?;
     let px = PixelScale { px_per_mm: res };
-    let widths = ["outline_width", "texture_width", "gap"]
+    let widths = ["outline_width", "texture_width", "gap", "section_gap"]
         .map(|n| params.length(n).map(|l| l.to_px(px)))
         .into_iter()
         .collect::<Result<Vec<_>, _>>()?;
-    let widths = [widths[0], widths[1], widths[2]];
+    let widths = [widths[0], widths[1], widths[2], widths[3]];
     let (w, h) = paper.pixels(res);
     let n = mesh.part_names.len() as u64;
     // the sheet, its picture (12 bytes a pixel) and two sheet-sized layers per part

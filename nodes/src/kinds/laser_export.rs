@@ -38,12 +38,19 @@
 //!   and `on_block_mm` in the file (from the block's top-left, mirrored as the file is).
 //!   Rules: woodblocks, raised wood thinner than `min_wood_feature` (it breaks under the
 //!   press); tactile sheets, raised lines thinner than `min_line` and gaps between distinct
-//!   elements (layers; the connected parts of a lone mask) under `min_gap`. What was fixed
+//!   elements under `min_gap` (the parts: layers sharing `meta.part`, as `tactile-check`
+//!   groups them, so a part's outline and its own texture are one element; layers without
+//!   one each stand alone; the connected parts of a lone mask). The device's settings (laser,
+//!   resolution, power and speed: the thesis' for each purpose unless set) are recorded
+//!   under `device`. What was fixed
 //!   is listed under `fixed` with where it was. The rules are checked on the traced
 //!   outlines (before spot compensation, after any fix) rasterised every `check_step`:
 //!   thin features are the parts that an opening with a disk of the limit's diameter
-//!   removes and that lie farther than its radius from what it keeps (so the rounded-off
-//!   tips of convex corners down to 60° do not count); widths and gaps are measured
+//!   removes and that lie farther than its radius (tactile sheets: its diameter) from what
+//!   it keeps (so the rounded-off tips of convex corners down to 60° do not count, nor on a
+//!   tactile sheet the nib a rasterised round cap ends in), the limit less `check_tolerance`
+//!   (on tactile sheets one step, in the design's favour: a 0.5 mm line slanted across the
+//!   grid measures up to a step thinner than it is); widths and gaps are measured
 //!   between pixel centres, to within a step.
 //!
 //! **Registration.** `corner-marks`: engraved L marks (5 mm arms, 0.5 mm wide, 1 mm outside
@@ -64,7 +71,7 @@ use crate::trace::{self, Frozen, Outline, Point, Segment, TurnPolicy};
 
 pub const KIND: NodeKind = NodeKind {
     name: "laser-export",
-    version: 1,
+    version: 2,
     doc: "cut, engrave and print files (SVG, PDF, PNG) of woodblocks or a tactile sheet, with the fabrication rules checked",
     inputs: &[
         PortSpec::optional("layers", PortType::Layers, "the woodblocks of a print, or the elements of a tactile sheet"),
@@ -95,30 +102,44 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "block_width_mm",
             ty: ParamType::Float { min: 1.0, max: 5000.0 },
-            default: Default::Float(200.0),
+            default: Default::Auto,
             unit: "mm",
-            doc: "the width of the block (or sheet); the print is centred on it",
+            doc: "the width of the block (or sheet), the print centred on it; auto: a tactile sheet is the print (1:1 on the paper), a woodblock the print plus the margin its corner marks need",
         },
         ParamSpec {
             name: "block_height_mm",
             ty: ParamType::Float { min: 1.0, max: 5000.0 },
-            default: Default::Float(150.0),
+            default: Default::Auto,
             unit: "mm",
-            doc: "the height of the block (or sheet)",
+            doc: "the height of the block (or sheet); auto as block_width_mm",
         },
         ParamSpec {
             name: "dpcm",
             ty: ParamType::Float { min: 1.0, max: 2000.0 },
-            default: Default::Float(170.0),
+            default: Default::Auto,
             unit: "dots/cm",
-            doc: "the raster resolution of the laser (the thesis' Laser Pro Spirit GLS: 170)",
+            doc: "the raster resolution of the device; auto: 170 for woodblocks (the thesis' Laser Pro Spirit GLS), 118.11 (300 dpi) for tactile sheets",
         },
         ParamSpec {
             name: "spot_compensation",
             ty: ParamType::Length { min: 0.0, max: 10.0 },
-            default: Default::Length(Length::mm(0.05)),
+            default: Default::Auto,
             unit: "mm",
-            doc: "black regions are shrunk by this much: the laser spot's radius",
+            doc: "black regions are shrunk by this much, the laser spot's radius; auto: 0.05 mm for woodblocks (thesis 3.3), 0 for tactile sheets (raised paper is not carved away)",
+        },
+        ParamSpec {
+            name: "power_percent",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Auto,
+            unit: "%",
+            doc: "the laser power recorded in the checks; auto: the thesis' 90% (woodblocks, Laser Pro Spirit GLS, 100 W) or 12-15% of a 60 W Epilog (tactile), as 13.5",
+        },
+        ParamSpec {
+            name: "speed_percent",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Auto,
+            unit: "%",
+            doc: "the laser speed recorded in the checks; auto: the thesis' 35% (woodblocks) or 100% (tactile)",
         },
         ParamSpec {
             name: "min_wood_feature",
@@ -154,6 +175,20 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Length(Length::mm(3.0)),
             unit: "mm",
             doc: "distinct elements closer than this feel like one (tactile sheets)",
+        },
+        ParamSpec {
+            name: "vertices",
+            ty: ParamType::Choice(&["auto", "adjusted", "on-pixels"]),
+            default: Default::Choice("auto"),
+            unit: "",
+            doc: "the traced polygon's vertices: adjusted (potrace: within half a pixel of the boundary, smoother, but a line a few pixels wide can lose a pixel of width) or on-pixels (exactly on the pixels' corners); auto: adjusted on woodblocks, on-pixels on tactile sheets, whose 0.5 mm lines must keep their width",
+        },
+        ParamSpec {
+            name: "check_tolerance",
+            ty: ParamType::Length { min: 0.0, max: 5.0 },
+            default: Default::Auto,
+            unit: "mm",
+            doc: "measurement slack in the design's favour for the thin-feature rule (widths on the check grid are good to about a step); auto: one check step on tactile sheets (a 0.5 mm line slanted across the grid measures up to a step thinner, while a 0.4 mm line still fails), 0 on woodblocks",
         },
         ParamSpec {
             name: "speckle_area",
@@ -198,6 +233,14 @@ pub const KIND: NodeKind = NodeKind {
 const MARK_ARM: f64 = 5.0;
 const MARK_WIDTH: f64 = 0.5;
 const MARK_OFFSET: f64 = 1.0;
+/// The thesis' woodblock: 20 x 15 cm (3.6, l.674), the Laser Pro Spirit GLS' 170 dots/cm
+/// and its 0.05 mm spot radius (l.634, 679).
+const THESIS_BLOCK_MM: [f64; 2] = [200.0, 150.0];
+const GLS_DPCM: f64 = 170.0;
+const THESIS_SPOT_MM: f64 = 0.05;
+/// Tactile sheets at 300 dpi, a usual engraving resolution (the thesis gives none): 0.085 mm
+/// dots, six across a 0.5 mm line.
+const TACTILE_DPCM: f64 = 300.0 / 2.54;
 /// The frame's stroke width in mm: a hairline, cut rather than engraved.
 const FRAME_STROKE: f64 = 0.01;
 /// How far flattened curves may stray from the true ones, in mm.
@@ -213,12 +256,17 @@ struct Setup {
     px_per_mm: f64,
     dpcm: f64,
     spot: f64,
+    device: Device,
     thicken: f64,
     fix: bool,
     min_wood: f64,
     min_line: f64,
     min_gap: f64,
     step: f64,
+    /// Slack in the design's favour on the thin-feature rule, mm.
+    tolerance: f64,
+    /// Polygon vertices stay on the pixel lattice (no potrace adjustment).
+    lattice: bool,
     frozen: Frozen,
     marks: Vec<[f64; 4]>,
     frame: bool,
@@ -356,8 +404,11 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
         "no" => false,
         _ => woodblock,
     };
-    let block = [params.float("block_width_mm")?, params.float("block_height_mm")?];
     let print = [w as f64 / s, h as f64 / s];
+    // on a woodblock the wood left between the marks and the block's edge must hold too
+    let min_wood = if woodblock { mm("min_wood_feature")? } else { 0.0 };
+    let needed = MARK_OFFSET + MARK_WIDTH + min_wood;
+    let block = block_size(params, woodblock, print, needed)?;
     let what = if woodblock { "block" } else { "sheet" };
     if print[0] > block[0] + 1e-6 || print[1] > block[1] + 1e-6 {
         return Err(NodeError::new(format!(
@@ -384,9 +435,6 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
     }
     let mut notes = Vec::new();
     let margin = origin[0].min(origin[1]);
-    // on a woodblock the wood left between the marks and the block's edge must hold too
-    let min_wood = if woodblock { mm("min_wood_feature")? } else { 0.0 };
-    let needed = MARK_OFFSET + MARK_WIDTH + min_wood;
     let fits = margin + 1e-9 >= needed;
     let registration: &'static str = match params.choice("registration")? {
         "corner-marks" => "corner-marks",
@@ -413,20 +461,112 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
         print,
         origin,
         px_per_mm: s,
-        dpcm: params.float("dpcm")?,
-        spot: mm("spot_compensation")?,
+        dpcm: match params.get("dpcm") {
+            Some(_) => params.float("dpcm")?,
+            None if woodblock => GLS_DPCM,
+            None => TACTILE_DPCM,
+        },
+        spot: match params.get("spot_compensation") {
+            Some(_) => mm("spot_compensation")?,
+            None if woodblock => THESIS_SPOT_MM,
+            None => 0.0,
+        },
+        device: Device::from_params(params, woodblock)?,
         thicken: mm("thicken_details")?,
         fix: params.bool("fix")?,
         min_wood: mm("min_wood_feature")?,
         min_line: mm("min_line")?,
         min_gap: mm("min_gap")?,
         step,
+        lattice: match params.choice("vertices")? {
+            "adjusted" => false,
+            "on-pixels" => true,
+            _ => !woodblock,
+        },
+        tolerance: match params.get("check_tolerance") {
+            Some(_) => mm("check_tolerance")?,
+            None if woodblock => 0.0,
+            None => step,
+        },
         frozen,
         marks,
         frame: registration == "frame",
         registration,
         notes,
     })
+}
+
+/// The block (or sheet) size in mm: as set, or for `auto` a tactile sheet is the print
+/// itself (the paper, 1:1) and a woodblock the thesis' 200 x 150 mm block when the print and
+/// the `margin` its registration needs fit on it, else the print grown by that margin on each
+/// side, rounded up to whole millimetres.
+fn block_size(params: &Params, woodblock: bool, print: [f64; 2], margin: f64) -> Result<[f64; 2], NodeError> {
+    let set = |name: &str| -> Result<Option<f64>, NodeError> {
+        Ok(match params.get(name) {
+            Some(_) => Some(params.float(name)?),
+            None => None,
+        })
+    };
+    let (bw, bh) = (set("block_width_mm")?, set("block_height_mm")?);
+    let auto = |given: Option<f64>, side: usize| -> f64 {
+        given.unwrap_or_else(|| {
+            if !woodblock {
+                return print[side];
+            }
+            let fits = (0..2).all(|i| print[i] + 2.0 * margin <= THESIS_BLOCK_MM[i] + 1e-9);
+            if fits {
+                THESIS_BLOCK_MM[side]
+            } else {
+                (print[side] + 2.0 * margin - 1e-9).ceil()
+            }
+        })
+    };
+    Ok([auto(bw, 0), auto(bh, 1)])
+}
+
+/// The device's settings, recorded in the checks so a print can be repeated (thesis 3.6,
+/// l.679: Laser Pro Spirit GLS, 90% power, 35% speed; 4.5, l.1357: Epilog, 100% speed,
+/// 12-15% of 60 W on microcapsule paper).
+struct Device {
+    laser: &'static str,
+    power_percent: f64,
+    speed_percent: f64,
+    power_note: &'static str,
+}
+
+impl Device {
+    fn from_params(params: &Params, woodblock: bool) -> Result<Device, NodeError> {
+        let get = |name: &str, auto: f64| -> Result<f64, NodeError> {
+            match params.get(name) {
+                Some(_) => params.float(name),
+                None => Ok(auto),
+            }
+        };
+        Ok(if woodblock {
+            Device {
+                laser: "Laser Pro Spirit GLS (100 W), raster",
+                power_percent: get("power_percent", 90.0)?,
+                speed_percent: get("speed_percent", 35.0)?,
+                power_note: "thesis 3.6: 90% power, 35% speed on 13 mm plywood",
+            }
+        } else {
+            Device {
+                laser: "Epilog (60 W), raster engraving on microcapsule paper",
+                power_percent: get("power_percent", 13.5)?,
+                speed_percent: get("speed_percent", 100.0)?,
+                power_note: "thesis 4.5: 100% speed, 12-15% power of 60 W (16-20% of 40 W)",
+            }
+        })
+    }
+    fn to_json(&self, dpcm: f64) -> Json {
+        json!({
+            "laser": self.laser,
+            "dpcm": dpcm,
+            "power_percent": self.power_percent,
+            "speed_percent": self.speed_percent,
+            "settings_from": self.power_note,
+        })
+    }
 }
 
 /// L-shaped marks just outside the four corners of the print, as rectangles in block mm.
@@ -498,7 +638,11 @@ fn trace_layer(layer: &Layer, id: &str, setup: &Setup, opts: &trace::TraceOption
     } else {
         layer.mask.clone()
     };
-    let polygons = trace::polygons(&black, opts);
+    let polygons = if setup.lattice {
+        trace::lattice_polygons(&black, opts)
+    } else {
+        trace::polygons(&black, opts)
+    };
     let thickens = setup.fix
         && setup.thicken > 0.0
         && (!setup.woodblock || role.is_none() || role.as_deref() == Some("detail"));
@@ -871,16 +1015,18 @@ struct Thin {
 }
 
 /// The parts of `solid` thinner than `2 r` px: removed by an opening with the disk of
-/// radius `r` and farther than `r` from what the opening keeps. Outside the grid is empty.
-/// Works on the bounding box of the solid pixels (all of it lies there), so a small element
-/// on a large sheet costs what its own box does.
-fn thin_parts(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
+/// radius `r` and farther than `reach` from what the opening keeps (`r` on woodblocks, where
+/// any sliver can break off; `2 r` on tactile sheets, where the short nib a rasterised round
+/// cap ends in is the end of a line a finger reads, as `tactile-check` treats tips). Outside
+/// the grid is empty. Works on the bounding box of the solid pixels (all of it lies there),
+/// so a small element on a large sheet costs what its own box does.
+fn thin_parts(solid: &Array2<bool>, r: f64, reach: f64) -> Vec<Thin> {
     let Some((y0, y1, x0, x1)) = raster::true_bbox(solid) else {
         return Vec::new();
     };
     let boxed = solid.slice(ndarray::s![y0..=y1, x0..=x1]).to_owned();
     let (dx, dy) = (x0 as f64, y0 as f64);
-    thin_parts_in(&boxed, r)
+    thin_parts_in(&boxed, r, reach)
         .into_iter()
         .map(|t| Thin {
             centre: [t.centre[0] + dx, t.centre[1] + dy],
@@ -891,13 +1037,15 @@ fn thin_parts(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
 }
 
 /// [`thin_parts`] over the whole of `solid`.
-fn thin_parts_in(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
+fn thin_parts_in(solid: &Array2<bool>, r: f64, reach: f64) -> Vec<Thin> {
     let (h, w) = solid.dim();
     let pad = r.ceil() as usize + 2;
     let (ph, pw) = (h + 2 * pad, w + 2 * pad);
+    debug_assert!(reach >= r);
     let mut p = Array2::from_elem((ph, pw), false);
     p.slice_mut(ndarray::s![pad..pad + h, pad..pad + w]).assign(solid);
     let r2 = (r * r).floor() as u64;
+    let reach2 = (reach * reach).floor() as u64;
     let inner = squared_edt(&p.mapv(|b| !b));
     let eroded = inner.mapv(|d| d == NO_FEATURE || d > r2);
     let opened = squared_edt(&eroded).mapv(|d| d != NO_FEATURE && d <= r2);
@@ -927,7 +1075,7 @@ fn thin_parts_in(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
                     bbox[3].max(fy + 0.5),
                 ];
                 let k = from_kept[[cy, cx]];
-                significant |= k == NO_FEATURE || k > r2;
+                significant |= k == NO_FEATURE || k > reach2;
                 widest = widest.max(inner[[cy, cx]]);
                 for dy in -1i64..=1 {
                     for dx in -1i64..=1 {
@@ -1027,18 +1175,19 @@ fn check(setup: &Setup, traced: &[Traced], layers: &[Layer]) -> Json {
             })
             .collect()
     };
-    let r = limit / 2.0 / step;
+    let r = ((limit - setup.tolerance) / 2.0 / step).max(0.0);
+    let reach = if setup.woodblock { r } else { 2.0 * r };
     let per_layer: Vec<(Json, usize, Option<Array2<bool>>)> = traced
         .par_iter()
         .map(|t| {
             let now = solid(&t.design);
             let thin = if limit > 0.0 {
-                report(thin_parts(&now, r))
+                report(thin_parts(&now, r, reach))
             } else {
                 Vec::new()
             };
             let fixed = match &t.unfixed {
-                Some(before) if limit > 0.0 => report(thin_parts(&solid(before), r)),
+                Some(before) if limit > 0.0 => report(thin_parts(&solid(before), r, reach)),
                 _ => Vec::new(),
             };
             let beziers = t
@@ -1070,25 +1219,38 @@ fn check(setup: &Setup, traced: &[Traced], layers: &[Layer]) -> Json {
     let mut violations: usize = per_layer.iter().map(|(_, n, _)| n).sum();
     let mut gaps = Vec::new();
     if !setup.woodblock && setup.min_gap > 0.0 {
-        // elements: the layers, or the connected parts of a lone mask
+        // elements: the parts (layers sharing `meta.part`, as tactile-check groups them: a
+        // part's outline and its texture are one element), else the layers, or the connected
+        // parts of a lone mask
         let (h, w) = (grid.ny, grid.nx);
+        let mut names: Vec<String> = Vec::new();
+        let element: Vec<u32> = layers
+            .iter()
+            .zip(traced)
+            .map(|(l, t)| {
+                let name = l.meta.get("part").and_then(Json::as_str).unwrap_or(&t.id).to_string();
+                let at = names.iter().position(|n| *n == name).unwrap_or_else(|| {
+                    names.push(name);
+                    names.len() - 1
+                });
+                at as u32
+            })
+            .collect();
         let mut labels = Array2::from_elem((h, w), u32::MAX);
         for (i, (_, _, raised)) in per_layer.iter().enumerate().rev() {
             let raised = raised.as_ref().expect("tactile keeps its rasters");
             labels.zip_mut_with(raised, |l, &b| {
                 if b {
-                    *l = i as u32;
+                    *l = element[i];
                 }
             });
         }
         let lone = layers.len() == 1 && layers[0].name.is_empty();
-        let names: Vec<String> = if lone {
+        if lone {
             let (parts, n) = components(&labels.mapv(|l| l != u32::MAX));
             labels = parts;
-            (0..n).map(|k| format!("part {}", k + 1)).collect()
-        } else {
-            traced.iter().map(|t| t.id.clone()).collect()
-        };
+            names = (0..n).map(|k| format!("part {}", k + 1)).collect();
+        }
         for (a, b, g, m) in close_pairs(&labels, setup.min_gap / step) {
             let (at, on_block) = position([m[0] / 1.0, m[1] / 1.0]);
             gaps.push(json!({
@@ -1111,6 +1273,7 @@ fn check(setup: &Setup, traced: &[Traced], layers: &[Layer]) -> Json {
     }
     limits.insert("spot_compensation_mm".into(), json!(r3(setup.spot)));
     limits.insert("thicken_details_mm".into(), json!(r3(setup.thicken)));
+    limits.insert("check_tolerance_mm".into(), json!(r3(setup.tolerance)));
     json!({
         "purpose": if setup.woodblock { "woodblock" } else { "tactile" },
         "black": if setup.woodblock { "carved wood" } else { "raised" },
@@ -1120,6 +1283,7 @@ fn check(setup: &Setup, traced: &[Traced], layers: &[Layer]) -> Json {
         "origin_mm": [r3(setup.origin[0]), r3(setup.origin[1])],
         "mask_px_per_mm": r3(setup.px_per_mm),
         "dpcm": setup.dpcm,
+        "device": setup.device.to_json(setup.dpcm),
         "check_step_mm": r3(setup.step),
         "registration": setup.registration,
         "fix": setup.fix,

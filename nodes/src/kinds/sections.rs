@@ -32,7 +32,7 @@ use crate::slice::{weld, Slicer};
 
 pub const KIND: NodeKind = NodeKind {
     name: "sections",
-    version: 1,
+    version: 2,
     doc: "flattened cross sections (algorithm 1): cuts normal to each part's skeleton, turned to face its camera and layered by depth",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -56,9 +56,9 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "spacing",
             ty: ParamType::Float { min: 0.2, max: 100.0 },
-            default: Default::Float(2.5),
+            default: Default::Float(3.0),
             unit: "mm",
-            doc: "distance between sections along the skeleton on paper (BANA: 2-3 mm gaps)",
+            doc: "distance between sections along the skeleton on paper: 3 mm less a 0.5 mm line leaves 2.5 mm of paper, the middle of BANA's 2-3 mm gaps (2.5 until version 1)",
         },
         ParamSpec {
             name: "small_step",
@@ -1002,7 +1002,7 @@ mod tests {
         let Value::Data(d) = &out["sections"] else {
             panic!()
         };
-        assert_eq!(d["spacing_mm"], 2.5);
+        assert_eq!(d["spacing_mm"], 3.0);
         let parts = d["parts"].as_array().unwrap();
         assert_eq!(parts[0]["name"], "body");
         assert_eq!(parts[1]["name"], "arm");
@@ -1021,8 +1021,8 @@ mod tests {
                 );
             }
         }
-        // arm: length sqrt(5) at 8 mm per unit, 2.5 mm apart
-        let want = 5f64.sqrt() * 8.0 / 2.5;
+        // arm: length sqrt(5) at 8 mm per unit, 3 mm apart
+        let want = 5f64.sqrt() * 8.0 / 3.0;
         let n = parts[1]["sections"].as_array().unwrap().len() as f64;
         assert!((n - want).abs() <= 1.0, "{n} vs {want}");
         let Value::Vector(svg) = &out["picture"] else {

@@ -41,9 +41,15 @@
 //!   own centre and the centre of the next line along the normal, both ways, are found by
 //!   marching in quarter-pixel steps (up to twice `texture_spacing_max`); the centre distance
 //!   is one sample. Components no longer than twice their width are dots: their sample is
-//!   the distance to the nearest other dot's centroid. A layer's spacing is the median of its
-//!   samples (clipped line ends and crossings give a few odd samples); the layer passes when
-//!   the median lies within the limits. The dominant line orientations are reported too.
+//!   the distance to the nearest other dot's centroid. Each sample also has its *gap*, the
+//!   paper between the two edge to edge (along the normal from this line's far edge to the
+//!   next line's near edge; between dots, the centre distance less the dots' mean diameter
+//!   of equal area). BANA's 2-3 mm is the space between lines (the thesis: "2 mm to 3 mm gaps
+//!   between elements", sec 4.3.4), so with `texture_measure = "gap"` (the default) a layer
+//!   passes when the 5th percentile of its gaps is at least the minimum (a reader feels the
+//!   narrowest places, not the typical one) and their median at most the maximum;
+//!   `"centre"` judges the median centre distance against both limits (version 2). The
+//!   dominant line orientations are reported too.
 //!
 //! Every limit is applied with `tolerance` (half a pixel by default) in the sheet's favour:
 //! a width, gap or spacing fails when it is beyond its limit by more than that.
@@ -60,7 +66,7 @@ use crate::sheet::r6;
 
 pub const KIND: NodeKind = NodeKind {
     name: "tactile-check",
-    version: 2,
+    version: 3,
     doc: "measures a tactile sheet: thinnest raised line, smallest gap between elements, texture line spacing, against the BANA limits",
     inputs: &[
         PortSpec::optional("sheet", PortType::Mask, "the tactile sheet, true = raised"),
@@ -106,6 +112,13 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Length(Length::mm(3.0)),
             unit: "mm",
             doc: "texture lines farther apart than this fail (BANA 2-3 mm, sec 4.3.4)",
+        },
+        ParamSpec {
+            name: "texture_measure",
+            ty: ParamType::Choice(&["gap", "centre"]),
+            default: Default::Choice("gap"),
+            unit: "",
+            doc: "gap: the paper between neighbouring texture lines (BANA's 2-3 mm, sec 4.3.4), its 5th percentile at least texture_spacing_min and its median at most texture_spacing_max; centre: the median centre-to-centre distance within the limits (version 2's reading)",
         },
         ParamSpec {
             name: "tolerance",
@@ -407,7 +420,10 @@ impl Pair {
 /// One spacing sample of a texture: from `from` to the next line's (or dot's) centre.
 #[derive(Clone, Copy)]
 struct Sample {
+    /// Centre to centre.
     value: f64,
+    /// The paper between the two, edge to edge (white pixels along the normal).
+    gap: f64,
     from: [f64; 2],
     to: [f64; 2],
 }
@@ -464,6 +480,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let min_line = px("min_line")?;
     let min_gap = px("min_gap")?;
     let (spacing_lo, spacing_hi) = (px("texture_spacing_min")?, px("texture_spacing_max")?);
+    let by_gap = params.choice("texture_measure")? == "gap";
     if spacing_lo > spacing_hi {
         return Err(NodeError::new(format!(
             "texture_spacing_min ({}) is more than texture_spacing_max ({})",
@@ -596,6 +613,12 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             }
             let t = texture(&l.mask, spacing_hi);
             let mut samples = t.samples.clone();
+            if by_gap {
+                // judged on the paper between the lines
+                for x in &mut samples {
+                    x.value = x.gap;
+                }
+            }
             samples.sort_by(|a, b| {
                 a.value
                     .total_cmp(&b.value)
@@ -621,7 +644,8 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             } else {
                 let q = |f: f64| samples[((samples.len() - 1) as f64 * f).round() as usize];
                 let med = samples[samples.len() / 2];
-                let ok = med.value >= spacing_lo - tol && med.value <= spacing_hi + tol;
+                let low = if by_gap { q(0.05) } else { med };
+                let ok = low.value >= spacing_lo - tol && med.value <= spacing_hi + tol;
                 if !ok {
                     failing_textures.push(li);
                 }
@@ -634,6 +658,8 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
                 let (lo, hi) = (samples[0], samples[samples.len() - 1]);
                 j["median_mm"] = json!(r6(s.mm(med.value)));
                 j["at_mm"] = s.at(med.from[1], med.from[0]);
+                j["p5_mm"] = json!(r6(s.mm(q(0.05).value)));
+                j["p5_at_mm"] = s.at(q(0.05).from[1], q(0.05).from[0]);
                 j["p10_mm"] = json!(r6(s.mm(q(0.1).value)));
                 j["p90_mm"] = json!(r6(s.mm(q(0.9).value)));
                 j["min_mm"] = json!(r6(s.mm(lo.value)));
@@ -658,7 +684,8 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             .max_by(|a, b| {
                 let off = |j: &Json| {
                     let m = j["median_mm"].as_f64().unwrap_or(0.0);
-                    (s.mm(spacing_lo) - m).max(m - s.mm(spacing_hi))
+                    let low = if by_gap { j["p5_mm"].as_f64().unwrap_or(0.0) } else { m };
+                    (s.mm(spacing_lo) - low).max(m - s.mm(spacing_hi))
                 };
                 off(a).total_cmp(&off(b))
             })
@@ -670,7 +697,11 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             "rule": "texture_spacing",
             "limits_mm": [r6(s.mm(spacing_lo)), r6(s.mm(spacing_hi))],
             "source": SOURCE_TEXTURE,
-            "measured": "centre to centre, median per texture layer",
+            "measured": if by_gap {
+                "the paper between neighbouring lines, edge to edge: 5th percentile against the minimum, median against the maximum, per texture layer"
+            } else {
+                "centre to centre, median per texture layer"
+            },
             "pass": if measured_textures == 0 { Json::Null } else { json!(failing_textures.is_empty()) },
             "violations": failing_textures.len(),
             "worst": worst,
@@ -1117,6 +1148,7 @@ fn texture_in(mask: &Array2<bool>, hi: f64, origin: (usize, usize), full: (usize
                     let next = ((t1 - 0.125) + (t2 - 0.125)) / 2.0;
                     out.push(Sample {
                         value: next - own,
+                        gap: t1 - f_plus,
                         from: [x0 + own * u[0], y0 + own * u[1]],
                         to: [x0 + next * u[0], y0 + next * u[1]],
                     });
@@ -1130,6 +1162,11 @@ fn texture_in(mask: &Array2<bool>, hi: f64, origin: (usize, usize), full: (usize
     let dots: Vec<[f64; 2]> = (0..n)
         .filter(|&l| is_dot[l])
         .map(|l| [sum[l][1] / sum[l][0], sum[l][2] / sum[l][0]])
+        .collect();
+    // a dot's diameter: that of the disc of its area
+    let diameters: Vec<f64> = (0..n)
+        .filter(|&l| is_dot[l])
+        .map(|l| 2.0 * (sum[l][0] / std::f64::consts::PI).sqrt())
         .collect();
     if dots.len() > 1 {
         let cell = (2.0 * hi).max(1.0);
@@ -1160,6 +1197,7 @@ fn texture_in(mask: &Array2<bool>, hi: f64, origin: (usize, usize), full: (usize
                 if dd <= 2.0 * hi {
                     samples.push(Sample {
                         value: dd,
+                        gap: (dd - 0.5 * (diameters[i] + diameters[j])).max(0.0),
                         from: *d,
                         to: dots[j],
                     });
