@@ -1,0 +1,317 @@
+//! The part cameras of `cameras`: each part's PCA frame and box (B.4-B.5), the view axis
+//! (sec 4.3.3, B.6), the up vector (B.7) and its turn about the view axis (sec 4.3.5).
+
+use glam::DVec3;
+
+use super::master::{triangle_area, triangle_points};
+use crate::api::*;
+use crate::ortho::{self, View};
+
+/// The geometry of one part: area-weighted centroid and PCA frame, box extents along the
+/// frame, and deterministic surface samples (for repeats).
+pub(super) struct PartGeom {
+    pub(super) tris: Vec<u32>,
+    pub(super) area: f64,
+    pub(super) centroid: DVec3,
+    pub(super) axes: [DVec3; 3],
+    /// Standard deviations of the surface along the axes (sqrt of the eigenvalues).
+    pub(super) spread: [f64; 3],
+    /// Length of the PCA-aligned bounding box along each axis.
+    pub(super) extents: [f64; 3],
+    pub(super) diagonal: f64,
+    pub(super) samples: Vec<DVec3>,
+}
+
+pub(super) const SAMPLES: usize = 2048;
+pub(super) const COARSE_STRIDE: usize = 4;
+
+pub(super) fn part_geom(mesh: &Mesh, tris: Vec<u32>, want_samples: bool) -> PartGeom {
+    let pts: Vec<[DVec3; 3]> = tris.iter().map(|&t| triangle_points(mesh, t as usize)).collect();
+    let areas: Vec<f64> = pts.iter().map(|&p| triangle_area(p)).collect();
+    let area: f64 = areas.iter().sum();
+    let centroid = if area > 0.0 {
+        pts.iter()
+            .zip(&areas)
+            .map(|(p, &a)| a * (p[0] + p[1] + p[2]) / 3.0)
+            .sum::<DVec3>()
+            / area
+    } else if !pts.is_empty() {
+        pts.iter().map(|p| (p[0] + p[1] + p[2]) / 3.0).sum::<DVec3>() / pts.len() as f64
+    } else {
+        DVec3::ZERO
+    };
+    // exact second moments of the triangles about the centroid: ∫ x xᵀ dA =
+    // A/12 (Σ v vᵀ + s sᵀ), s = a + b + c; the vertices' covariance if there is no area
+    let mut cov = [[0.0; 3]; 3];
+    let add = |cov: &mut [[f64; 3]; 3], w: f64, v: DVec3| {
+        let v = v.to_array();
+        for i in 0..3 {
+            for j in 0..3 {
+                cov[i][j] += w * v[i] * v[j];
+            }
+        }
+    };
+    for (p, &a) in pts.iter().zip(&areas) {
+        let q = p.map(|x| x - centroid);
+        if area > 0.0 {
+            let w = a / 12.0 / area;
+            for x in q {
+                add(&mut cov, w, x);
+            }
+            add(&mut cov, w, q[0] + q[1] + q[2]);
+        } else {
+            for x in q {
+                add(&mut cov, 1.0 / (3.0 * pts.len() as f64), x);
+            }
+        }
+    }
+    let (vals, axes) = ortho::eigen_symmetric(cov);
+    let spread = vals.map(|v| v.max(0.0).sqrt());
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in &pts {
+        for &x in p {
+            for k in 0..3 {
+                let c = (x - centroid).dot(axes[k]);
+                lo[k] = lo[k].min(c);
+                hi[k] = hi[k].max(c);
+            }
+        }
+    }
+    let extents = [0, 1, 2].map(|k| if hi[k] >= lo[k] { hi[k] - lo[k] } else { 0.0 });
+    let diagonal = extents.iter().map(|e| e * e).sum::<f64>().sqrt();
+    let samples = if want_samples && area > 0.0 {
+        surface_samples(&pts, &areas, area, SAMPLES)
+    } else {
+        Vec::new()
+    };
+    PartGeom {
+        tris,
+        area,
+        centroid,
+        axes,
+        spread,
+        extents,
+        diagonal,
+        samples,
+    }
+}
+
+/// `n` points stratified by area over the triangles (sample k at cumulative area
+/// (k + 1/2)/n of the total), spread inside each triangle by a Weyl sequence.
+pub(super) fn surface_samples(pts: &[[DVec3; 3]], areas: &[f64], total: f64, n: usize) -> Vec<DVec3> {
+    let mut out = Vec::with_capacity(n);
+    let mut t = 0;
+    let mut before = 0.0;
+    for k in 0..n {
+        let target = (k as f64 + 0.5) / n as f64 * total;
+        while t + 1 < pts.len() && before + areas[t] < target {
+            before += areas[t];
+            t += 1;
+        }
+        let f = if areas[t] > 0.0 {
+            ((target - before) / areas[t]).clamp(0.0, 1.0)
+        } else {
+            0.5
+        };
+        let g = (k as f64 * 0.618_033_988_749_894_9).fract();
+        let s = f.sqrt();
+        let [a, b, c] = pts[t];
+        out.push(a * (1.0 - s) + b * (s * (1.0 - g)) + c * (s * g));
+    }
+    out
+}
+
+/// The index of the PCA axis the skeleton's segments align with most (least length-weighted
+/// mean angle), or `None` when the skeleton has no length.
+pub(super) fn dropped_axis(axes: &[DVec3; 3], polylines: &[Vec<DVec3>]) -> Option<usize> {
+    let mut acc = [0.0; 3];
+    let mut total = 0.0;
+    for line in polylines {
+        for w in line.windows(2) {
+            let s = w[1] - w[0];
+            let len = s.length();
+            if len <= 0.0 || !len.is_finite() {
+                continue;
+            }
+            total += len;
+            for (k, a) in axes.iter().enumerate() {
+                acc[k] += len * (s.dot(*a).abs() / len).clamp(0.0, 1.0).acos();
+            }
+        }
+    }
+    if total <= 0.0 {
+        return None;
+    }
+    let mut best = 0;
+    for k in 1..3 {
+        if acc[k] < acc[best] - 1e-12 * total {
+            best = k;
+        }
+    }
+    Some(best)
+}
+
+/// B.7's up vector (Lopes et al.'s field) for a view direction, in the thesis' frame where
+/// the master looks along +y from -y with z up: here (master right, master direction, z).
+pub(super) fn field_up(d: DVec3, master: &View) -> DVec3 {
+    let (xm, ym, zm) = (master.right, master.direction, DVec3::Z);
+    let dl = DVec3::new(d.dot(xm), d.dot(ym), d.dot(zm));
+    let h = DVec3::new((dl.y - 1.0).max(dl.y + 1.0), dl.x, dl.z);
+    if h.length() < 1e-9 {
+        return DVec3::Z;
+    }
+    let h = h.normalize();
+    let u = DVec3::new(-(2.0 * h.y * h.z), -(-2.0 * h.x * h.z), 1.0 - 2.0 * h.z * h.z);
+    xm * u.x + ym * u.y + zm * u.z
+}
+
+/// Wraps an angle into (-π, π].
+pub(super) fn wrap(a: f64) -> f64 {
+    let t = std::f64::consts::TAU;
+    let mut x = a.rem_euclid(t);
+    if x > std::f64::consts::PI {
+        x -= t;
+    }
+    x
+}
+
+/// The rotation about the view axis (radians, right-handed about `direction`) that makes
+/// the horizontal offsets of the connection points from `center` match the master's.
+///
+/// Each connection alone is matched by two angles (4.3.5's θ_ij); averaging one pick per
+/// connection can land between the two families of solutions (a seat seen from above with
+/// four legs at its corners came out turned 45°). So the angle minimises the squared
+/// mismatch of all offsets together, Σ_i (v_i·x'(α) - w_i)², which is 4.3.5's condition
+/// exactly when the connections agree and its least-squares compromise when they do not;
+/// for one connection it is the thesis' θ_ij. The minimum is found on a 0.5° grid refined
+/// by golden-section search; among equally good angles the smallest turn wins.
+pub(super) fn up_rotation(
+    view: &View,
+    center: DVec3,
+    connections: &[DVec3],
+    master: &View,
+    scale: f64,
+) -> f64 {
+    let mut terms = Vec::new();
+    for &a in connections {
+        let v = a - center;
+        let w = v.dot(master.right);
+        let (x, y) = (v.dot(view.right), v.dot(view.up));
+        let rho = x.hypot(y);
+        if rho <= 1e-9 * scale.max(1e-300) {
+            continue;
+        }
+        // after turning by α the right axis is cos α right - sin α up, so the offset is
+        // x cos α - y sin α = ρ cos(α + φ)
+        terms.push((rho, y.atan2(x), w));
+    }
+    if terms.is_empty() {
+        return 0.0;
+    }
+    let mismatch = |a: f64| -> f64 {
+        terms
+            .iter()
+            .map(|&(r, p, w)| (r * (a + p).cos() - w).powi(2))
+            .sum()
+    };
+    const STEPS: usize = 720;
+    let h = std::f64::consts::TAU / STEPS as f64;
+    let grid: Vec<f64> = (0..STEPS).map(|k| mismatch(k as f64 * h)).collect();
+    let mut minima = Vec::new();
+    for k in 0..STEPS {
+        let (prev, next) = (grid[(k + STEPS - 1) % STEPS], grid[(k + 1) % STEPS]);
+        if grid[k] <= prev && grid[k] <= next {
+            // golden-section refinement inside the neighbouring grid cells
+            let (mut lo, mut hi) = (k as f64 * h - h, k as f64 * h + h);
+            let g = (5f64.sqrt() - 1.0) / 2.0;
+            for _ in 0..48 {
+                let (m1, m2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+                if mismatch(m1) <= mismatch(m2) {
+                    hi = m2;
+                } else {
+                    lo = m1;
+                }
+            }
+            let a = wrap(0.5 * (lo + hi));
+            minima.push((mismatch(a), a));
+        }
+    }
+    let least = minima.iter().map(|m| m.0).fold(f64::INFINITY, f64::min);
+    let total: f64 = terms.iter().map(|&(r, _, w)| r * r + w * w).sum();
+    let tie = 1e-9 * total.max(1e-300);
+    minima
+        .into_iter()
+        .filter(|m| m.0 <= least + tie)
+        .map(|m| m.1)
+        .min_by(|a, b| a.abs().total_cmp(&b.abs()).then(a.total_cmp(b)))
+        .unwrap_or(0.0)
+}
+
+/// A view turned by `alpha` about its direction.
+pub(super) fn turned(view: &View, alpha: f64) -> View {
+    let up = view.up * alpha.cos() + view.right * alpha.sin();
+    View::new(view.direction, up, view.center)
+}
+
+/// The sign of a part's view axis that puts the eye on the master's side.
+pub(super) fn master_side(e: DVec3, master: &View) -> DVec3 {
+    for (axis, want) in [(master.direction, 1.0), (DVec3::Z, -1.0), (master.right, 1.0)] {
+        let d = e.dot(axis);
+        if d.abs() > 1e-6 {
+            return if d * want > 0.0 { e } else { -e };
+        }
+    }
+    e
+}
+
+pub(super) struct PartCamera {
+    pub(super) view: View,
+    pub(super) dropped: Option<DVec3>,
+    pub(super) view_axis: usize,
+    pub(super) rotation: f64,
+    pub(super) repeat_of: Option<usize>,
+    pub(super) mirror_of: Option<usize>,
+}
+
+pub(super) fn part_camera(
+    g: &PartGeom,
+    center: DVec3,
+    conns: &[DVec3],
+    skeleton: &[Vec<DVec3>],
+    master: &View,
+) -> PartCamera {
+    if g.tris.is_empty() {
+        return PartCamera {
+            view: View::new(master.direction, master.up, center),
+            dropped: None,
+            view_axis: 0,
+            rotation: 0.0,
+            repeat_of: None,
+            mirror_of: None,
+        };
+    }
+    let dropped = dropped_axis(&g.axes, skeleton);
+    let face = |k: usize| g.extents[(k + 1) % 3] * g.extents[(k + 2) % 3];
+    let mut s = None;
+    for k in 0..3 {
+        if Some(k) == dropped {
+            continue;
+        }
+        match s {
+            Some(b) if face(k) <= face(b) * (1.0 + 1e-9) => {}
+            _ => s = Some(k),
+        }
+    }
+    let s = s.unwrap_or(0);
+    let d = master_side(g.axes[s], master);
+    let initial = View::new(d, field_up(d, master), center);
+    let alpha = up_rotation(&initial, center, conns, master, g.diagonal);
+    PartCamera {
+        view: turned(&initial, alpha),
+        dropped: dropped.map(|k| g.axes[k]),
+        view_axis: s,
+        rotation: alpha,
+        repeat_of: None,
+        mirror_of: None,
+    }
+}

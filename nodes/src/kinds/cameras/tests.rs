@@ -1,0 +1,562 @@
+//! Tests of `cameras`: the master's attributes, part frames, up turns and repeats, on
+//! generated meshes and (where present) the shared real meshes.
+
+use super::*;
+use glam::DMat3;
+use ndarray::Array2;
+use crate::kinds::layout::tests::boxes_in_parts as boxes;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+/// Applies p -> f(p) to the vertices of part `part`.
+fn transform_part(m: &mut Mesh, part: u32, f: impl Fn(DVec3) -> DVec3) {
+    let mut moved = vec![false; m.vertices.len()];
+    for (t, tri) in m.triangles.iter().enumerate() {
+        if m.triangle_parts[t] != part {
+            continue;
+        }
+        for &v in tri {
+            if !moved[v as usize] {
+                moved[v as usize] = true;
+                let p = f(ortho::vertex(m, v));
+                m.vertices[v as usize] = [p.x as f32, p.y as f32, p.z as f32];
+            }
+        }
+    }
+}
+
+/// Reverses the winding of part `part` (after a reflection).
+fn flip_part(m: &mut Mesh, part: u32) {
+    for (t, tri) in m.triangles.iter_mut().enumerate() {
+        if m.triangle_parts[t] == part {
+            tri.swap(1, 2);
+        }
+    }
+}
+
+fn params(over: &[(&str, ParamValue)]) -> Params {
+    let mut p = KIND.default_params();
+    for (k, v) in over {
+        p.insert(k.to_string(), v.clone());
+    }
+    Params::new(p)
+}
+
+fn run_kind(kind: &NodeKind, inputs: Vec<(&'static str, Value)>, over: &[(&str, ParamValue)]) -> Outputs {
+    let mut p = kind.default_params();
+    for (k, v) in over {
+        p.insert(k.to_string(), v.clone());
+    }
+    let inputs = Inputs::new(
+        inputs
+            .into_iter()
+            .map(|(k, v)| (k, Arc::new(v)))
+            .collect::<BTreeMap<_, _>>(),
+    );
+    (kind.run)(&inputs, &Params::new(p), &Context::default()).unwrap()
+}
+
+/// The graph of a mesh from the parts node, and a skeleton of one straight segment per
+/// part along the given direction through its centroid (or none).
+fn graph_of(m: &Mesh) -> Json {
+    let out = run_kind(
+        &crate::kinds::parts::KIND,
+        vec![("mesh", Value::Mesh(m.clone()))],
+        &[],
+    );
+    match &out["graph"] {
+        Value::Data(d) => d.clone(),
+        _ => unreachable!(),
+    }
+}
+
+fn line_skeleton(m: &Mesh, lines: &[Option<(DVec3, DVec3)>]) -> Json {
+    let parts: Vec<Json> = m
+        .part_names
+        .iter()
+        .zip(lines)
+        .map(|(n, l)| {
+            let polylines: Vec<Json> = l
+                .iter()
+                .map(|(a, b)| json!([a.to_array(), b.to_array()]))
+                .collect();
+            json!({ "name": n, "polylines": polylines })
+        })
+        .collect();
+    json!({ "parts": parts })
+}
+
+fn cams(m: &Mesh, skeleton: &Json, over: &[(&str, ParamValue)]) -> Computed {
+    compute(m, &graph_of(m), skeleton, &params(over)).unwrap()
+}
+
+fn disc(r: f64, n: usize) -> Array2<bool> {
+    let c = n as f64 / 2.0;
+    Array2::from_shape_fn((n, n), |(y, x)| {
+        ((x as f64 + 0.5 - c).powi(2) + (y as f64 + 0.5 - c).powi(2)).sqrt() <= r
+    })
+}
+
+#[test]
+fn silhouette_length_measures_known_outlines() {
+    // a square of side 50: four straight edges, corners counted once
+    let sq = Array2::from_shape_fn((80, 80), |(y, x)| (10..60).contains(&x) && (20..70).contains(&y));
+    let l = silhouette_length(&sq);
+    assert!((l - 200.0).abs() <= 4.0, "square: {l}");
+    // a disc of radius 40: about its perimeter
+    let l = silhouette_length(&disc(40.0, 100));
+    let want = std::f64::consts::TAU * 40.0;
+    assert!((l - want).abs() < 0.04 * want, "disc: {l} vs {want}");
+    // a diamond (square turned 45 degrees) of side 30·sqrt(2): diagonal steps count sqrt 2
+    let d = Array2::from_shape_fn((80, 80), |(y, x)| {
+        (x as f64 + 0.5 - 40.0).abs() + (y as f64 + 0.5 - 40.0).abs() <= 30.0
+    });
+    let l = silhouette_length(&d);
+    let want = 4.0 * 30.0 * 2f64.sqrt();
+    assert!((l - want).abs() < 0.05 * want, "diamond: {l} vs {want}");
+    // a rectangle twice as long: twice the long edges
+    let r = Array2::from_shape_fn((40, 120), |(y, x)| {
+        (10..110).contains(&x) && (10..30).contains(&y)
+    });
+    assert!((silhouette_length(&r) - 240.0).abs() <= 4.0);
+    assert_eq!(silhouette_length(&Array2::from_elem((5, 5), false)), 0.0);
+}
+
+#[test]
+fn master_looks_at_the_long_side_of_an_elongated_box() {
+    let m = boxes(&[(0, [-2.0, -0.5, -0.5], [2.0, 0.5, 0.5])], &["bar"]);
+    let sk = line_skeleton(
+        &m,
+        &[Some((DVec3::new(-2.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0)))],
+    );
+    let c = cams(&m, &sk, &[]);
+    let cand = &c.master.candidates;
+    assert_eq!(cand.len(), 36);
+    // the silhouette is a rectangle 1 high and 4|cos a| + |sin a| wide: its length
+    // peaks at a = atan(1/4) = 14 degrees, so of the 10-degree steps 10 wins (190 ties,
+    // the smaller azimuth wins); every score matches that outline's length in pixels
+    assert_eq!(c.master.azimuth, 10.0);
+    let r = DVec3::new(2.0, 0.5, 0.5).length();
+    let pixel = 2.0 * r / 256.0;
+    for &(az, s) in cand {
+        let a = az.to_radians();
+        let want = 2.0 * (4.0 * a.cos().abs() + a.sin().abs() + 1.0) / pixel;
+        assert!(
+            (s - want).abs() < 0.02 * want + 4.0,
+            "azimuth {az}: {s} vs {want}"
+        );
+    }
+    assert!(
+        (cand[19].1 - cand[1].1).abs() < 1e-9 * cand[1].1,
+        "symmetric views score alike"
+    );
+    assert!(cand[0].1 > 2.0 * cand[9].1, "the long side beats the end");
+    assert!((c.master.view.up - DVec3::Z).length() < 1e-9);
+    let eye = -c.master.view.direction;
+    assert!((eye - DVec3::new(10f64.to_radians().sin(), -10f64.to_radians().cos(), 0.0)).length() < 1e-9);
+    // every attribute gives finite scores
+    for a in ATTRIBUTES {
+        let c = cams(
+            &m,
+            &sk,
+            &[
+                ("attribute", ParamValue::Choice(a.to_string())),
+                ("candidates", ParamValue::Int(8)),
+            ],
+        );
+        assert!(c.master.candidates.iter().all(|s| s.1.is_finite()), "{a}");
+        // at 45-degree steps: the front is the widest and longest outline; from 45 the
+        // eye sees the front and an end (5 of 18 area units) instead of the front alone;
+        // above preference is constant on the ring
+        let want = match *a {
+            "projected-area" | "silhouette-length" | "above-preference" => Some(0.0),
+            "surface-visibility" => Some(45.0),
+            _ => None,
+        };
+        if let Some(w) = want {
+            assert_eq!(c.master.azimuth, w, "{a}");
+        }
+        if *a == "surface-visibility" {
+            assert!((c.master.score - 5.0 / 18.0).abs() < 0.02, "{}", c.master.score);
+        }
+    }
+}
+
+#[test]
+fn long_thin_parts_are_seen_across_their_length() {
+    // a post along z and a rail along x, touching; skeletons along their lengths
+    let m = boxes(
+        &[
+            (0, [-0.1, -0.1, 0.0], [0.1, 0.1, 3.0]),
+            (1, [0.1, -0.05, 2.0], [2.1, 0.05, 2.3]),
+        ],
+        &["post", "rail"],
+    );
+    let sk = line_skeleton(
+        &m,
+        &[
+            Some((DVec3::new(0.0, 0.0, 0.1), DVec3::new(0.0, 0.0, 2.9))),
+            Some((DVec3::new(0.2, 0.0, 2.15), DVec3::new(2.0, 0.0, 2.15))),
+        ],
+    );
+    let c = cams(&m, &sk, &[]);
+    let post = &c.cams[0];
+    assert!(
+        post.view.direction.z.abs() < 1e-6,
+        "post seen across: {:?}",
+        post.view.direction
+    );
+    assert!(post.dropped.unwrap().z.abs() > 0.999);
+    let rail = &c.cams[1];
+    assert!(
+        rail.view.direction.x.abs() < 1e-6,
+        "rail seen across: {:?}",
+        rail.view.direction
+    );
+    // the rail's largest face is its 2 x 0.3 side (normal y), not its 2 x 0.1 top
+    assert!(rail.view.direction.y.abs() > 0.999, "{:?}", rail.view.direction);
+    for cam in &c.cams {
+        assert!(
+            cam.view.direction.dot(c.master.view.direction) >= -1e-9,
+            "eye on the master's side"
+        );
+    }
+    // without a skeleton the larger face wins: the post's end is small, so still across
+    let none = line_skeleton(&m, &[None, None]);
+    let c = cams(&m, &none, &[]);
+    assert!(c.cams[0].dropped.is_none());
+    assert!(c.cams[0].view.direction.z.abs() < 1e-6);
+}
+
+/// A chiral part: arms of lengths 3, 2 and 1.5 from a corner along +x, +y, +z.
+fn tripod(part: usize) -> Vec<(usize, [f64; 3], [f64; 3])> {
+    vec![
+        (part, [0.0, 0.0, 0.0], [3.0, 0.4, 0.4]),
+        (part, [0.0, 0.4, 0.0], [0.4, 2.0, 0.4]),
+        (part, [0.0, 0.0, 0.4], [0.4, 0.4, 1.5]),
+    ]
+}
+
+fn render_mask(m: &Mesh, p: usize, view: &View, size: [f64; 2], pixel: f64) -> Array2<bool> {
+    let tris = &ortho::part_triangles(m)[p];
+    let b = ortho::bounds(m, tris, view);
+    let (cx, cy) = (0.5 * (b[0] + b[2]), 0.5 * (b[1] + b[3]));
+    let (w, h) = (
+        (size[0] / pixel).ceil() as usize + 4,
+        (size[1] / pixel).ceil() as usize + 4,
+    );
+    let frame = Frame {
+        x0: cx - 0.5 * w as f64 * pixel,
+        y_top: cy + 0.5 * h as f64 * pixel,
+        pixel,
+        width: w,
+        height: h,
+    };
+    ortho::rasterize(m, tris, view, &frame).coverage()
+}
+
+#[test]
+fn a_rotated_copy_is_a_repeat_and_renders_alike() {
+    let mut list = tripod(0);
+    list.extend(tripod(1));
+    let mut m = boxes(&list, &["a", "b"]);
+    let rot = DMat3::from_rotation_z(90f64.to_radians());
+    let shift = DVec3::new(6.0, 1.0, 0.5);
+    transform_part(&mut m, 1, |p| rot * p + shift);
+    let sk = line_skeleton(&m, &[None, None]);
+    let c = cams(&m, &sk, &[]);
+    assert_eq!(c.cams[1].repeat_of, Some(0));
+    assert_eq!(c.cams[1].mirror_of, None);
+    assert_eq!(c.cams[0].repeat_of, None);
+    let (va, vb) = (c.cams[0].view, c.cams[1].view);
+    let ba = ortho::bounds(&m, &ortho::part_triangles(&m)[0], &va);
+    let size = [ba[2] - ba[0], ba[3] - ba[1]];
+    let pixel = size[0].max(size[1]) / 128.0;
+    let (ma, mb) = (
+        render_mask(&m, 0, &va, size, pixel),
+        render_mask(&m, 1, &vb, size, pixel),
+    );
+    assert_eq!(ma.dim(), mb.dim());
+    let differ = ma.iter().zip(&mb).filter(|(a, b)| a != b).count();
+    let area = ma.iter().filter(|&&a| a).count();
+    assert!(area > 1000, "{area}");
+    assert!(differ <= 20, "{differ} pixels differ of {area}");
+    // with repeats off the copy gets its own camera and no repeat
+    let c = cams(&m, &sk, &[("repeats", ParamValue::Bool(false))]);
+    assert_eq!(c.cams[1].repeat_of, None);
+    // a different part is not a repeat
+    let mut other = tripod(0);
+    other.push((1, [5.0, 0.0, 0.0], [8.0, 0.4, 0.4]));
+    other.push((1, [5.0, 0.4, 0.0], [5.4, 2.0, 0.4]));
+    other.push((1, [5.0, 0.0, 0.4], [5.4, 0.4, 2.5]));
+    let m = boxes(&other, &["a", "b"]);
+    let c = cams(&m, &line_skeleton(&m, &[None, None]), &[]);
+    assert_eq!((c.cams[1].repeat_of, c.cams[1].mirror_of), (None, None));
+}
+
+#[test]
+fn a_mirror_image_is_not_a_repeat_but_a_mirror() {
+    let mut list = tripod(0);
+    list.extend(tripod(1));
+    let mut m = boxes(&list, &["left", "right"]);
+    transform_part(&mut m, 1, |p| DVec3::new(-p.x - 1.0, p.y, p.z));
+    flip_part(&mut m, 1);
+    let sk = line_skeleton(&m, &[None, None]);
+    let c = cams(&m, &sk, &[]);
+    assert_eq!(c.cams[1].repeat_of, None, "a reflection is not a rigid motion");
+    assert_eq!(c.cams[1].mirror_of, Some(0));
+    // the mirrored camera draws the mirror image: flip one mask left-right to compare
+    let (va, vb) = (c.cams[0].view, c.cams[1].view);
+    let ba = ortho::bounds(&m, &ortho::part_triangles(&m)[0], &va);
+    let size = [ba[2] - ba[0], ba[3] - ba[1]];
+    let pixel = size[0].max(size[1]) / 128.0;
+    let ma = render_mask(&m, 0, &va, size, pixel);
+    let mb = render_mask(&m, 1, &vb, size, pixel);
+    let w = ma.dim().1;
+    let differ = (0..ma.dim().0)
+        .flat_map(|y| (0..w).map(move |x| (y, x)))
+        .filter(|&(y, x)| ma[[y, x]] != mb[[y, w - 1 - x]])
+        .count();
+    assert!(differ <= 20, "{differ}");
+    let c = cams(&m, &sk, &[("mirrors", ParamValue::Bool(false))]);
+    assert_eq!((c.cams[1].repeat_of, c.cams[1].mirror_of), (None, None));
+}
+
+fn chair() -> Mesh {
+    let mut list = vec![
+        (0, [-0.5, -0.5, 0.0], [0.5, 0.5, 0.1]),
+        (1, [-0.5, 0.4, 0.1], [0.5, 0.5, 1.0]),
+    ];
+    for (k, (x, y)) in [(-0.45, -0.45), (0.45, -0.45), (-0.45, 0.45), (0.45, 0.45)]
+        .iter()
+        .enumerate()
+    {
+        list.push((2 + k, [x - 0.04, y - 0.04, -0.9], [x + 0.04, y + 0.04, 0.0]));
+    }
+    boxes(&list, &["seat", "back", "leg0", "leg1", "leg2", "leg3"])
+}
+
+fn chair_skeleton(m: &Mesh) -> Json {
+    let mut lines = vec![
+        Some((DVec3::new(-0.45, 0.0, 0.05), DVec3::new(0.45, 0.0, 0.05))),
+        Some((DVec3::new(-0.45, 0.45, 0.55), DVec3::new(0.45, 0.45, 0.55))),
+    ];
+    for (x, y) in [(-0.45, -0.45), (0.45, -0.45), (-0.45, 0.45), (0.45, 0.45)] {
+        lines.push(Some((DVec3::new(x, y, -0.85), DVec3::new(x, y, -0.05))));
+    }
+    line_skeleton(m, &lines)
+}
+
+#[test]
+fn cameras_are_orthonormal_and_connections_line_up() {
+    let m = chair();
+    let graph = graph_of(&m);
+    let c = compute(&m, &graph, &chair_skeleton(&m), &params(&[])).unwrap();
+    let gi = read_graph(&graph, &m.part_names).unwrap();
+    for cam in c.cams.iter().map(|c| c.view).chain([c.master.view]) {
+        assert!((cam.direction.length() - 1.0).abs() < 1e-9);
+        assert!((cam.up.length() - 1.0).abs() < 1e-9);
+        assert!(cam.up.dot(cam.direction).abs() < 1e-9);
+        assert!((cam.right - cam.direction.cross(cam.up)).length() < 1e-9);
+    }
+    // the legs repeat the first leg
+    for k in 3..6 {
+        assert_eq!(c.cams[k].repeat_of, Some(2), "{k}");
+    }
+    // a part with one connection: its horizontal offset to it is the master's
+    for p in [1, 2] {
+        let view = c.cams[p].view;
+        assert_eq!(gi.connections[p].len(), 1);
+        let v = gi.connections[p][0] - gi.center[p];
+        let w = v.dot(c.master.view.right);
+        let rho = v.dot(view.right).hypot(v.dot(view.up));
+        if w.abs() <= rho {
+            assert!((v.dot(view.right) - w).abs() < 1e-6 * rho.max(1e-9), "part {p}");
+        }
+    }
+}
+
+#[test]
+fn field_up_is_z_for_the_master_direction_and_horizontal_views() {
+    let master = ring_view(DVec3::ZERO, 30.0);
+    assert!((field_up(master.direction, &master) - DVec3::Z).length() < 1e-12);
+    assert!((field_up(master.right, &master) - DVec3::Z).length() < 1e-12);
+    let up = field_up(-DVec3::Z, &master);
+    assert!(up.dot(DVec3::Z).abs() < 1e-12 && (up.length() - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn output_is_the_same_on_any_thread_count() {
+    let m = chair();
+    let sk = chair_skeleton(&m);
+    let inputs = vec![
+        ("mesh", Value::Mesh(m.clone())),
+        ("graph", Value::Data(graph_of(&m))),
+        ("skeleton", Value::Data(sk)),
+    ];
+    let once = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| run_kind(&KIND, inputs.clone(), &[("candidates", ParamValue::Int(12))]))
+    };
+    let (a, b) = (once(1), once(3));
+    assert_eq!(a, b);
+    match (&a["master-view"], &a["part-views"]) {
+        (Value::Image(mv), Value::Image(pv)) => {
+            assert!(mv.width().max(mv.height()) >= 256 && pv.width() > 160);
+            assert!(mv.rgb.iter().any(|&x| x == 0.0), "outlines drawn");
+        }
+        _ => panic!("images expected"),
+    }
+    let Value::Data(j) = &a["cameras"] else { panic!() };
+    assert_eq!(j["master"]["candidates"].as_array().unwrap().len(), 12);
+    assert_eq!(j["parts"][3]["repeat_of"], json!("leg0"));
+    assert!(View::from_json(&j["parts"][0]).is_ok());
+}
+
+#[test]
+fn bad_inputs_say_what_is_wrong() {
+    let m = chair();
+    let graph = graph_of(&m);
+    let e = compute(&m, &json!({}), &chair_skeleton(&m), &params(&[]))
+        .err()
+        .unwrap();
+    assert!(e.message.contains("graph"), "{}", e.message);
+    let e = compute(&m, &graph, &json!({"parts": []}), &params(&[]))
+        .err()
+        .unwrap();
+    assert!(e.message.contains("\"seat\" is missing"), "{}", e.message);
+}
+
+// ------------------------------------------------------------------ real meshes
+
+fn load(file: &str) -> Option<Mesh> {
+    let path = format!("/work/shared/data/meshes/{file}");
+    let Ok(bytes) = std::fs::read(&path) else {
+        eprintln!("skipping: {path} is not present");
+        return None;
+    };
+    let file = ParamValue::File(FileInput {
+        path: path.clone(),
+        bytes: Arc::new(bytes),
+        hash: String::new(),
+    });
+    let out = run_kind(&crate::kinds::load_mesh::KIND, vec![], &[("path", file)]);
+    match out.get("mesh") {
+        Some(Value::Mesh(m)) => Some(m.clone()),
+        _ => None,
+    }
+}
+
+fn skeleton_of(m: &Mesh) -> Json {
+    let kind = crate::find("skeleton").expect("the skeleton kind is registered");
+    let out = run_kind(kind, vec![("mesh", Value::Mesh(m.clone()))], &[]);
+    match &out["skeleton"] {
+        Value::Data(d) => d.clone(),
+        _ => unreachable!(),
+    }
+}
+
+#[test]
+fn sunglasses_temples_and_earhooks_are_mirror_pairs() {
+    let Some(m) = load("khronos_SunglassesKhronos.glb") else {
+        return;
+    };
+    let c = cams(&m, &skeleton_of(&m), &[]);
+    let name = |i: Option<usize>| i.map(|i| m.part_names[i].as_str());
+    let report: Vec<String> = (0..m.part_names.len())
+        .map(|p| {
+            format!(
+                "{}: repeat_of {:?} mirror_of {:?}",
+                m.part_names[p],
+                name(c.cams[p].repeat_of),
+                name(c.cams[p].mirror_of)
+            )
+        })
+        .collect();
+    eprintln!("{}", report.join("\n"));
+    let find = |n: &str| m.part_names.iter().position(|x| x == n).unwrap();
+    for (a, b) in [("EarhookRight", "EarhookLeft"), ("TempleRight", "TempleLeft")] {
+        let cam = &c.cams[find(b)];
+        assert!(
+            cam.repeat_of == Some(find(a)) || cam.mirror_of == Some(find(a)),
+            "{b} should repeat or mirror {a}"
+        );
+    }
+}
+
+/// `cargo test --release -p stylfab-nodes --lib kinds::cameras -- --ignored --nocapture`
+#[test]
+#[ignore]
+fn chess_board_timing() {
+    let Some(m) = load("sketchfab_chess_board_179k.glb") else {
+        return;
+    };
+    let t0 = std::time::Instant::now();
+    let graph = graph_of(&m);
+    let t1 = std::time::Instant::now();
+    let sk = skeleton_of(&m);
+    let t2 = std::time::Instant::now();
+    let inputs = vec![
+        ("mesh", Value::Mesh(m.clone())),
+        ("graph", Value::Data(graph)),
+        ("skeleton", Value::Data(sk)),
+    ];
+    let out = run_kind(&KIND, inputs, &[]);
+    let t3 = std::time::Instant::now();
+    eprintln!(
+        "chess board, {} triangles, {} threads: parts {:.3} s, skeleton {:.3} s, cameras {:.3} s, total {:.3} s",
+        m.triangles.len(),
+        rayon::current_num_threads(),
+        (t1 - t0).as_secs_f64(),
+        (t2 - t1).as_secs_f64(),
+        (t3 - t2).as_secs_f64(),
+        (t3 - t0).as_secs_f64()
+    );
+    // where the time goes, and how close the look-alike parts come
+    let t = std::time::Instant::now();
+    let sc = scene(&m).unwrap();
+    let master = master_camera(&sc, "silhouette-length", 36, 256);
+    let t4 = std::time::Instant::now();
+    let geoms: Vec<PartGeom> = ortho::part_triangles(&m)
+        .into_par_iter()
+        .map(|t| part_geom(&m, t, true))
+        .collect();
+    let t5 = std::time::Instant::now();
+    let all: Vec<u32> = (0..m.triangles.len() as u32).collect();
+    let frame = Frame::fit(ortho::bounds(&m, &all, &master.view), 256, 4);
+    let _ = shaded(&m, &all, &master.view, &frame);
+    let t6 = std::time::Instant::now();
+    eprintln!(
+        "master {:.3} s, part frames and samples {:.3} s, master view {:.3} s",
+        (t4 - t).as_secs_f64(),
+        (t5 - t4).as_secs_f64(),
+        (t6 - t5).as_secs_f64()
+    );
+    for (p, g) in geoms.iter().enumerate() {
+        eprintln!("{} area {:.4} spread {:?}", m.part_names[p], g.area, g.spread);
+    }
+    for i in 0..geoms.len() {
+        for j in i + 1..geoms.len() {
+            if similar(&geoms[i], &geoms[j], 0.02) {
+                let (pr, mi) = matching_motions(&geoms[i], &geoms[j], 0.02);
+                eprintln!(
+                    "similar {} {}: proper {:?} mirror {:?}",
+                    m.part_names[i],
+                    m.part_names[j],
+                    pr.first().map(|x| x.error),
+                    mi.first().map(|x| x.error)
+                );
+            }
+        }
+    }
+    let Value::Data(j) = &out["cameras"] else { panic!() };
+    for p in j["parts"].as_array().unwrap() {
+        eprintln!(
+            "{} repeat_of {} mirror_of {}",
+            p["name"], p["repeat_of"], p["mirror_of"]
+        );
+    }
+}
