@@ -44,14 +44,31 @@
 //! between segment and axis; B.6 prints an argmax of that angle, which contradicts 4.3.3
 //! and its own "sides that align well with the skeleton", and cannot decide for a straight
 //! skeleton, so we follow 4.3.3); a part without skeleton length drops none. Of the rest the
-//! axis of the larger box face is the view axis, its sign chosen so the camera's eye is on
-//! the master's side (direction·master.direction > 0; when perpendicular, looking down,
-//! then along the master's right). The up vector starts from B.7's vector field (Lopes et
-//! al.), evaluated in the thesis' frame (master's right, master's direction, z), then the
-//! camera turns about its view axis so that for every connection point a_ij the horizontal
-//! offset v·x'_j (v = a_ij - c̄_j) equals the master's w = v·x_M (4.3.5): per connection the
-//! smaller of the two solving rotations (|w| larger than the projected |v| clamps to the
-//! nearest); with several connections the angle is the least-squares fit of all offsets (see `up_rotation`).
+//! axis of the larger box face is the view axis (`face = "largest"`, the thesis). With
+//! `face = "front"` (the default) a reader's face wins where the thesis' rule looks at a top
+//! or bottom (view axis within 30° of the vertical): a face seen from the side, among those
+//! the skeleton leaves, whose area is at least `front_share` of the top's, becomes the view
+//! (a drawer is known by its front, not its lid; a seat or table top, whose edge is a
+//! sliver, keeps its top). The sign is chosen so the camera's eye is on the master's side
+//! (direction·master.direction > 0; when perpendicular, looking down, then along the
+//! master's right). The up vector starts from B.7's vector field (Lopes et al.), evaluated
+//! in the thesis' frame (master's right, master's direction, z), then the camera turns
+//! about its view axis (`align`):
+//! - `least-squares`: so that for every connection point a_ij the horizontal offset v·x'_j
+//!   (v = a_ij - c̄_j) equals the master's w = v·x_M (4.3.5): per connection the smaller of
+//!   the two solving rotations (|w| larger than the projected |v| clamps to the nearest);
+//!   with several connections the least-squares fit of all offsets (see `up_rotation`).
+//! - `thesis-average`: 4.3.5 as printed, the plain average of one such angle per
+//!   connection (the smaller turn of each); it can land between the two families of
+//!   solutions (see `thesis_average`).
+//! - `upright` (the default): 4.3.5 matches offsets an oblique master sees, which tilts
+//!   upright and symmetric parts (a cabinet's doors, a headband whose earpieces then sit at
+//!   different heights). Where the view is not within 30° of looking straight up or down,
+//!   its up is the world vertical, unless that view would swap the left-right order the
+//!   master shows between c̄_j and the connection points (any pair more than 5% of the
+//!   part's box diagonal apart horizontally in both pictures): then least-squares. Steep
+//!   views (tops, bottoms) have no vertical to keep and take least-squares too.
+//!
 //! The camera's centre is c̄_j from the parts graph.
 //!
 //! **Repeats** (beyond the thesis, whose failures include two identical earpieces drawn from
@@ -98,7 +115,7 @@ const ATTRIBUTES: &[&str] = &[
 
 pub const KIND: NodeKind = NodeKind {
     name: "cameras",
-    version: 1,
+    version: 2,
     doc: "the master camera (longest silhouette on the ring) and a PCA camera per part, repeats alike",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -154,6 +171,27 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Int(160),
             unit: "px",
             doc: "size of each part's cell in the part-views picture",
+        },
+        ParamSpec {
+            name: "align",
+            ty: ParamType::Choice(Align::NAMES),
+            default: Default::Choice("upright"),
+            unit: "",
+            doc: "the part cameras' up: upright (world vertical where the view shows it and keeps the connections' left-right order, else least-squares), least-squares (match all connections' horizontal offsets), thesis-average (4.3.5: average of one angle per connection)",
+        },
+        ParamSpec {
+            name: "face",
+            ty: ParamType::Choice(&["front", "largest"]),
+            default: Default::Choice("front"),
+            unit: "",
+            doc: "the part cameras' view: largest (4.3.3: the larger box face the skeleton leaves), front (the same, but a face seen from the side beats a top or bottom when it has `front_share` of its area: a drawer by its front)",
+        },
+        ParamSpec {
+            name: "front_share",
+            ty: ParamType::Float { min: 0.0, max: 1.0 },
+            default: Default::Float(0.3),
+            unit: "",
+            doc: "with face = front, the least area of the side face, as a share of the top or bottom face, for the side to be the view",
         },
         ParamSpec {
             name: "repeats",
@@ -284,6 +322,16 @@ fn compute(mesh: &Mesh, graph: &Json, skeleton: &Json, params: &Params) -> Resul
     let repeats = params.bool("repeats")?;
     let mirrors = params.bool("mirrors")?;
     let tol = params.float("repeat_tolerance")?;
+    let align_name = params.choice("align")?;
+    let align = Align::parse(align_name)
+        .ok_or_else(|| NodeError::new(format!("cameras: unknown align {align_name:?}")))?;
+    let face = match params.choice("face")? {
+        "largest" => FaceRule::Largest,
+        "front" => FaceRule::Front {
+            share: params.float("front_share")?,
+        },
+        other => return Err(NodeError::new(format!("cameras: unknown face {other:?}"))),
+    };
     let sc = scene(mesh)?;
     let g = read_graph(graph, &mesh.part_names)?;
     let sk = read_skeleton(skeleton, &mesh.part_names)?;
@@ -295,7 +343,17 @@ fn compute(mesh: &Mesh, graph: &Json, skeleton: &Json, params: &Params) -> Resul
         .collect();
     let mut cams: Vec<PartCamera> = (0..geoms.len())
         .into_par_iter()
-        .map(|p| part_camera(&geoms[p], g.center[p], &g.connections[p], &sk[p], &master.view))
+        .map(|p| {
+            part_camera(
+                &geoms[p],
+                g.center[p],
+                &g.connections[p],
+                &sk[p],
+                &master.view,
+                align,
+                face,
+            )
+        })
         .collect();
     if repeats {
         assign_repeats(&geoms, &mut cams, &g.center, &master.view, tol, mirrors);
@@ -336,6 +394,8 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             j["extents"] = json!(g.extents.map(r6));
             j["view_axis"] = json!(cam.view_axis);
             j["up_rotation_deg"] = json!(r6(cam.rotation.to_degrees()));
+            j["up_rule"] = json!(cam.align.name());
+            j["face_rule"] = json!(if cam.front { "front" } else { "largest" });
             j
         })
         .collect();

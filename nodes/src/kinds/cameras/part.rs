@@ -192,19 +192,7 @@ pub(super) fn up_rotation(
     master: &View,
     scale: f64,
 ) -> f64 {
-    let mut terms = Vec::new();
-    for &a in connections {
-        let v = a - center;
-        let w = v.dot(master.right);
-        let (x, y) = (v.dot(view.right), v.dot(view.up));
-        let rho = x.hypot(y);
-        if rho <= 1e-9 * scale.max(1e-300) {
-            continue;
-        }
-        // after turning by α the right axis is cos α right - sin α up, so the offset is
-        // x cos α - y sin α = ρ cos(α + φ)
-        terms.push((rho, y.atan2(x), w));
-    }
+    let terms = offsets(view, center, connections, master, scale);
     if terms.is_empty() {
         return 0.0;
     }
@@ -264,33 +252,154 @@ pub(super) fn master_side(e: DVec3, master: &View) -> DVec3 {
     e
 }
 
-pub(super) struct PartCamera {
-    pub(super) view: View,
-    pub(super) dropped: Option<DVec3>,
-    pub(super) view_axis: usize,
-    pub(super) rotation: f64,
-    pub(super) repeat_of: Option<usize>,
-    pub(super) mirror_of: Option<usize>,
+/// How a part camera's up vector is turned about its view axis (sec 4.3.5).
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+pub(super) enum Align {
+    /// Keep the world vertical where the view shows it and the connections keep their
+    /// left-right order; elsewhere [`Align::LeastSquares`].
+    Upright,
+    /// The least-squares match of every connection's horizontal offset ([`up_rotation`]).
+    LeastSquares,
+    /// The thesis' literal rule: the average of one θ_ij per connection ([`thesis_average`]).
+    ThesisAverage,
 }
 
-pub(super) fn part_camera(
-    g: &PartGeom,
-    center: DVec3,
-    conns: &[DVec3],
-    skeleton: &[Vec<DVec3>],
-    master: &View,
-) -> PartCamera {
-    if g.tris.is_empty() {
-        return PartCamera {
-            view: View::new(master.direction, master.up, center),
-            dropped: None,
-            view_axis: 0,
-            rotation: 0.0,
-            repeat_of: None,
-            mirror_of: None,
-        };
+impl Align {
+    pub(super) const NAMES: &'static [&'static str] = &["upright", "least-squares", "thesis-average"];
+
+    pub(super) fn parse(name: &str) -> Option<Align> {
+        match name {
+            "upright" => Some(Align::Upright),
+            "least-squares" => Some(Align::LeastSquares),
+            "thesis-average" => Some(Align::ThesisAverage),
+            _ => None,
+        }
     }
-    let dropped = dropped_axis(&g.axes, skeleton);
+
+    pub(super) fn name(self) -> &'static str {
+        match self {
+            Align::Upright => "upright",
+            Align::LeastSquares => "least-squares",
+            Align::ThesisAverage => "thesis-average",
+        }
+    }
+}
+
+/// Which face of its box a part camera looks at (sec 4.3.3).
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub(super) enum FaceRule {
+    /// The thesis' rule: the larger of the two faces the skeleton leaves.
+    Largest,
+    /// The larger face, unless it is seen from above or below and a face seen from the side
+    /// has at least `share` of its area: then that side face (a drawer by its front).
+    Front { share: f64 },
+}
+
+/// Views within this angle of the vertical are seen from above or below: the world's
+/// vertical is no usable up in them, and a box face seen so is a top, not a front.
+const STEEP_DEG: f64 = 30.0;
+
+/// Connection points closer than this share of the part's box diagonal, horizontally, count
+/// as level: their left-right order is not judged.
+const ORDER_SLACK: f64 = 0.05;
+
+/// Whether a view axis is within [`STEEP_DEG`] of the vertical.
+fn is_steep(e: DVec3) -> bool {
+    e.z.abs() >= STEEP_DEG.to_radians().cos()
+}
+
+/// Per connection, the polar form (ρ, φ) of its offset from `center` in the view's image
+/// plane and the master's horizontal offset w (4.3.5's w = v·x_M); connections on the
+/// centre are left out.
+fn offsets(
+    view: &View,
+    center: DVec3,
+    connections: &[DVec3],
+    master: &View,
+    scale: f64,
+) -> Vec<(f64, f64, f64)> {
+    let mut terms = Vec::new();
+    for &a in connections {
+        let v = a - center;
+        let w = v.dot(master.right);
+        let (x, y) = (v.dot(view.right), v.dot(view.up));
+        let rho = x.hypot(y);
+        if rho <= 1e-9 * scale.max(1e-300) {
+            continue;
+        }
+        // after turning by α the right axis is cos α right - sin α up, so the offset is
+        // x cos α - y sin α = ρ cos(α + φ)
+        terms.push((rho, y.atan2(x), w));
+    }
+    terms
+}
+
+/// 4.3.5 as printed: per connection the turn θ_ij that makes its horizontal offset the
+/// master's (of the two, the smaller turn; |w| beyond the projected |v| clamps to the
+/// nearest), then their plain average.
+pub(super) fn thesis_average(
+    view: &View,
+    center: DVec3,
+    connections: &[DVec3],
+    master: &View,
+    scale: f64,
+) -> f64 {
+    let terms = offsets(view, center, connections, master, scale);
+    if terms.is_empty() {
+        return 0.0;
+    }
+    let roots: Vec<f64> = terms
+        .iter()
+        .map(|&(rho, phi, w)| {
+            let c = (w / rho).clamp(-1.0, 1.0).acos();
+            let (a, b) = (wrap(c - phi), wrap(-c - phi));
+            if b.abs() < a.abs() || (b.abs() == a.abs() && b < a) {
+                b
+            } else {
+                a
+            }
+        })
+        .collect();
+    roots.iter().sum::<f64>() / roots.len() as f64
+}
+
+/// The turn that brings the view's up onto the world vertical, if the view shows the
+/// vertical (it is not within [`STEEP_DEG`] of looking straight up or down) and the turned
+/// view keeps the left-right order the master shows between the centre and the connection
+/// points (no pair of them swaps sides).
+pub(super) fn upright_turn(
+    view: &View,
+    center: DVec3,
+    connections: &[DVec3],
+    master: &View,
+    scale: f64,
+) -> Option<f64> {
+    if is_steep(view.direction) {
+        return None;
+    }
+    let vertical = DVec3::Z - view.direction * view.direction.z;
+    let alpha = vertical.dot(view.right).atan2(vertical.dot(view.up));
+    let alpha = if alpha.abs() < 1e-12 { 0.0 } else { alpha };
+    let upright = turned(view, alpha);
+    let slack = ORDER_SLACK * scale;
+    let points: Vec<DVec3> = std::iter::once(center)
+        .chain(connections.iter().copied())
+        .collect();
+    for (i, &p) in points.iter().enumerate() {
+        for &q in &points[i + 1..] {
+            let v = q - p;
+            let (w, x) = (v.dot(master.right), v.dot(upright.right));
+            if w.abs() > slack && x.abs() > slack && w * x < 0.0 {
+                return None;
+            }
+        }
+    }
+    Some(alpha)
+}
+
+/// The index of the PCA axis the camera looks along, and whether the front rule chose it
+/// over the larger face.
+fn view_axis(g: &PartGeom, dropped: Option<usize>, rule: FaceRule, master: &View) -> (usize, bool) {
     let face = |k: usize| g.extents[(k + 1) % 3] * g.extents[(k + 2) % 3];
     let mut s = None;
     for k in 0..3 {
@@ -303,14 +412,88 @@ pub(super) fn part_camera(
         }
     }
     let s = s.unwrap_or(0);
+    let FaceRule::Front { share } = rule else {
+        return (s, false);
+    };
+    if !is_steep(g.axes[s]) {
+        return (s, false);
+    }
+    // of the side faces the skeleton leaves, the larger; on a tie the one facing the master
+    let mut front: Option<usize> = None;
+    for k in 0..3 {
+        if Some(k) == dropped || k == s || is_steep(g.axes[k]) {
+            continue;
+        }
+        let facing = |k: usize| g.axes[k].dot(master.direction).abs();
+        front = match front {
+            Some(b) if face(k) < face(b) * (1.0 - 1e-9) => Some(b),
+            Some(b) if face(k) <= face(b) * (1.0 + 1e-9) && facing(k) <= facing(b) => Some(b),
+            _ => Some(k),
+        };
+    }
+    match front {
+        Some(k) if face(k) >= share * face(s) => (k, true),
+        _ => (s, false),
+    }
+}
+
+pub(super) struct PartCamera {
+    pub(super) view: View,
+    pub(super) dropped: Option<DVec3>,
+    pub(super) view_axis: usize,
+    pub(super) rotation: f64,
+    /// The rule that set the up vector (upright falls back to least squares).
+    pub(super) align: Align,
+    /// Whether the front rule chose the view over the larger face.
+    pub(super) front: bool,
+    pub(super) repeat_of: Option<usize>,
+    pub(super) mirror_of: Option<usize>,
+}
+
+pub(super) fn part_camera(
+    g: &PartGeom,
+    center: DVec3,
+    conns: &[DVec3],
+    skeleton: &[Vec<DVec3>],
+    master: &View,
+    align: Align,
+    face: FaceRule,
+) -> PartCamera {
+    if g.tris.is_empty() {
+        return PartCamera {
+            view: View::new(master.direction, master.up, center),
+            dropped: None,
+            view_axis: 0,
+            rotation: 0.0,
+            align,
+            front: false,
+            repeat_of: None,
+            mirror_of: None,
+        };
+    }
+    let dropped = dropped_axis(&g.axes, skeleton);
+    let (s, front) = view_axis(g, dropped, face, master);
     let d = master_side(g.axes[s], master);
     let initial = View::new(d, field_up(d, master), center);
-    let alpha = up_rotation(&initial, center, conns, master, g.diagonal);
+    let least_squares = || up_rotation(&initial, center, conns, master, g.diagonal);
+    let (alpha, align) = match align {
+        Align::Upright => match upright_turn(&initial, center, conns, master, g.diagonal) {
+            Some(a) => (a, Align::Upright),
+            None => (least_squares(), Align::LeastSquares),
+        },
+        Align::LeastSquares => (least_squares(), Align::LeastSquares),
+        Align::ThesisAverage => (
+            thesis_average(&initial, center, conns, master, g.diagonal),
+            Align::ThesisAverage,
+        ),
+    };
     PartCamera {
         view: turned(&initial, alpha),
         dropped: dropped.map(|k| g.axes[k]),
         view_axis: s,
         rotation: alpha,
+        align,
+        front,
         repeat_of: None,
         mirror_of: None,
     }

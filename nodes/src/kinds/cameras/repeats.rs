@@ -207,16 +207,20 @@ pub(super) fn assign_repeats(
         let u = m.rot * src.up;
         // View::new keeps right = direction × up: for a reflection that makes the picture
         // the mirror image of the original's
-        let (dropped, axis, rotation) = (
+        let (dropped, axis, rotation, align, front) = (
             cams[i].dropped.map(|e| m.rot * e),
             cams[i].view_axis,
             cams[i].rotation,
+            cams[i].align,
+            cams[i].front,
         );
         let cam = &mut cams[j];
         cam.view = View::new(d, u, centers[j]);
         cam.dropped = dropped;
         cam.view_axis = axis;
         cam.rotation = rotation;
+        cam.align = align;
+        cam.front = front;
         if is_mirror {
             cam.mirror_of = Some(i);
         } else {

@@ -2,9 +2,9 @@
 //! generated meshes and (where present) the shared real meshes.
 
 use super::*;
+use crate::kinds::layout::tests::boxes_in_parts as boxes;
 use glam::DMat3;
 use ndarray::Array2;
-use crate::kinds::layout::tests::boxes_in_parts as boxes;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
@@ -428,6 +428,333 @@ fn bad_inputs_say_what_is_wrong() {
         .err()
         .unwrap();
     assert!(e.message.contains("\"seat\" is missing"), "{}", e.message);
+}
+
+// ------------------------------------------------------------------ up and face rules
+
+/// Each part's camera under a given master, as `compute` makes it (before repeats).
+fn cameras_under(m: &Mesh, sk: &Json, master: &View, align: Align, face: FaceRule) -> Vec<PartCamera> {
+    let gi = read_graph(&graph_of(m), &m.part_names).unwrap();
+    let sk = read_skeleton(sk, &m.part_names).unwrap();
+    ortho::part_triangles(m)
+        .into_iter()
+        .enumerate()
+        .map(|(p, t)| {
+            let g = part_geom(m, t, false);
+            part_camera(&g, gi.center[p], &gi.connections[p], &sk[p], master, align, face)
+        })
+        .collect()
+}
+
+const FRONT: FaceRule = FaceRule::Front { share: 0.3 };
+
+/// An open carcass (sides, top, bottom, back, a shelf), two doors on its lower front and a
+/// drawer box (wider and deeper than high) in the bay above the shelf.
+fn cabinet() -> (Mesh, Json) {
+    let m = boxes(
+        &[
+            (0, [-0.5, -0.25, 0.0], [-0.46, 0.25, 1.2]),
+            (0, [0.46, -0.25, 0.0], [0.5, 0.25, 1.2]),
+            (0, [-0.46, -0.25, 0.0], [0.46, 0.25, 0.04]),
+            (0, [-0.46, -0.25, 1.16], [0.46, 0.25, 1.2]),
+            (0, [-0.46, 0.21, 0.04], [0.46, 0.25, 1.16]),
+            (0, [-0.46, -0.25, 0.8], [0.46, 0.21, 0.84]),
+            (1, [-0.46, -0.27, 0.04], [-0.005, -0.25, 0.8]),
+            (2, [0.005, -0.27, 0.04], [0.46, -0.25, 0.8]),
+            (3, [-0.46, -0.25, 0.84], [0.46, 0.2, 1.04]),
+        ],
+        &["carcass", "door-left", "door-right", "drawer"],
+    );
+    let z = |x: f64, y: f64, z0: f64, z1: f64| Some((DVec3::new(x, y, z0), DVec3::new(x, y, z1)));
+    let sk = line_skeleton(
+        &m,
+        &[
+            z(0.0, 0.0, 0.05, 1.15),
+            z(-0.23, -0.26, 0.1, 0.75),
+            z(0.23, -0.26, 0.1, 0.75),
+            Some((DVec3::new(-0.4, -0.02, 0.94), DVec3::new(0.4, -0.02, 0.94))),
+        ],
+    );
+    (m, sk)
+}
+
+fn is_up(v: &View) -> bool {
+    v.up.dot(DVec3::Z) > 1.0 - 1e-9
+}
+
+#[test]
+fn a_cabinet_stays_upright_and_shows_its_drawer_front() {
+    let (m, sk) = cabinet();
+    let center = DVec3::new(0.0, 0.0, 0.6);
+    let mut tilt = 0.0f64;
+    for az in [0.0, 25.0, 330.0] {
+        let master = ring_view(center, az);
+        let c = cameras_under(&m, &sk, &master, Align::Upright, FRONT);
+        for (p, cam) in c.iter().enumerate() {
+            assert_eq!(cam.align, Align::Upright, "part {p} at azimuth {az}");
+            assert_eq!(cam.rotation, 0.0, "part {p} at azimuth {az}");
+            assert!(is_up(&cam.view), "part {p} at azimuth {az}: up {:?}", cam.view.up);
+            assert!(cam.view.direction.dot(master.direction) > 0.0);
+        }
+        for p in 0..3 {
+            assert!(c[p].view.direction.y > 0.999, "part {p} seen from the front");
+            assert!(!c[p].front, "part {p}: its largest face is its front already");
+        }
+        // the drawer's lid is its largest face; its front has 0.18/0.41 of that area
+        let drawer = &c[3];
+        assert!(drawer.front);
+        assert!(drawer.view.direction.y > 0.999, "{:?}", drawer.view.direction);
+        // the thesis' rules: the drawer from above, and the carcass and doors turned
+        let thesis = cameras_under(&m, &sk, &master, Align::LeastSquares, FaceRule::Largest);
+        assert!(
+            thesis[3].view.direction.z.abs() > 0.999,
+            "{:?}",
+            thesis[3].view.direction
+        );
+        assert!(!thesis[3].front);
+        for cam in &thesis[..3] {
+            tilt = tilt.max(cam.rotation.abs().to_degrees());
+        }
+    }
+    assert!(
+        tilt > 1.0,
+        "least squares tilts a door or the carcass under an oblique master: {tilt}"
+    );
+    // a drawer front below the share is no front: the lid stays
+    let master = ring_view(center, 25.0);
+    let c = cameras_under(&m, &sk, &master, Align::Upright, FaceRule::Front { share: 0.5 });
+    assert!(!c[3].front && c[3].view.direction.z.abs() > 0.999);
+    // and through the node with its defaults
+    let c = cams(&m, &sk, &[]);
+    assert!(c.cams.iter().all(|cam| is_up(&cam.view) && cam.rotation == 0.0));
+    assert!(c.cams[3].front);
+    let c = cams(
+        &m,
+        &sk,
+        &[
+            ("align", ParamValue::Choice("least-squares".into())),
+            ("face", ParamValue::Choice("largest".into())),
+        ],
+    );
+    assert!(c.cams[3].view.direction.z.abs() > 0.999);
+}
+
+/// A headband (a bar on two uprights) with an earpiece hanging off each end.
+fn headphones() -> (Mesh, Json) {
+    let m = boxes(
+        &[
+            (0, [-0.6, -0.1, 1.0], [0.6, 0.1, 1.1]),
+            (0, [-0.7, -0.1, 0.3], [-0.6, 0.1, 1.1]),
+            (0, [0.6, -0.1, 0.3], [0.7, 0.1, 1.1]),
+            (1, [-0.9, -0.3, 0.0], [-0.7, 0.3, 0.6]),
+            (2, [0.7, -0.3, 0.0], [0.9, 0.3, 0.6]),
+        ],
+        &["headband", "left", "right"],
+    );
+    let p = |x: f64, z: f64| DVec3::new(x, 0.0, z);
+    let band = json!([
+        p(-0.65, 0.3).to_array(),
+        p(-0.65, 1.05).to_array(),
+        p(0.65, 1.05).to_array(),
+        p(0.65, 0.3).to_array()
+    ]);
+    let sk = json!({ "parts": [
+        { "name": "headband", "polylines": [band] },
+        { "name": "left", "polylines": [] },
+        { "name": "right", "polylines": [] },
+    ]});
+    (m, sk)
+}
+
+#[test]
+fn a_headband_keeps_its_earpieces_level() {
+    let (m, sk) = headphones();
+    let gi = read_graph(&graph_of(&m), &m.part_names).unwrap();
+    let ends = &gi.connections[0];
+    assert_eq!(ends.len(), 2);
+    let center = DVec3::new(0.0, 0.0, 0.55);
+    for az in [0.0, 25.0, 340.0] {
+        let master = ring_view(center, az);
+        let c = cameras_under(&m, &sk, &master, Align::Upright, FRONT);
+        let band = &c[0].view;
+        assert_eq!(c[0].align, Align::Upright);
+        assert!(is_up(band));
+        let dz = (ends[0] - ends[1]).dot(band.up);
+        assert!(dz.abs() < 1e-9, "earpieces {dz} apart in height at azimuth {az}");
+        // left stays left
+        let left = if ends[0].x < ends[1].x { ends[0] } else { ends[1] };
+        assert!((left - gi.center[0]).dot(band.right) < 0.0);
+        for cam in &c[1..] {
+            assert!(is_up(&cam.view) && cam.align == Align::Upright);
+        }
+        if az != 0.0 {
+            // the 4.3.5 match turns the band by the master's obliquity
+            let ls = cameras_under(&m, &sk, &master, Align::LeastSquares, FRONT);
+            let dz = (ends[0] - ends[1]).dot(ls[0].view.up);
+            assert!(dz.abs() > 0.1, "least squares at azimuth {az}: {dz}");
+        }
+    }
+}
+
+#[test]
+fn upright_falls_back_where_the_vertical_would_swap_left_and_right() {
+    // a tall block seen from its broad front (+y), with stubs on its right side at the
+    // front and on its left side at the back
+    let m = boxes(
+        &[
+            (0, [-0.5, -0.3, 0.0], [0.5, 0.3, 1.5]),
+            (1, [0.5, -0.3, 0.6], [0.7, -0.2, 0.8]),
+            (2, [-0.7, 0.2, 0.6], [-0.5, 0.3, 0.8]),
+        ],
+        &["block", "front-stub", "back-stub"],
+    );
+    let sk = line_skeleton(&m, &[None, None, None]);
+    let center = DVec3::new(0.0, 0.0, 0.75);
+    // from the front the master sees the stubs as the block's camera does
+    let c = cameras_under(&m, &sk, &ring_view(center, 0.0), Align::Upright, FRONT);
+    assert_eq!(c[0].align, Align::Upright);
+    assert!(is_up(&c[0].view));
+    // nearly from the side (+x) the master sees the back stub to the right of the front one
+    let master = ring_view(center, 80.0);
+    let c = cameras_under(&m, &sk, &master, Align::Upright, FRONT);
+    assert!(c[0].view.direction.y > 0.999, "{:?}", c[0].view.direction);
+    assert_eq!(c[0].align, Align::LeastSquares);
+    let ls = cameras_under(&m, &sk, &master, Align::LeastSquares, FRONT);
+    assert_eq!(c[0].rotation, ls[0].rotation);
+    // a seat seen from above has no vertical to keep
+    let chair = chair();
+    let c = cameras_under(
+        &chair,
+        &chair_skeleton(&chair),
+        &ring_view(DVec3::ZERO, 20.0),
+        Align::Upright,
+        FRONT,
+    );
+    assert!(c[0].view.direction.z.abs() > 0.999);
+    assert_eq!(c[0].align, Align::LeastSquares);
+    assert!(c[2..]
+        .iter()
+        .all(|leg| leg.align == Align::Upright && is_up(&leg.view)));
+}
+
+/// Per connection, the smaller turn that matches its horizontal offset (or, out of reach,
+/// comes nearest), found by scanning the circle and refining.
+fn scanned_roots(view: &View, center: DVec3, conns: &[DVec3], master: &View) -> Vec<f64> {
+    use std::f64::consts::{PI, TAU};
+    conns
+        .iter()
+        .map(|&a| {
+            let v = a - center;
+            let w = v.dot(master.right);
+            let f = |t: f64| v.dot(turned(view, t).right) - w;
+            let n = 3600;
+            let ts: Vec<f64> = (0..=n).map(|k| -PI + TAU * k as f64 / n as f64).collect();
+            let mut roots = Vec::new();
+            for k in 0..n {
+                let (mut lo, mut hi) = (ts[k], ts[k + 1]);
+                if f(lo).signum() != f(hi).signum() {
+                    for _ in 0..60 {
+                        let mid = 0.5 * (lo + hi);
+                        if f(mid).signum() == f(lo).signum() {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    roots.push(0.5 * (lo + hi));
+                }
+            }
+            if roots.is_empty() {
+                let k = (0..n)
+                    .min_by(|&i, &j| f(ts[i]).abs().total_cmp(&f(ts[j]).abs()))
+                    .unwrap();
+                let (mut lo, mut hi) = (ts[k] - TAU / n as f64, ts[k] + TAU / n as f64);
+                for _ in 0..100 {
+                    let (m1, m2) = (lo + (hi - lo) / 3.0, hi - (hi - lo) / 3.0);
+                    if f(m1).abs() <= f(m2).abs() {
+                        hi = m2;
+                    } else {
+                        lo = m1;
+                    }
+                }
+                roots.push(0.5 * (lo + hi));
+            }
+            roots
+                .into_iter()
+                .min_by(|a, b| a.abs().total_cmp(&b.abs()))
+                .unwrap()
+        })
+        .collect()
+}
+
+#[test]
+fn thesis_average_is_the_mean_of_one_root_per_connection() {
+    let m = chair();
+    let gi = read_graph(&graph_of(&m), &m.part_names).unwrap();
+    let sk = read_skeleton(&chair_skeleton(&m), &m.part_names).unwrap();
+    let master = ring_view(DVec3::ZERO, 20.0);
+    let tris = ortho::part_triangles(&m);
+    for p in [0usize, 1, 2] {
+        let g = part_geom(&m, tris[p].clone(), false);
+        let ta = part_camera(
+            &g,
+            gi.center[p],
+            &gi.connections[p],
+            &sk[p],
+            &master,
+            Align::ThesisAverage,
+            FaceRule::Largest,
+        );
+        let ls = part_camera(
+            &g,
+            gi.center[p],
+            &gi.connections[p],
+            &sk[p],
+            &master,
+            Align::LeastSquares,
+            FaceRule::Largest,
+        );
+        assert_eq!(ta.view.direction, ls.view.direction);
+        // the rotation is measured from the same B.7 start
+        let initial = turned(&ta.view, -ta.rotation);
+        let roots = scanned_roots(&initial, gi.center[p], &gi.connections[p], &master);
+        let mean = roots.iter().sum::<f64>() / roots.len() as f64;
+        assert!(
+            (ta.rotation - mean).abs() < 1e-3,
+            "part {p}: {} vs {mean}",
+            ta.rotation
+        );
+        if gi.connections[p].len() == 1 {
+            // one connection: the thesis' θ_ij, which least squares also finds
+            assert!((ta.rotation - ls.rotation).abs() < 1e-6, "part {p}");
+        }
+    }
+    // the seat's four legs: the average falls between the two families of solutions
+    let g = part_geom(&m, tris[0].clone(), false);
+    let ta = part_camera(
+        &g,
+        gi.center[0],
+        &gi.connections[0],
+        &sk[0],
+        &master,
+        Align::ThesisAverage,
+        FaceRule::Largest,
+    );
+    let ls = part_camera(
+        &g,
+        gi.center[0],
+        &gi.connections[0],
+        &sk[0],
+        &master,
+        Align::LeastSquares,
+        FaceRule::Largest,
+    );
+    assert!(
+        (ta.rotation - ls.rotation).abs().to_degrees() > 5.0,
+        "{} {}",
+        ta.rotation,
+        ls.rotation
+    );
 }
 
 // ------------------------------------------------------------------ real meshes
