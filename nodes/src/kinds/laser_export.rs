@@ -46,9 +46,9 @@
 //!   is listed under `fixed` with where it was. The rules are checked on the traced
 //!   outlines (before spot compensation, after any fix) rasterised every `check_step`:
 //!   thin features are the parts that an opening with a disk of the limit's diameter
-//!   removes and that lie farther than its radius (tactile sheets: its diameter) from what
-//!   it keeps (so the rounded-off tips of convex corners down to 60° do not count, nor on a
-//!   tactile sheet the nib a rasterised round cap ends in), the limit less `check_tolerance`
+//!   removes and that lie farther than its radius (tactile sheets: twice its diameter) from
+//!   what it keeps (so the rounded-off tips of convex corners down to 60° do not count, on a
+//!   tactile sheet down to about 30°, as `tactile-check` spares tips), the limit less `check_tolerance`
 //!   (on tactile sheets one step, in the design's favour: a 0.5 mm line slanted across the
 //!   grid measures up to a step thinner than it is); widths and gaps are measured
 //!   between pixel centres, to within a step.
@@ -1016,8 +1016,9 @@ struct Thin {
 
 /// The parts of `solid` thinner than `2 r` px: removed by an opening with the disk of
 /// radius `r` and farther than `reach` from what the opening keeps (`r` on woodblocks, where
-/// any sliver can break off; `2 r` on tactile sheets, where the short nib a rasterised round
-/// cap ends in is the end of a line a finger reads, as `tactile-check` treats tips). Outside
+/// any sliver can break off; `4 r` on tactile sheets, where the pointed end of a line cut
+/// at a slant, down to about 30°, is the end of a line a finger reads, as `tactile-check`
+/// treats tips). Outside
 /// the grid is empty. Works on the bounding box of the solid pixels (all of it lies there),
 /// so a small element on a large sheet costs what its own box does.
 fn thin_parts(solid: &Array2<bool>, r: f64, reach: f64) -> Vec<Thin> {
@@ -1176,7 +1177,9 @@ fn check(setup: &Setup, traced: &[Traced], layers: &[Layer]) -> Json {
             .collect()
     };
     let r = ((limit - setup.tolerance) / 2.0 / step).max(0.0);
-    let reach = if setup.woodblock { r } else { 2.0 * r };
+    // a wedge of angle θ narrows below 2 r within r / sin(θ/2) of its tip: 4 r spares the
+    // tips of corners down to about 30° (tactile-check's reading of tips)
+    let reach = if setup.woodblock { r } else { 4.0 * r };
     let per_layer: Vec<(Json, usize, Option<Array2<bool>>)> = traced
         .par_iter()
         .map(|t| {
