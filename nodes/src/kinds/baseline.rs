@@ -1,9 +1,25 @@
 //! `baseline`: the BANA-style tactile drawing the thesis' user study 3 compared its
-//! multi-projection sheets against (sec 4.4, 4.5): the object from a canonical view (the
-//! master camera; `views = 2` adds the master turned 90 degrees about z, side by side, as
-//! BANA's multiple views), every part drawn as its visible region with a 1 mm outline and one
-//! of five clearly distinct uniform textures, parts 3 mm apart where a nearer one covers a
-//! farther one, fitted to the paper.
+//! multi-projection sheets against (sec 4.4, 4.5): the object from a canonical view, every
+//! part drawn as its visible region with a 1 mm outline and one of five clearly distinct
+//! uniform textures, one texture per semantic part, parts 3 mm apart where a nearer one
+//! covers a farther one, fitted to the paper.
+//!
+//! **Views.** BANA draws "a minimum number of images taken from canonical viewpoints"
+//! (l.299; study 1's canonical style is "front or side", l.1049-1053). `view = "canonical"`
+//! looks along the mesh's axes (z up): the front (along y), the side (along x), or the top
+//! (down z), the one whose axis is nearest the master camera's direction (`pick =
+//! "nearest-axis"`; a view from below is never chosen) or the one with the largest
+//! projected area (`"area"`); horizontal views keep z up and the eye on the master's side.
+//! `views = 2` draws the chosen horizontal view (front or side) and the top view, side by
+//! side or stacked (top above, as in third-angle projection, x extents lined up), whichever
+//! draws them larger (`arrangement`), `view_gap` apart. Each view's name and extent on the
+//! paper are in the legend (a label goes beside them; the baseline leaves no room of its
+//! own). `view = "master"` is the thesis' reading as we first had it: the master camera's
+//! oblique view, `views = 2` adding it turned 90 degrees about z.
+//!
+//! **Scale.** Fitted to the paper's margins, or, with the optional `layout` input (the
+//! layout node's output, whose `scale` is mm per mesh unit), the layout's scale, so the
+//! object's two sheets share one scale; if the views do not fit at it, an error says so.
 //!
 //! **Regions.** Each view is rendered with the orthographic z-buffer of [`crate::ortho`] on
 //! the sheet's own pixel grid, so the part seen at each pixel is a part's visible region.
@@ -23,16 +39,26 @@
 //! centre, dots `dot_diameter` (1 mm) across on a square lattice of the same spacing. They
 //! differ in their sets of line orientations ({0}, {90}, {45}, {0, 90}, none), which is
 //! what a hand tells apart; the patterns are anchored to the paper, so a part's texture
-//! runs on across its pieces. The largest parts (visible area summed over the views) get
-//! them first. With more than five parts, `extra_parts = "reuse"` gives each further part,
-//! largest first, the least used texture not used by a neighbour (parts adjacent in the
-//! optional `graph`, or within three gaps of it on the sheet), falling back to the least
-//! used one; `"empty"` leaves them outlined only. `texture = "none"` draws outlines only.
+//! runs on across its pieces.
+//!
+//! **Texture groups** (BANA: "textures are used to indicate semantic areas", l.299).
+//! With `texture_groups = "semantic"`, parts share a texture when the cameras node found
+//! them to be rigid repeats or mirror images of each other (`repeat_of`, `mirror_of`) or
+//! when their names share a stem ([`name_stem`]: "leg-1" ... "leg-4", "yoke-left" and
+//! "yoke-right", "Desk_Drawer1" ... "Desk_Drawer4"), so four identical legs feel alike;
+//! `"repeats"` groups only repeats and mirrors, `"per-part"` (the first version's) none. The
+//! groups largest first (drawn area summed over the views and the group's parts) get the
+//! textures; with more than five groups, `extra_parts = "reuse"` gives each further group,
+//! largest first, the least used texture not used by a neighbouring group (a part adjacent
+//! in the optional `graph` to one of its parts, or within three gaps of it on the sheet),
+//! falling back to the least used one; `"empty"` leaves them outlined only. `texture =
+//! "none"` draws outlines only.
 //!
 //! **Outputs** as `composite`'s: `sheet` (the paper at `resolution` px/mm, true = raised),
 //! `layers` (per drawn part an outline layer and, when textured, a texture layer; meta
-//! `part`, `role` and `texture`; sheet-sized), `picture` and `legend` (paper, scale, views,
-//! the textures and which part got which, with visible areas).
+//! `part`, `role` and `texture`; sheet-sized), `picture` and `legend` (paper, scale and
+//! where it came from, views, the textures, the groups and which part got which, with
+//! visible areas).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -47,15 +73,24 @@ use crate::sheet::{self, mask_image, Canvas, Paper, Window, MARGIN_PARAM, ORIENT
 
 pub const KIND: NodeKind = NodeKind {
     name: "baseline",
-    version: 1,
-    doc: "the BANA-style baseline of user study 3: canonical view(s), part outlines, five distinct uniform textures, 3 mm gaps",
+    version: 2,
+    doc: "the BANA-style baseline of user study 3: canonical view(s), part outlines, five distinct uniform textures by semantic part, 3 mm gaps",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
-        PortSpec::new("cameras", PortType::Data, "the cameras node's output: its master camera is the view"),
+        PortSpec::new(
+            "cameras",
+            PortType::Data,
+            "the cameras node's output: the master camera picks the view; repeats and mirrors share a texture",
+        ),
         PortSpec::optional(
             "graph",
             PortType::Data,
             "the part graph (parts node): adjacent parts do not share a reused texture",
+        ),
+        PortSpec::optional(
+            "layout",
+            PortType::Data,
+            "the layout node's output: when connected, the baseline is drawn at its scale (one mm per unit for both sheets)",
         ),
     ],
     outputs: &[
@@ -84,11 +119,39 @@ pub const KIND: NodeKind = NodeKind {
             doc: "pixels per millimetre of paper",
         },
         ParamSpec {
+            name: "view",
+            ty: ParamType::Choice(&["canonical", "master"]),
+            default: Default::Choice("canonical"),
+            unit: "",
+            doc: "canonical: the front, side or top view along the mesh's axes (see pick); master: the master camera's view",
+        },
+        ParamSpec {
+            name: "pick",
+            ty: ParamType::Choice(&["nearest-axis", "area"]),
+            default: Default::Choice("nearest-axis"),
+            unit: "",
+            doc: "which canonical view: the axis nearest the master's direction, or the largest projected area",
+        },
+        ParamSpec {
             name: "views",
             ty: ParamType::Int { min: 1, max: 2 },
             default: Default::Int(1),
             unit: "",
-            doc: "1: the master view; 2: also the master turned 90 degrees about z, side by side",
+            doc: "1: one view; 2: canonical: the front (or side) and the top view; master: also the master turned 90 degrees about z",
+        },
+        ParamSpec {
+            name: "arrangement",
+            ty: ParamType::Choice(&["auto", "side-by-side", "stacked"]),
+            default: Default::Choice("auto"),
+            unit: "",
+            doc: "two views side by side or stacked (the second above); auto: whichever draws them larger",
+        },
+        ParamSpec {
+            name: "texture_groups",
+            ty: ParamType::Choice(&["semantic", "repeats", "per-part"]),
+            default: Default::Choice("semantic"),
+            unit: "",
+            doc: "who shares a texture: repeats, mirrors and parts whose names share a stem; only repeats and mirrors; nobody",
         },
         ParamSpec {
             name: "texture",
@@ -144,7 +207,7 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Length { min: 0.0, max: 200.0 },
             default: Default::Length(Length::mm(15.0)),
             unit: "mm",
-            doc: "blank between the two views when views = 2",
+            doc: "blank between the two views when views = 2 (BANA: at least the 3 mm between parts)",
         },
     ],
     run,
@@ -195,14 +258,188 @@ impl Pattern {
     }
 }
 
+/// A view to draw and its name in the legend.
+#[derive(Clone)]
+struct NamedView {
+    name: String,
+    view: View,
+}
+
 /// One view on the sheet.
 struct Placed {
-    name: &'static str,
+    name: String,
     view: View,
     bounds: [f64; 4],
     /// Sheet mm of view point (x, y): (x0 + scale x, y0 - scale y).
     x0: f64,
     y0: f64,
+}
+
+/// The views `view`, `pick` and `views` ask for. Canonical views look along the mesh's
+/// axes (z up): the front (along y) or the side (along x) with z up and the eye on the
+/// master's side (looking along +y or +x when the master is square to that axis), or the
+/// top (down -z, up the chosen horizontal view's direction, so the front view's right is
+/// the top view's right and its far side is at the top).
+fn choose_views(mesh: &Mesh, master: &View, params: &Params) -> Result<Vec<NamedView>, NodeError> {
+    let two = params.int("views")? == 2;
+    if params.choice("view")? == "master" {
+        let mut out = vec![NamedView {
+            name: "master".into(),
+            view: *master,
+        }];
+        if two {
+            let rot = |v: DVec3| DVec3::new(-v.y, v.x, v.z);
+            out.push(NamedView {
+                name: "master turned 90 degrees about z".into(),
+                view: View::new(rot(master.direction), rot(master.up), master.center),
+            });
+        }
+        return Ok(out);
+    }
+    let (d, c) = (master.direction, master.center);
+    let horizontal = |axis: DVec3, eye: &str| {
+        let sign = if d.dot(axis) >= 0.0 { 1.0 } else { -1.0 };
+        let side = if sign > 0.0 { "-" } else { "+" };
+        NamedView {
+            name: format!("{} (eye at {side}{eye})", if eye == "y" { "front" } else { "side" }),
+            view: View::new(sign * axis, DVec3::Z, c),
+        }
+    };
+    let top = |front: &NamedView| NamedView {
+        name: "top".into(),
+        view: View::new(-DVec3::Z, front.view.direction, c),
+    };
+    let (front, side) = (horizontal(DVec3::Y, "y"), horizontal(DVec3::X, "x"));
+    let (horizontal, top_wins) = match params.choice("pick")? {
+        "area" => {
+            let areas = projected_areas(mesh, &[front.view, side.view, top(&front).view]);
+            // ties go to the axis nearer the master
+            let side_wins = areas[1] > areas[0] * (1.0 + 1e-9)
+                || (areas[1] >= areas[0] * (1.0 - 1e-9) && d.x.abs() > d.y.abs());
+            let (h, a) = if side_wins { (side, areas[1]) } else { (front, areas[0]) };
+            (h, areas[2] > a * (1.0 + 1e-9))
+        }
+        _ => {
+            let h = if d.x.abs() > d.y.abs() { side } else { front };
+            // looking down more than along either horizontal axis (never from below)
+            (h, -d.z > d.x.abs().max(d.y.abs()))
+        }
+    };
+    Ok(if two {
+        let t = top(&horizontal);
+        vec![horizontal, t]
+    } else if top_wins {
+        vec![top(&horizontal)]
+    } else {
+        vec![horizontal]
+    })
+}
+
+/// Pixels covered by the mesh in each view, on one pixel size for all (the largest view
+/// span in 256 px), so the counts compare.
+fn projected_areas(mesh: &Mesh, views: &[View]) -> Vec<usize> {
+    let all: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
+    let bounds: Vec<[f64; 4]> = views.iter().map(|v| ortho::bounds(mesh, &all, v)).collect();
+    let span = bounds
+        .iter()
+        .map(|b| (b[2] - b[0]).max(b[3] - b[1]))
+        .fold(0.0, f64::max);
+    let pixel = if span > 0.0 && span.is_finite() { span / 256.0 } else { 1.0 };
+    views
+        .iter()
+        .zip(&bounds)
+        .map(|(v, b)| {
+            let frame = Frame {
+                x0: b[0] - pixel,
+                y_top: b[3] + pixel,
+                pixel,
+                width: ((b[2] - b[0]) / pixel).ceil() as usize + 2,
+                height: ((b[3] - b[1]) / pixel).ceil() as usize + 2,
+            };
+            ortho::rasterize(mesh, &all, v, &frame)
+                .coverage()
+                .iter()
+                .filter(|&&m| m)
+                .count()
+        })
+        .collect()
+}
+
+/// The largest scale (mm per unit) at which the views fit inside `inner`, `sep` mm apart,
+/// side by side or stacked.
+fn fit_scale(bounds: &[[f64; 4]], inner: [f64; 4], sep: f64, stacked: bool) -> Result<f64, NodeError> {
+    let w = bounds.iter().map(|b| b[2] - b[0]);
+    let h = bounds.iter().map(|b| b[3] - b[1]);
+    let (aw, ah) = (inner[2] - inner[0], inner[3] - inner[1]);
+    let (need_w, need_h, room_w, room_h) = if stacked {
+        (w.fold(0.0, f64::max), h.sum::<f64>(), aw, ah - sep)
+    } else {
+        (w.sum::<f64>(), h.fold(0.0, f64::max), aw - sep, ah)
+    };
+    if room_w <= 0.0 || room_h <= 0.0 {
+        return Err(NodeError::new(format!(
+            "view_gap ({sep} mm) leaves no room for the views inside the paper's margins"
+        )));
+    }
+    Ok(match (need_w > 0.0, need_h > 0.0) {
+        (true, true) => (room_w / need_w).min(room_h / need_h),
+        (true, false) => room_w / need_w,
+        (false, true) => room_h / need_h,
+        (false, false) => 1.0,
+    })
+}
+
+/// The views at `scale`, centred inside `inner`: side by side left to right, each centred
+/// vertically, or stacked, the second above the first (the top view above the front, as
+/// in third-angle projection), each centred horizontally (a front and its top view share
+/// their x extent, so they line up).
+fn place(views: &[NamedView], bounds: &[[f64; 4]], inner: [f64; 4], sep: f64, stacked: bool, scale: f64) -> Vec<Placed> {
+    let [ix0, iy0, ix1, iy1] = inner;
+    let gaps = sep * (views.len().max(1) - 1) as f64;
+    let mut out: Vec<Placed> = Vec::new();
+    if stacked {
+        let total: f64 = bounds.iter().map(|b| scale * (b[3] - b[1])).sum::<f64>() + gaps;
+        let mut top = iy0 + 0.5 * (iy1 - iy0 - total);
+        for (v, b) in views.iter().zip(bounds).rev() {
+            out.push(Placed {
+                name: v.name.clone(),
+                view: v.view,
+                bounds: *b,
+                x0: 0.5 * (ix0 + ix1) - scale * 0.5 * (b[0] + b[2]),
+                y0: top + scale * b[3],
+            });
+            top += scale * (b[3] - b[1]) + sep;
+        }
+        out.reverse();
+    } else {
+        let total: f64 = bounds.iter().map(|b| scale * (b[2] - b[0])).sum::<f64>() + gaps;
+        let mut left = ix0 + 0.5 * (ix1 - ix0 - total);
+        for (v, b) in views.iter().zip(bounds) {
+            out.push(Placed {
+                name: v.name.clone(),
+                view: v.view,
+                bounds: *b,
+                x0: left - scale * b[0],
+                y0: 0.5 * (iy0 + iy1) + scale * 0.5 * (b[1] + b[3]),
+            });
+            left += scale * (b[2] - b[0]) + sep;
+        }
+    }
+    out
+}
+
+/// The layout's scale (mm per mesh unit) when the optional `layout` input is connected.
+fn common_scale(inputs: &Inputs) -> Result<Option<f64>, NodeError> {
+    if inputs.get("layout").is_none() {
+        return Ok(None);
+    }
+    let l = inputs.data("layout")?;
+    match l.get("scale").and_then(Json::as_f64) {
+        Some(s) if s > 0.0 && s.is_finite() => Ok(Some(s)),
+        _ => Err(NodeError::new(
+            "input \"layout\" has no positive \"scale\" (mm per mesh unit): connect the layout node's output",
+        )),
+    }
 }
 
 fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
@@ -240,50 +477,35 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         2 * n_parts as u64 + 8,
     )?;
 
-    // ---- views, fitted side by side with one scale
-    let mut views = vec![("master", master)];
-    if params.int("views")? == 2 {
-        let rot = |v: DVec3| DVec3::new(-v.y, v.x, v.z);
-        views.push((
-            "master turned 90 degrees about z",
-            View::new(rot(master.direction), rot(master.up), master.center),
-        ));
-    }
+    // ---- views, fitted with one scale (the layout's, or the largest that fits)
+    let views = choose_views(mesh, &master, params)?;
     let all: Vec<u32> = (0..mesh.triangles.len() as u32).collect();
-    let bounds: Vec<[f64; 4]> = views.iter().map(|(_, v)| ortho::bounds(mesh, &all, v)).collect();
-    let [ix0, iy0, ix1, iy1] = paper.inner();
+    let bounds: Vec<[f64; 4]> = views.iter().map(|v| ortho::bounds(mesh, &all, &v.view)).collect();
+    let inner = paper.inner();
     let sep = if views.len() > 1 { view_gap_mm } else { 0.0 };
-    let total_w: f64 = bounds.iter().map(|b| b[2] - b[0]).sum();
-    let max_h = bounds.iter().map(|b| b[3] - b[1]).fold(0.0, f64::max);
-    let avail_w = ix1 - ix0 - sep;
-    if avail_w <= 0.0 {
-        return Err(NodeError::new(format!(
-            "view_gap ({view_gap_mm} mm) leaves no room for the views inside the paper's margins"
-        )));
-    }
-    let scale = match (total_w > 0.0, max_h > 0.0) {
-        (true, true) => (avail_w / total_w).min((iy1 - iy0) / max_h),
-        (true, false) => avail_w / total_w,
-        (false, true) => (iy1 - iy0) / max_h,
-        (false, false) => 1.0,
+    let arrangement = params.choice("arrangement")?;
+    let fit_of = |stacked: bool| fit_scale(&bounds, inner, sep, stacked);
+    let stacked = match arrangement {
+        "side-by-side" => false,
+        "stacked" => true,
+        // the arrangement drawing the views larger; side by side on ties
+        _ => views.len() > 1 && fit_of(true)? > fit_of(false)? * (1.0 + 1e-9),
     };
-    let mut left = ix0 + 0.5 * (avail_w - scale * total_w);
-    let mid_y = 0.5 * (iy0 + iy1);
-    let placed: Vec<Placed> = views
-        .iter()
-        .zip(&bounds)
-        .map(|(&(name, view), &b)| {
-            let p = Placed {
-                name,
-                view,
-                bounds: b,
-                x0: left - scale * b[0],
-                y0: mid_y + scale * 0.5 * (b[1] + b[3]),
-            };
-            left += scale * (b[2] - b[0]) + sep;
-            p
-        })
-        .collect();
+    let fitted = fit_of(stacked)?;
+    let (scale, scale_source) = match common_scale(inputs)? {
+        None => (fitted, "fitted to the paper"),
+        Some(common) => {
+            if common > fitted * (1.0 + 1e-6) {
+                return Err(NodeError::new(format!(
+                    "input \"layout\": at the layout's scale ({common} mm per unit) the {} do not fit inside the paper's margins (at most {} mm per unit here); give the baseline fewer views, a smaller view_gap or another arrangement, or leave \"layout\" unconnected to fit the baseline on its own",
+                    if views.len() > 1 { "views" } else { "view" },
+                    sheet::r6(fitted)
+                )));
+            }
+            (common, "the layout's (one scale for both sheets)")
+        }
+    };
+    let placed = place(&views, &bounds, inner, sep, stacked, scale);
 
     // ---- per view: visible regions, cut around nearer parts, outlined and textured
     let sheet_win = Window {
@@ -394,27 +616,37 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
                 .sum()
         })
         .collect();
-    let mut by_size: Vec<usize> = (0..n_parts).filter(|&j| drawn_px[j] > 0).collect();
-    by_size.sort_by(|&a, &b| drawn_px[b].cmp(&drawn_px[a]).then(a.cmp(&b)));
+    let grouping = params.choice("texture_groups")?;
+    let groups = texture_groups(mesh, cameras, grouping)?;
+    let group_px: Vec<usize> = groups.iter().map(|g| g.parts.iter().map(|&j| drawn_px[j]).sum()).collect();
+    let mut by_size: Vec<usize> = (0..groups.len()).filter(|&g| group_px[g] > 0).collect();
+    by_size.sort_by(|&a, &b| group_px[b].cmp(&group_px[a]).then(a.cmp(&b)));
     let mut texture_of: Vec<Option<usize>> = vec![None; n_parts];
+    let mut group_texture: Vec<Option<usize>> = vec![None; groups.len()];
     if textured {
         let graph_nb = graph_neighbours(inputs, mesh)?;
+        let near = (3.0 * cut).max(1.0);
+        let parts_touch = |i: usize, j: usize| {
+            graph_nb.contains(&(i.min(j), i.max(j)))
+                || regions.iter().any(|v| match (&v[i], &v[j]) {
+                    (Some(a), Some(b)) => close(a, b, near),
+                    _ => false,
+                })
+        };
         let mut uses = [0usize; 5];
-        for (rank, &j) in by_size.iter().enumerate() {
+        for (rank, &g) in by_size.iter().enumerate() {
             let t = if rank < TEXTURES.len() {
                 rank
             } else if reuse {
-                let near = (3.0 * cut).max(1.0);
-                let taken: BTreeSet<usize> = (0..n_parts)
-                    .filter(|&i| i != j && texture_of[i].is_some())
-                    .filter(|&i| {
-                        graph_nb.contains(&(i.min(j), i.max(j)))
-                            || regions.iter().any(|v| match (&v[i], &v[j]) {
-                                (Some(a), Some(b)) => close(a, b, near),
-                                _ => false,
-                            })
+                let taken: BTreeSet<usize> = (0..groups.len())
+                    .filter(|&h| h != g && group_texture[h].is_some())
+                    .filter(|&h| {
+                        groups[h]
+                            .parts
+                            .iter()
+                            .any(|&i| groups[g].parts.iter().any(|&j| parts_touch(i, j)))
                     })
-                    .filter_map(|i| texture_of[i])
+                    .filter_map(|h| group_texture[h])
                     .collect();
                 let pick =
                     |free: &dyn Fn(usize) -> bool| (0..5).filter(|&t| free(t)).min_by_key(|&t| (uses[t], t));
@@ -424,7 +656,10 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             } else {
                 continue;
             };
-            texture_of[j] = Some(t);
+            group_texture[g] = Some(t);
+            for &j in groups[g].parts.iter().filter(|&&j| drawn_px[j] > 0) {
+                texture_of[j] = Some(t);
+            }
             uses[t] += 1;
         }
     }
@@ -483,7 +718,10 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         "paper": paper.to_json(),
         "resolution_px_per_mm": sheet::r6(s),
         "scale_mm_per_unit": sheet::r6(scale),
+        "scale_from": scale_source,
         "texture": if textured { "uniform" } else { "none" },
+        "texture_groups": grouping,
+        "arrangement": if placed.len() < 2 { "single" } else if stacked { "stacked" } else { "side-by-side" },
         "views": placed.iter().map(|p| json!({
             "name": p.name,
             "camera": p.view.to_json(),
@@ -499,6 +737,12 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             "dot_diameter_mm": if TEXTURES[t] == "dots" { json!(sheet::r6(pattern.dot / s)) } else { Json::Null },
             "orientations_deg": orientations(t),
             "parts": (0..n_parts).filter(|&j| texture_of[j] == Some(t)).map(|j| mesh.part_names[j].as_str()).collect::<Vec<_>>(),
+        })).collect::<Vec<_>>(),
+        "groups": groups.iter().enumerate().map(|(g, gr)| json!({
+            "parts": gr.parts.iter().map(|&j| mesh.part_names[j].as_str()).collect::<Vec<_>>(),
+            "stem": gr.stem,
+            "texture": group_texture[g].map(|t| TEXTURES[t]),
+            "drawn_mm2": mm2(group_px[g]),
         })).collect::<Vec<_>>(),
         "parts": (0..n_parts).map(|j| json!({
             "name": mesh.part_names[j],
@@ -518,6 +762,156 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         ("picture", Value::Image(picture)),
         ("legend", Value::Data(legend)),
     ]))
+}
+
+/// Parts that share one texture.
+struct Group {
+    parts: Vec<usize>,
+    /// The name stem all its parts share, if they share one.
+    stem: Option<String>,
+}
+
+/// The texture groups of `texture_groups`: `"per-part"` every part alone; `"repeats"` the
+/// parts the cameras node found to be rigid repeats or mirror images of each other
+/// (`repeat_of`, `mirror_of`) together; `"semantic"` also the parts whose names share a
+/// stem ([`name_stem`]). Groups are in the order of their first part.
+fn texture_groups(mesh: &Mesh, cameras: &Json, grouping: &str) -> Result<Vec<Group>, NodeError> {
+    let names = &mesh.part_names;
+    let n = names.len();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn root(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let join = |parent: &mut Vec<usize>, a: usize, b: usize| {
+        let (ra, rb) = (root(parent, a), root(parent, b));
+        parent[ra.max(rb)] = ra.min(rb);
+    };
+    if grouping != "per-part" {
+        let index: BTreeMap<&str, usize> = names.iter().enumerate().map(|(i, n)| (n.as_str(), i)).collect();
+        let find = |n: &str| {
+            index.get(n).copied().ok_or_else(|| {
+                NodeError::new(format!("input \"cameras\" names a part {n:?} the mesh does not have"))
+            })
+        };
+        for c in cameras.get("parts").and_then(Json::as_array).into_iter().flatten() {
+            let Some(name) = c.get("name").and_then(Json::as_str) else {
+                continue;
+            };
+            let k = find(name)?;
+            for key in ["repeat_of", "mirror_of"] {
+                if let Some(other) = c.get(key).and_then(Json::as_str) {
+                    join(&mut parent, k, find(other)?);
+                }
+            }
+        }
+    }
+    let stems: Vec<Option<String>> = names.iter().map(|n| name_stem(n)).collect();
+    if grouping == "semantic" {
+        let mut first: BTreeMap<&str, usize> = BTreeMap::new();
+        for (j, st) in stems.iter().enumerate() {
+            if let Some(st) = st {
+                let f = *first.entry(st.as_str()).or_insert(j);
+                join(&mut parent, f, j);
+            }
+        }
+    }
+    let mut groups: Vec<Group> = Vec::new();
+    let mut slot: BTreeMap<usize, usize> = BTreeMap::new();
+    for j in 0..n {
+        let r = root(&mut parent, j);
+        let g = *slot.entry(r).or_insert_with(|| {
+            groups.push(Group {
+                parts: Vec::new(),
+                stem: stems[j].clone(),
+            });
+            groups.len() - 1
+        });
+        if groups[g].stem != stems[j] {
+            groups[g].stem = None;
+        }
+        groups[g].parts.push(j);
+    }
+    Ok(groups)
+}
+
+/// Words that say where a part sits, not what it is: "leg-front-left" and "LegBackRight"
+/// are both legs.
+const POSITION_WORDS: &[&str] = &[
+    "left", "right", "front", "back", "rear", "top", "bottom", "upper", "lower", "inner", "outer",
+    "middle", "mid", "center", "centre", "lt", "rt", "fl", "fr", "bl", "br", "rl", "rr", "lf",
+    "rf", "lb", "rb",
+];
+
+/// Default object names of modelling tools and file formats, which say nothing of the part
+/// ("Cube.001", "Object_12"): no stem.
+const DEFAULT_NAMES: &[&str] = &[
+    "object", "mesh", "cube", "cylinder", "sphere", "uvsphere", "icosphere", "plane", "circle",
+    "cone", "torus", "part", "group", "node", "default", "shape", "geometry", "primitive",
+    "polysurface", "model", "solid", "obj", "geo",
+];
+
+/// The semantic stem of a part name: its words (split at anything not a letter or digit, at
+/// lower-to-upper case changes, before the last capital of a run of capitals followed by a
+/// lower-case letter, and between letters and digits), in lower case, without numbers,
+/// single letters (enumerations as in "leg-a", sides as in "arm.L") and position words
+/// (left, right, front, back, top, bottom, upper, lower, fl, br, ...) unless nothing else
+/// is left. "leg_1", "leg.001", "Leg2", "leg-a", "leg-fl" and "LegFrontLeft" are all "leg";
+/// "ShortCloset_LeftDoor" is "short closet door"; "back" stays "back". `None` for a name
+/// with no letters or a tool's default name.
+pub(crate) fn name_stem(name: &str) -> Option<String> {
+    let mut words: Vec<String> = Vec::new();
+    let mut word = String::new();
+    let mut prev: Option<char> = None;
+    for ch in name.chars() {
+        if !ch.is_alphanumeric() {
+            if !word.is_empty() {
+                words.push(std::mem::take(&mut word));
+            }
+            prev = None;
+            continue;
+        }
+        if let Some(p) = prev {
+            let letter_digit = p.is_numeric() != ch.is_numeric();
+            let camel = p.is_lowercase() && ch.is_uppercase();
+            if letter_digit || camel {
+                words.push(std::mem::take(&mut word));
+            } else if p.is_uppercase() && ch.is_lowercase() && word.chars().count() > 1 {
+                // "HTTPServer": "HTTP", "Server"
+                let last = word.pop().expect("a non-empty word");
+                words.push(std::mem::take(&mut word));
+                word.push(last);
+            }
+        }
+        word.push(ch);
+        prev = Some(ch);
+    }
+    if !word.is_empty() {
+        words.push(word);
+    }
+    let words: Vec<String> = words
+        .into_iter()
+        .map(|w| w.to_lowercase())
+        .filter(|w| !w.chars().all(char::is_numeric))
+        .collect();
+    let kept: Vec<&str> = words
+        .iter()
+        .map(String::as_str)
+        .filter(|w| w.chars().count() > 1 && !POSITION_WORDS.contains(w))
+        .collect();
+    // a name of only position words or letters ("back", "top") is its own stem
+    let kept = if kept.is_empty() {
+        words.iter().map(String::as_str).collect()
+    } else {
+        kept
+    };
+    if kept.is_empty() || DEFAULT_NAMES.contains(&kept.concat().as_str()) {
+        return None;
+    }
+    Some(kept.join(" "))
 }
 
 fn union(a: Option<Canvas>, b: Canvas) -> Canvas {
@@ -612,11 +1006,55 @@ mod tests {
     }
 
     fn baseline(mesh: Mesh, extra: &[(&str, ParamValue)]) -> Outputs {
-        let inputs = Inputs::new(BTreeMap::from([
+        baseline_with(mesh, cameras(), None, extra).unwrap()
+    }
+
+    fn baseline_with(
+        mesh: Mesh,
+        cameras: Json,
+        layout: Option<Json>,
+        extra: &[(&str, ParamValue)],
+    ) -> Result<Outputs, NodeError> {
+        let mut m = BTreeMap::from([
             ("mesh", Arc::new(Value::Mesh(mesh))),
-            ("cameras", Arc::new(Value::Data(cameras()))),
-        ]));
-        (KIND.run)(&inputs, &params(extra), &Context::default()).unwrap()
+            ("cameras", Arc::new(Value::Data(cameras))),
+        ]);
+        if let Some(l) = layout {
+            m.insert("layout", Arc::new(Value::Data(l)));
+        }
+        (KIND.run)(&Inputs::new(m), &params(extra), &Context::default())
+    }
+
+    /// An oblique master camera, a little more along y than along x, looking slightly down.
+    fn oblique() -> Json {
+        json!({"master": {"direction": [0.55, 0.8, -0.2], "up": [0.0, 0.0, 1.0], "center": [0.0, 0.0, 0.5]}})
+    }
+
+    fn sheet_of(o: &Outputs) -> &Array2<bool> {
+        match o.get("sheet") {
+            Some(Value::Mask(m)) => m,
+            _ => panic!("no sheet"),
+        }
+    }
+
+    /// (row0, col0, row1, col1), inclusive, of a mask's true pixels.
+    fn extent(m: &Array2<bool>) -> (usize, usize, usize, usize) {
+        let mut e = (usize::MAX, usize::MAX, 0, 0);
+        for ((r, c), &b) in m.indexed_iter() {
+            if b {
+                e = (e.0.min(r), e.1.min(c), e.2.max(r), e.3.max(c));
+            }
+        }
+        e
+    }
+
+    fn texture_of<'a>(lg: &'a Json, part: &str) -> Option<&'a str> {
+        lg["parts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|p| p["name"] == json!(part))
+            .and_then(|p| p["texture"].as_str())
     }
 
     fn layers(o: &Outputs) -> &[Layer] {
@@ -713,7 +1151,7 @@ mod tests {
 
     #[test]
     fn visible_parts_are_outlined_textured_and_kept_apart() {
-        let out = baseline(chair(), &[]);
+        let out = baseline(chair(), &[("texture_groups", ParamValue::Choice("per-part".into()))]);
         let lg = legend(&out);
         let ls = layers(&out);
         let Some(Value::Mask(sheet)) = out.get("sheet") else {
@@ -782,7 +1220,13 @@ mod tests {
         assert!(layers(&none).iter().all(|l| l.meta["role"] == json!("outline")));
         assert_eq!(layers(&none).len(), 6);
         // past five parts, left empty
-        let empty = baseline(chair(), &[("extra_parts", ParamValue::Choice("empty".into()))]);
+        let empty = baseline(
+            chair(),
+            &[
+                ("extra_parts", ParamValue::Choice("empty".into())),
+                ("texture_groups", ParamValue::Choice("per-part".into())),
+            ],
+        );
         let n = legend(&empty)["parts"]
             .as_array()
             .unwrap()
@@ -790,8 +1234,16 @@ mod tests {
             .filter(|p| !p["texture"].is_null())
             .count();
         assert_eq!(n, 5);
-        // two views side by side, apart by the view gap, both inside the margins
-        let two = baseline(chair(), &[("views", ParamValue::Int(2))]);
+        // the master and the master turned, side by side, apart by the view gap, both inside
+        // the margins
+        let two = baseline(
+            chair(),
+            &[
+                ("views", ParamValue::Int(2)),
+                ("view", ParamValue::Choice("master".into())),
+                ("arrangement", ParamValue::Choice("side-by-side".into())),
+            ],
+        );
         let v = &legend(&two)["views"];
         assert_eq!(v.as_array().unwrap().len(), 2);
         let (b0, b1) = (&v[0]["bounds_mm"], &v[1]["bounds_mm"]);
@@ -811,5 +1263,220 @@ mod tests {
         ]));
         let e = (KIND.run)(&inputs, &params(&[]), &Context::default()).unwrap_err();
         assert!(e.message.contains("master"), "{e}");
+    }
+
+    #[test]
+    fn name_stems_drop_numbers_letters_and_sides() {
+        for (name, stem) in [
+            ("leg_1", Some("leg")),
+            ("leg.001", Some("leg")),
+            ("Leg2", Some("leg")),
+            ("leg-a", Some("leg")),
+            ("leg-fl", Some("leg")),
+            ("LegFrontLeft", Some("leg")),
+            ("back_right_leg", Some("leg")),
+            ("arm.L", Some("arm")),
+            ("lower-arm", Some("arm")),
+            ("yoke-right", Some("yoke")),
+            ("ShortCloset_LeftDoor", Some("short closet door")),
+            ("ShortCloset", Some("short closet")),
+            ("Desk_Drawer3", Some("desk drawer")),
+            ("Pillow2", Some("pillow")),
+            ("HTTPServer", Some("http server")),
+            ("back", Some("back")),
+            ("top", Some("top")),
+            ("seat", Some("seat")),
+            ("Cube.001", None),
+            ("Object_12", None),
+            ("42", None),
+        ] {
+            assert_eq!(name_stem(name).as_deref(), stem, "{name}");
+        }
+    }
+
+    #[test]
+    fn four_legs_feel_alike() {
+        // by name: the chair's legs are leg-fl, leg-fr, leg-bl, leg-br
+        let out = baseline(chair(), &[]);
+        let lg = legend(&out);
+        let legs: BTreeSet<Option<&str>> = ["leg-fl", "leg-fr", "leg-bl", "leg-br"]
+            .iter()
+            .filter(|n| lg["parts"].as_array().unwrap().iter().any(|p| p["name"] == json!(n) && p["drawn"] == json!(true)))
+            .map(|n| texture_of(lg, n))
+            .collect();
+        assert_eq!(legs.len(), 1, "{lg}");
+        let leg = *legs.iter().next().unwrap();
+        assert!(leg.is_some(), "{lg}");
+        // ... and no other group has it: seat, back and legs are three textures
+        assert_ne!(texture_of(lg, "seat"), leg);
+        assert_ne!(texture_of(lg, "back"), leg);
+        assert_ne!(texture_of(lg, "seat"), texture_of(lg, "back"));
+        // every texture layer of a leg is that texture
+        for l in layers(&out) {
+            if l.meta["role"] == json!("texture") && l.name.starts_with("leg") {
+                assert_eq!(l.meta["texture"].as_str(), leg, "{}", l.name);
+            }
+        }
+        // by repeats: legs with unrelated names, found alike by the cameras node
+        let mut m = chair();
+        let names = ["seat", "back", "post", "pillar", "strut", "prop", "inside"];
+        m.part_names = names.iter().map(|s| s.to_string()).collect();
+        let mut cams = cameras();
+        cams["parts"] = json!(names
+            .iter()
+            .map(|n| {
+                let of = if ["pillar", "strut"].contains(n) { json!("post") } else { Json::Null };
+                let mirror = if *n == "prop" { json!("post") } else { Json::Null };
+                json!({"name": n, "repeat_of": of, "mirror_of": mirror})
+            })
+            .collect::<Vec<_>>());
+        let by_repeat = baseline_with(m.clone(), cams.clone(), None, &[]).unwrap();
+        let lg = legend(&by_repeat);
+        let t = texture_of(lg, "post");
+        assert!(t.is_some());
+        for n in ["pillar", "strut", "prop"] {
+            if lg["parts"].as_array().unwrap().iter().any(|p| p["name"] == json!(n) && p["drawn"] == json!(true)) {
+                assert_eq!(texture_of(lg, n), t, "{n}: {lg}");
+            }
+        }
+        // the first version's per-part textures: the legs get different ones
+        let per_part = baseline_with(
+            m,
+            cams,
+            None,
+            &[("texture_groups", ParamValue::Choice("per-part".into()))],
+        )
+        .unwrap();
+        let lg = legend(&per_part);
+        let drawn: BTreeSet<Option<&str>> = ["post", "pillar", "strut", "prop"]
+            .iter()
+            .filter(|n| lg["parts"].as_array().unwrap().iter().any(|p| p["name"] == json!(n) && p["drawn"] == json!(true)))
+            .map(|n| texture_of(lg, n))
+            .collect();
+        assert!(drawn.len() > 1, "{lg}");
+    }
+
+    /// Whether every pixel on the border of the mask's extent is set: true of an upright
+    /// rectangle's outline, not of a slanted one's.
+    fn upright_rectangle(m: &Array2<bool>) -> bool {
+        let (r0, c0, r1, c1) = extent(m);
+        (c0..=c1).all(|c| m[[r0, c]] && m[[r1, c]]) && (r0..=r1).all(|r| m[[r, c0]] && m[[r, c1]])
+    }
+
+    #[test]
+    fn the_canonical_view_of_a_box_chair_is_axis_aligned() {
+        let out = baseline_with(chair(), oblique(), None, &[]).unwrap();
+        let lg = legend(&out);
+        let v = &lg["views"][0];
+        assert_eq!(lg["views"].as_array().unwrap().len(), 1);
+        // the master looks mostly along +y: the front, eye at -y, z up
+        assert_eq!(v["name"], json!("front (eye at -y)"), "{v}");
+        assert_eq!(v["camera"]["direction"], json!([0.0, 1.0, 0.0]), "{v}");
+        assert_eq!(v["camera"]["up"], json!([0.0, 0.0, 1.0]), "{v}");
+        // the seat and the back, seen square on, are upright rectangles on the paper
+        let seat = layers(&out).iter().find(|l| l.name == "seat outline").unwrap();
+        let back = layers(&out).iter().find(|l| l.name == "back outline").unwrap();
+        assert!(upright_rectangle(&seat.mask) && upright_rectangle(&back.mask));
+        // from the master they are not
+        let master = baseline_with(chair(), oblique(), None, &[("view", ParamValue::Choice("master".into()))]).unwrap();
+        let seat = layers(&master).iter().find(|l| l.name == "seat outline").unwrap();
+        assert!(!upright_rectangle(&seat.mask));
+        // a master nearer x gives the side view; pick = area gives the largest of front, side,
+        // top: this chair's back makes the front (0.5 x 1.0) the largest
+        let mut side = oblique();
+        side["master"]["direction"] = json!([-0.9, 0.3, 0.0]);
+        let o = baseline_with(chair(), side.clone(), None, &[]).unwrap();
+        assert_eq!(legend(&o)["views"][0]["name"], json!("side (eye at +x)"));
+        assert_eq!(legend(&o)["views"][0]["camera"]["direction"], json!([-1.0, 0.0, 0.0]));
+        let o = baseline_with(chair(), side, None, &[("pick", ParamValue::Choice("area".into()))]).unwrap();
+        assert_eq!(legend(&o)["views"][0]["name"], json!("front (eye at -y)"));
+        // a flat slab is largest from the top
+        let slab = boxes(&[("a", [-1.0, -1.0, 0.0], [0.0, 1.0, 0.1]), ("b", [0.0, -1.0, 0.0], [1.0, 1.0, 0.1])]);
+        let o = baseline_with(slab, oblique(), None, &[("pick", ParamValue::Choice("area".into()))]).unwrap();
+        let v = &legend(&o)["views"][0];
+        assert_eq!(v["name"], json!("top"));
+        assert_eq!(v["camera"]["direction"], json!([0.0, 0.0, -1.0]), "{v}");
+        assert_eq!(v["camera"]["up"], json!([0.0, 1.0, 0.0]), "{v}");
+    }
+
+    #[test]
+    fn two_views_are_a_front_and_a_top_apart() {
+        let s = 4.0;
+        for arrangement in ["side-by-side", "stacked", "auto"] {
+            let out = baseline_with(
+                chair(),
+                oblique(),
+                None,
+                &[
+                    ("views", ParamValue::Int(2)),
+                    ("arrangement", ParamValue::Choice(arrangement.into())),
+                ],
+            )
+            .unwrap();
+            let lg = legend(&out);
+            let v = lg["views"].as_array().unwrap();
+            assert_eq!(v.len(), 2);
+            assert_eq!(v[0]["name"], json!("front (eye at -y)"));
+            assert_eq!(v[1]["name"], json!("top"));
+            let b = |k: usize, i: usize| v[k]["bounds_mm"][i].as_f64().unwrap();
+            if arrangement == "stacked" {
+                // the top view above the front, their x extents lined up
+                assert!(b(0, 1) - b(1, 3) >= 15.0 - 1e-6, "{arrangement}: {lg}");
+                assert!((b(0, 0) - b(1, 0)).abs() < 1e-6 && (b(0, 2) - b(1, 2)).abs() < 1e-6);
+            } else if arrangement == "side-by-side" {
+                assert!(b(1, 0) - b(0, 2) >= 15.0 - 1e-6, "{arrangement}: {lg}");
+            }
+            // every raised pixel is in one of the views, and the two are 3 mm apart or more
+            let sheet = sheet_of(&out);
+            let inside = |k: usize, r: usize, c: usize| {
+                let (x, y) = ((c as f64 + 0.5) / s, (r as f64 + 0.5) / s);
+                x >= b(k, 0) - 0.5 && x <= b(k, 2) + 0.5 && y >= b(k, 1) - 0.5 && y <= b(k, 3) + 0.5
+            };
+            let mut halves = [sheet.clone(), sheet.clone()];
+            for ((r, c), &m) in sheet.indexed_iter() {
+                if m {
+                    let (a, bb) = (inside(0, r, c), inside(1, r, c));
+                    assert!(a != bb, "{arrangement}: pixel ({r}, {c}) in {a} {bb}");
+                    halves[0][[r, c]] = a;
+                    halves[1][[r, c]] = bb;
+                }
+            }
+            let [h0, h1] = halves;
+            assert!(h0.iter().any(|&m| m) && h1.iter().any(|&m| m));
+            let d = Canvas::from_mask(s, h0).min_distance(&Canvas::from_mask(s, h1)).unwrap();
+            assert!(d / s >= 3.0, "{arrangement}: {} mm", d / s);
+            // the braille paper is nearly square: the tall front and the square top draw larger
+            // side by side
+            if arrangement == "auto" {
+                assert_eq!(lg["arrangement"], json!("side-by-side"), "{lg}");
+            }
+        }
+    }
+
+    #[test]
+    fn the_layout_scale_is_shared() {
+        let (mesh, g, c) = crate::kinds::layout::tests::table();
+        let layout = match crate::kinds::layout::tests::run_layout(&mesh, &g, &c, &[])
+            .unwrap()
+            .remove("layout")
+        {
+            Some(Value::Data(d)) => d,
+            _ => panic!("no layout"),
+        };
+        let want = layout["scale"].as_f64().unwrap();
+        let own = baseline_with(mesh.clone(), c.clone(), None, &[]).unwrap();
+        let own_scale = legend(&own)["scale_mm_per_unit"].as_f64().unwrap();
+        assert!(own_scale > want * 1.05, "the baseline alone is drawn larger: {own_scale} vs {want}");
+        let out = baseline_with(mesh, c.clone(), Some(layout), &[]).unwrap();
+        let lg = legend(&out);
+        assert_eq!(lg["scale_mm_per_unit"].as_f64().unwrap(), want);
+        // measured: the table, 4 units wide in the front view, spans 4 x scale mm
+        let (_, c0, _, c1) = extent(sheet_of(&out));
+        let width_mm = (c1 - c0 + 1) as f64 / 4.0;
+        assert!((width_mm - 4.0 * want).abs() <= 0.5, "{width_mm} mm vs {}", 4.0 * want);
+        // a scale the views cannot fit at is an error naming the input
+        let (mesh, _, _) = crate::kinds::layout::tests::table();
+        let e = baseline_with(mesh, c, Some(json!({"scale": 1000.0})), &[]).unwrap_err();
+        assert!(e.message.contains("layout") && e.message.contains("1000"), "{e}");
     }
 }
