@@ -5,6 +5,7 @@
 //! the `stylfab` crate reads files, hashes, caches and schedules.
 
 pub mod api;
+pub mod braille;
 pub mod canny;
 pub mod codec;
 pub mod color;
@@ -23,6 +24,7 @@ pub mod trace;
 mod kinds {
     pub mod baseline;
     pub mod blocks;
+    pub mod braille_labels;
     pub mod cameras;
     pub mod color_map;
     pub mod composite;
@@ -58,6 +60,7 @@ use api::NodeKind;
 pub const ALL: &[NodeKind] = &[
     kinds::baseline::KIND,
     kinds::blocks::KIND,
+    kinds::braille_labels::KIND,
     kinds::cameras::KIND,
     kinds::color_map::KIND,
     kinds::composite::KIND,

@@ -92,6 +92,24 @@ pub const MARGIN_PARAM: ParamSpec = ParamSpec {
     doc: "blank border kept on every side of the paper",
 };
 
+/// `title_space`: the band inside the top margin the drawing leaves for the braille title.
+pub const TITLE_SPACE_PARAM: ParamSpec = ParamSpec {
+    name: "title_space",
+    ty: ParamType::Float { min: 0.0, max: 200.0 },
+    default: Default::Float(10.0),
+    unit: "mm",
+    doc: "band inside the top margin the drawing leaves free for the braille title (braille-labels): one 10 mm braille line; 0 draws as the thesis, up to the margin",
+};
+
+/// `key_space`: the band inside the bottom margin the drawing leaves for the braille key.
+pub const KEY_SPACE_PARAM: ParamSpec = ParamSpec {
+    name: "key_space",
+    ty: ParamType::Float { min: 0.0, max: 200.0 },
+    default: Default::Float(26.0),
+    unit: "mm",
+    doc: "band inside the bottom margin the drawing leaves free for the braille key (braille-labels): two 10 mm rows of swatches and labels 3 mm apart and 3 mm from the drawing; 0 draws as the thesis",
+};
+
 /// A sheet of paper with its margin, in mm.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Paper {
@@ -100,6 +118,10 @@ pub struct Paper {
     pub width_mm: f64,
     pub height_mm: f64,
     pub margin_mm: f64,
+    /// Kept free for the braille title, inside the top margin ([`Paper::inner`] excludes it).
+    pub title_space_mm: f64,
+    /// Kept free for the braille key, inside the bottom margin.
+    pub key_space_mm: f64,
 }
 
 /// How a drawing in a plane with y up lands on the sheet: the point (x, y) goes to
@@ -143,11 +165,28 @@ impl Paper {
             width_mm: w,
             height_mm: h,
             margin_mm,
+            title_space_mm: 0.0,
+            key_space_mm: 0.0,
         })
     }
 
+    /// This paper with `title_mm` and `key_mm` kept free inside the top and bottom margins.
+    pub fn with_label_space(mut self, title_mm: f64, key_mm: f64) -> Result<Paper, NodeError> {
+        let free = self.height_mm - 2.0 * self.margin_mm - title_mm - key_mm;
+        if !(title_mm >= 0.0 && key_mm >= 0.0 && free > 0.0) {
+            return Err(NodeError::new(format!(
+                "title_space ({title_mm} mm) and key_space ({key_mm} mm) leave no room for the drawing inside the margins of the {} x {} mm {} paper",
+                self.width_mm, self.height_mm, self.name
+            )));
+        }
+        self.title_space_mm = title_mm;
+        self.key_space_mm = key_mm;
+        Ok(self)
+    }
+
     /// The paper from a node's [`PAPER_PARAM`], [`ORIENTATION_PARAM`] and [`MARGIN_PARAM`]
-    /// (a node that declares only `paper` gets portrait and the default margin).
+    /// (a node that declares only `paper` gets portrait and the default margin), and
+    /// [`TITLE_SPACE_PARAM`] and [`KEY_SPACE_PARAM`] when it declares them (else none).
     pub fn from_params(params: &Params) -> Result<Paper, NodeError> {
         let name = params.choice(PAPER_PARAM.name)?;
         let landscape = match params.get(ORIENTATION_PARAM.name) {
@@ -158,17 +197,28 @@ impl Paper {
             Some(_) => params.float(MARGIN_PARAM.name)?,
             None => DEFAULT_MARGIN_MM,
         };
-        Paper::named(name, landscape, margin)
+        let space = |p: &ParamSpec| match params.get(p.name) {
+            Some(_) => params.float(p.name),
+            None => Ok(0.0),
+        };
+        Paper::named(name, landscape, margin)?.with_label_space(space(&TITLE_SPACE_PARAM)?, space(&KEY_SPACE_PARAM)?)
     }
 
-    /// `{ "name", "width_mm", "height_mm", "margin_mm" }`, as in the layout's `paper`.
+    /// `{ "name", "width_mm", "height_mm", "margin_mm" }`, as in the layout's `paper`, with
+    /// `title_space_mm` and `key_space_mm` when they are not 0.
     pub fn to_json(&self) -> serde_json::Value {
-        json!({
+        let mut v = json!({
             "name": self.name,
             "width_mm": r6(self.width_mm),
             "height_mm": r6(self.height_mm),
             "margin_mm": r6(self.margin_mm),
-        })
+        });
+        for (k, x) in [("title_space_mm", self.title_space_mm), ("key_space_mm", self.key_space_mm)] {
+            if x != 0.0 {
+                v[k] = json!(r6(x));
+            }
+        }
+        v
     }
 
     /// Reads [`Paper::to_json`]'s form back; the message says which field is wrong.
@@ -187,11 +237,17 @@ impl Paper {
         if width_mm <= 0.0 || height_mm <= 0.0 {
             return Err(format!("paper: {width_mm} x {height_mm} mm is empty"));
         }
+        let space = |k: &str| match v.get(k) {
+            None => Ok(0.0),
+            Some(_) => num(k),
+        };
         Ok(Paper {
             name: name.to_string(),
             width_mm,
             height_mm,
             margin_mm,
+            title_space_mm: space("title_space_mm")?,
+            key_space_mm: space("key_space_mm")?,
         })
     }
 
@@ -226,8 +282,15 @@ impl Paper {
         )
     }
 
-    /// The drawable area inside the margins: `[x0, y0, x1, y1]` in sheet mm.
+    /// The drawable area inside the margins, less the title and key spaces: `[x0, y0, x1,
+    /// y1]` in sheet mm.
     pub fn inner(&self) -> [f64; 4] {
+        let [x0, y0, x1, y1] = self.inside_margins();
+        [x0, y0 + self.title_space_mm, x1, y1 - self.key_space_mm]
+    }
+
+    /// The area inside the margins (drawing, title and key): `[x0, y0, x1, y1]` in sheet mm.
+    pub fn inside_margins(&self) -> [f64; 4] {
         let m = self.margin_mm;
         [m, m, self.width_mm - m, self.height_mm - m]
     }

@@ -44,6 +44,7 @@ use serde_json::{json, Value as Json};
 use crate::api::*;
 use crate::ortho::{self, Frame, View};
 use crate::sheet::{self, mask_image, Canvas, Paper, Window, MARGIN_PARAM, ORIENTATION_PARAM, PAPER_PARAM};
+use crate::sheet::{KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
 
 pub const KIND: NodeKind = NodeKind {
     name: "baseline",
@@ -76,6 +77,8 @@ pub const KIND: NodeKind = NodeKind {
         PAPER_PARAM,
         ORIENTATION_PARAM,
         MARGIN_PARAM,
+        TITLE_SPACE_PARAM,
+        KEY_SPACE_PARAM,
         ParamSpec {
             name: "resolution",
             ty: ParamType::Float { min: 1.0, max: 40.0 },

@@ -30,6 +30,7 @@ use serde_json::{json, Value as Json};
 use crate::api::*;
 use crate::ortho::{self, View};
 use crate::sheet::{r6, xml_escape as escape, Paper, MARGIN_PARAM, ORIENTATION_PARAM, PAPER_PARAM};
+use crate::sheet::{KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
 
 pub const KIND: NodeKind = NodeKind {
     name: "layout",
@@ -64,6 +65,8 @@ pub const KIND: NodeKind = NodeKind {
         PAPER_PARAM,
         ORIENTATION_PARAM,
         MARGIN_PARAM,
+        TITLE_SPACE_PARAM,
+        KEY_SPACE_PARAM,
         ParamSpec {
             name: "order",
             ty: ParamType::Names,
@@ -881,6 +884,8 @@ pub(crate) mod tests {
                 &[
                     ("paper", ParamValue::Choice(paper.into())),
                     ("margin", ParamValue::Float(margin)),
+                    ("title_space", ParamValue::Float(0.0)),
+                    ("key_space", ParamValue::Float(0.0)),
                 ],
             )
             .unwrap();
