@@ -16,8 +16,9 @@
 //! carry it (the baseline's five named textures, shared by several parts) and by
 //! `meta.part` otherwise (composite: each part's own section texture). Each group gets a
 //! `swatch` x `swatch` square cut from its texture where the texture is densest (so the swatch
-//! is the texture as drawn, at its own spacing and width), opened by a disc a pixel narrower
-//! than `min_line` so no sliver the cut leaves is raised, and a label: the part's name (`_`,
+//! is the texture as drawn, at its own spacing and width), opened by a disc of just under
+//! `min_line` (what is not more than half of `min_line` from the background somewhere goes) so
+//! no sliver the cut leaves is raised, and a label: the part's name (`_`,
 //! `-` and `.` read as spaces), or the words all its parts' names begin with ("leg" for
 //! leg-1 ... leg-4), or the names joined with commas. The label stands `gap` to the right of
 //! its swatch, centred on it.
@@ -489,7 +490,9 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     let gap_px = px("gap")?;
     let clearance = gap_px + 1.0;
     let swatch_px = px("swatch")?.round().max(1.0) as usize;
-    let open_r = ((px("min_line")? - 1.0) / 2.0).max(0.0);
+    // just under half the thinnest line: a line of min_line keeps its core pixel (more than
+    // half its width from the background), a sliver the cut leaves does not
+    let open_r = (px("min_line")? / 2.0 - 0.01).max(0.0);
     let grade = if params.int("grade")? == 1 { Grade::One } else { Grade::Two };
     let capitals = if params.choice("capitals")? == "mark" {
         Capitals::Mark
