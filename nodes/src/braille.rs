@@ -434,7 +434,11 @@ pub fn translate(text: &str, grade: Grade, capitals: Capitals) -> Result<Vec<u8>
 }
 
 fn digit_cell(d: char) -> u8 {
-    let letter = if d == '0' { 'j' } else { (b'a' + (d as u8 - b'1')) as char };
+    let letter = if d == '0' {
+        'j'
+    } else {
+        (b'a' + (d as u8 - b'1')) as char
+    };
     brf_cell(letter).unwrap_or(0)
 }
 
@@ -531,10 +535,11 @@ mod tests {
         assert_eq!(to_unicode(&brf(",")), "\u{2820}");
         assert_eq!(to_unicode(&brf("=")), "\u{283f}");
         // 64 distinct cells
-        let all: std::collections::BTreeSet<u8> = " abcdefghijklmnopqrstuvwxyz1234567890!\"#$%&'()*+,-./:;<=>?@[\\]^_"
-            .chars()
-            .map(|c| brf_cell(c).unwrap())
-            .collect();
+        let all: std::collections::BTreeSet<u8> =
+            " abcdefghijklmnopqrstuvwxyz1234567890!\"#$%&'()*+,-./:;<=>?@[\\]^_"
+                .chars()
+                .map(|c| brf_cell(c).unwrap())
+                .collect();
         assert_eq!(all.len(), 64);
     }
 
@@ -559,25 +564,160 @@ mod tests {
             to_unicode(&translate("Chair", Grade::Two, Capitals::Omit).unwrap()),
             to_unicode(&brf("*air"))
         );
-        assert!(translate("café", Grade::One, Capitals::Omit).unwrap_err().contains("'é'"));
+        assert!(translate("café", Grade::One, Capitals::Omit)
+            .unwrap_err()
+            .contains("'é'"));
     }
 
     /// Words of the demo objects' and shared meshes' parts, of keys, and common English.
     const WORDS: &[&str] = &[
-        "chair", "seat", "back", "leg", "legs", "table", "top", "mug", "handle", "body", "lid", "spout",
-        "headphones", "headband", "earpiece", "yoke", "faucet", "lamp", "shade", "base", "joint", "lower",
-        "upper", "arm", "left", "right", "front", "key", "texture", "lines", "dots", "cross", "hatch",
-        "drawer", "door", "desk", "blender", "jar", "bed", "pillow", "frame", "lens", "lenses", "hinge",
-        "temple", "teapot", "cup", "saucer", "sugar", "bowl", "plate", "spoon", "closet", "shelf", "glass",
-        "horizontal", "vertical", "diagonal", "the", "and", "for", "of", "with", "that", "this", "which",
-        "child", "shall", "out", "still", "be", "in", "was", "his", "were", "enough", "but", "can", "do",
-        "every", "from", "go", "have", "just", "like", "more", "not", "people", "so", "very", "will", "it",
-        "you", "as", "about", "after", "also", "because", "before", "could", "first", "good", "great",
-        "little", "much", "should", "would", "your", "one", "some", "time", "part", "there", "where",
-        "through", "under", "work", "world", "name", "question", "other", "another", "coffee", "being",
-        "nation", "kindness", "money", "someone", "honest", "sister", "light", "shower", "station",
-        "sound", "count", "wooden", "ring", "lighthouse", "Chair", "Leg 1", "leg 2", "Table Top",
-        "seat, back", "b", "x", "2a", "3.5",
+        "chair",
+        "seat",
+        "back",
+        "leg",
+        "legs",
+        "table",
+        "top",
+        "mug",
+        "handle",
+        "body",
+        "lid",
+        "spout",
+        "headphones",
+        "headband",
+        "earpiece",
+        "yoke",
+        "faucet",
+        "lamp",
+        "shade",
+        "base",
+        "joint",
+        "lower",
+        "upper",
+        "arm",
+        "left",
+        "right",
+        "front",
+        "key",
+        "texture",
+        "lines",
+        "dots",
+        "cross",
+        "hatch",
+        "drawer",
+        "door",
+        "desk",
+        "blender",
+        "jar",
+        "bed",
+        "pillow",
+        "frame",
+        "lens",
+        "lenses",
+        "hinge",
+        "temple",
+        "teapot",
+        "cup",
+        "saucer",
+        "sugar",
+        "bowl",
+        "plate",
+        "spoon",
+        "closet",
+        "shelf",
+        "glass",
+        "horizontal",
+        "vertical",
+        "diagonal",
+        "the",
+        "and",
+        "for",
+        "of",
+        "with",
+        "that",
+        "this",
+        "which",
+        "child",
+        "shall",
+        "out",
+        "still",
+        "be",
+        "in",
+        "was",
+        "his",
+        "were",
+        "enough",
+        "but",
+        "can",
+        "do",
+        "every",
+        "from",
+        "go",
+        "have",
+        "just",
+        "like",
+        "more",
+        "not",
+        "people",
+        "so",
+        "very",
+        "will",
+        "it",
+        "you",
+        "as",
+        "about",
+        "after",
+        "also",
+        "because",
+        "before",
+        "could",
+        "first",
+        "good",
+        "great",
+        "little",
+        "much",
+        "should",
+        "would",
+        "your",
+        "one",
+        "some",
+        "time",
+        "part",
+        "there",
+        "where",
+        "through",
+        "under",
+        "work",
+        "world",
+        "name",
+        "question",
+        "other",
+        "another",
+        "coffee",
+        "being",
+        "nation",
+        "kindness",
+        "money",
+        "someone",
+        "honest",
+        "sister",
+        "light",
+        "shower",
+        "station",
+        "sound",
+        "count",
+        "wooden",
+        "ring",
+        "lighthouse",
+        "Chair",
+        "Leg 1",
+        "leg 2",
+        "Table Top",
+        "seat, back",
+        "b",
+        "x",
+        "2a",
+        "3.5",
     ];
 
     /// Words where this translation knowingly differs from liblouis, with the reason.
@@ -612,7 +752,12 @@ mod tests {
             eprintln!("skipped: lou_translate (Debian package liblouis-bin) is not installed");
             return;
         };
-        assert_eq!(theirs.len(), WORDS.len(), "lou_translate gave {} lines", theirs.len());
+        assert_eq!(
+            theirs.len(),
+            WORDS.len(),
+            "lou_translate gave {} lines",
+            theirs.len()
+        );
         let mut differ = Vec::new();
         for (w, t) in WORDS.iter().zip(&theirs) {
             let ours = to_unicode(&translate(w, grade, Capitals::Mark).unwrap());

@@ -201,7 +201,8 @@ impl Paper {
             Some(_) => params.float(p.name),
             None => Ok(0.0),
         };
-        Paper::named(name, landscape, margin)?.with_label_space(space(&TITLE_SPACE_PARAM)?, space(&KEY_SPACE_PARAM)?)
+        Paper::named(name, landscape, margin)?
+            .with_label_space(space(&TITLE_SPACE_PARAM)?, space(&KEY_SPACE_PARAM)?)
     }
 
     /// `{ "name", "width_mm", "height_mm", "margin_mm" }`, as in the layout's `paper`, with
@@ -213,7 +214,10 @@ impl Paper {
             "height_mm": r6(self.height_mm),
             "margin_mm": r6(self.margin_mm),
         });
-        for (k, x) in [("title_space_mm", self.title_space_mm), ("key_space_mm", self.key_space_mm)] {
+        for (k, x) in [
+            ("title_space_mm", self.title_space_mm),
+            ("key_space_mm", self.key_space_mm),
+        ] {
             if x != 0.0 {
                 v[k] = json!(r6(x));
             }

@@ -330,7 +330,10 @@ impl Room {
     fn find(&self, shape: &[Rect], rows: &[i64], cols: &[i64]) -> Option<(i64, i64)> {
         for &r in rows {
             for &c in cols {
-                if shape.iter().all(|q| self.free(&Rect::at(q.c0 + c, q.r0 + r, q.c1 - q.c0, q.r1 - q.r0))) {
+                if shape
+                    .iter()
+                    .all(|q| self.free(&Rect::at(q.c0 + c, q.r0 + r, q.c1 - q.c0, q.r1 - q.r0)))
+                {
                     return Some((c, r));
                 }
             }
@@ -447,8 +450,11 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     let sheet_in = inputs.mask("sheet")?;
     let layers_in = inputs.layers("layers")?;
     let paper_json = inputs.data("paper")?;
-    let paper = Paper::from_json(paper_json.get("paper").unwrap_or(&Json::Null))
-        .map_err(|e| NodeError::new(format!("input \"paper\": {e} (connect the layout or the baseline's legend)")))?;
+    let paper = Paper::from_json(paper_json.get("paper").unwrap_or(&Json::Null)).map_err(|e| {
+        NodeError::new(format!(
+            "input \"paper\": {e} (connect the layout or the baseline's legend)"
+        ))
+    })?;
     let (h, w) = sheet_in.dim();
     let s = w as f64 / paper.width_mm;
     if paper.pixels(s) != (w, h) {
@@ -493,7 +499,11 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     // just under half the thinnest line: a line of min_line keeps its core pixel (more than
     // half its width from the background), a sliver the cut leaves does not
     let open_r = (px("min_line")? / 2.0 - 0.01).max(0.0);
-    let grade = if params.int("grade")? == 1 { Grade::One } else { Grade::Two };
+    let grade = if params.int("grade")? == 1 {
+        Grade::One
+    } else {
+        Grade::Two
+    };
     let capitals = if params.choice("capitals")? == "mark" {
         Capitals::Mark
     } else {
@@ -503,7 +513,9 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     let title_lines = params.names("title")?;
     let title_text = title_lines.join(" ");
     if title_text.trim().is_empty() {
-        return Err(NodeError::new("parameter \"title\" is empty: give the sheet a title"));
+        return Err(NodeError::new(
+            "parameter \"title\" is empty: give the sheet a title",
+        ));
     }
     let [mx0, my0, mx1, my1] = paper.inside_margins();
     let bounds = Rect {
@@ -512,7 +524,8 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         c1: ((mx1 * s - 0.5).floor() as i64 + 1).min(w as i64),
         r1: ((my1 * s - 0.5).floor() as i64 + 1).min(h as i64),
     };
-    let max_cells = (((bounds.c1 - bounds.c0) as f64 - geo.line_width(1)) / geo.cell_spacing).floor() as usize + 1;
+    let max_cells =
+        (((bounds.c1 - bounds.c0) as f64 - geo.line_width(1)) / geo.cell_spacing).floor() as usize + 1;
     let mut warnings: Vec<String> = Vec::new();
 
     // ---- the title, line by line
@@ -533,7 +546,10 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             if l.meta.get("role").and_then(Json::as_str) != Some("texture") {
                 continue;
             }
-            let key = match (l.meta.get("texture").and_then(Json::as_str), l.meta.get("part").and_then(Json::as_str)) {
+            let key = match (
+                l.meta.get("texture").and_then(Json::as_str),
+                l.meta.get("part").and_then(Json::as_str),
+            ) {
                 (Some(t), _) => format!("texture {t}"),
                 (None, Some(p)) => format!("part {p}"),
                 (None, None) => format!("layer {}", l.name),
@@ -549,13 +565,22 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         let mut parts: Vec<String> = Vec::new();
         for &i in members {
             let l = &layers_in[i];
-            let p = l.meta.get("part").and_then(Json::as_str).unwrap_or(&l.name).to_string();
+            let p = l
+                .meta
+                .get("part")
+                .and_then(Json::as_str)
+                .unwrap_or(&l.name)
+                .to_string();
             if !parts.contains(&p) {
                 parts.push(p);
             }
         }
         let label = group_label(&parts);
-        let label = if label.is_empty() { "part".to_string() } else { label };
+        let label = if label.is_empty() {
+            "part".to_string()
+        } else {
+            label
+        };
         // the swatch from the member whose densest window holds the most texture
         let best = members
             .iter()
@@ -573,10 +598,13 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         swatch.col0 = 0;
         swatch.row0 = 0;
         if swatch.count() == 0 {
-            warnings.push(format!("the swatch of {label:?} is empty after removing slivers: no key entry"));
+            warnings.push(format!(
+                "the swatch of {label:?} is empty after removing slivers: no key entry"
+            ));
             continue;
         }
-        let cells = braille::translate(&label, grade, capitals).map_err(|e| NodeError::new(format!("key label {label:?}: {e}")))?;
+        let cells = braille::translate(&label, grade, capitals)
+            .map_err(|e| NodeError::new(format!("key label {label:?}: {e}")))?;
         let text = geo.block(&[cells.clone()]);
         entries.push(Entry {
             label,
@@ -588,12 +616,14 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     }
 
     // ---- free room: the drawing grown by the clearance, and the margins
-    let blocked = Canvas::from_mask(s, sheet_in.clone()).grown(clearance).reframed(Window {
-        col0: 0,
-        row0: 0,
-        col1: w as i64,
-        row1: h as i64,
-    });
+    let blocked = Canvas::from_mask(s, sheet_in.clone())
+        .grown(clearance)
+        .reframed(Window {
+            col0: 0,
+            row0: 0,
+            col1: w as i64,
+            row1: h as i64,
+        });
     let mut sat = Array2::<u32>::zeros((h + 1, w + 1));
     for r in 0..h {
         let mut row = 0u32;
@@ -609,7 +639,8 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         bounds,
     };
     let step = ((s / 4.0).floor() as i64).max(1);
-    let range = |lo: i64, hi: i64| -> Vec<i64> { (0..).map(|k| lo + k * step).take_while(|&v| v <= hi).collect() };
+    let range =
+        |lo: i64, hi: i64| -> Vec<i64> { (0..).map(|k| lo + k * step).take_while(|&v| v <= hi).collect() };
 
     let mut title_layer = Array2::from_elem((h, w), false);
     let mut title_json = json!({
@@ -652,7 +683,12 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             let (sw, sh) = (e.swatch.width() as i64, e.swatch.height() as i64);
             [
                 Rect::at(0, (eh - sh) / 2, sw, sh),
-                Rect::at(ew - e.text.width, (eh - e.text.height) / 2, e.text.width, e.text.height),
+                Rect::at(
+                    ew - e.text.width,
+                    (eh - e.text.height) / 2,
+                    e.text.width,
+                    e.text.height,
+                ),
             ]
         })
         .collect();
@@ -683,11 +719,16 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         let full = bounds.c1 - bounds.c0;
         let mut done = false;
         for div in [1, 2, 3] {
-            let Some((at, bw, bh)) = flow(full / div) else { continue };
+            let Some((at, bw, bh)) = flow(full / div) else {
+                continue;
+            };
             let shape: Vec<Rect> = at
                 .iter()
                 .zip(&shapes)
-                .flat_map(|(&(x, y), sh)| sh.iter().map(move |q| Rect::at(q.c0 + x, q.r0 + y, q.c1 - q.c0, q.r1 - q.r0)))
+                .flat_map(|(&(x, y), sh)| {
+                    sh.iter()
+                        .map(move |q| Rect::at(q.c0 + x, q.r0 + y, q.c1 - q.c0, q.r1 - q.r0))
+                })
                 .collect();
             let mut rows = range(bounds.r0, bounds.r1 - bh);
             rows.reverse();
@@ -696,7 +737,11 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                 for (k, &(x, y)) in at.iter().enumerate() {
                     placed_at[k] = Some((c + x, r + y));
                 }
-                room.placed.extend(shape.iter().map(|q| Rect::at(q.c0 + c, q.r0 + r, q.c1 - q.c0, q.r1 - q.r0)));
+                room.placed.extend(
+                    shape
+                        .iter()
+                        .map(|q| Rect::at(q.c0 + c, q.r0 + r, q.c1 - q.c0, q.r1 - q.r0)),
+                );
                 done = true;
                 break;
             }
@@ -710,7 +755,10 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                 let cols = range(bounds.c0, bounds.c1 - ew);
                 if let Some((c, r)) = room.find(sh, &rows, &cols) {
                     placed_at[k] = Some((c, r));
-                    room.placed.extend(sh.iter().map(|q| Rect::at(q.c0 + c, q.r0 + r, q.c1 - q.c0, q.r1 - q.r0)));
+                    room.placed.extend(
+                        sh.iter()
+                            .map(|q| Rect::at(q.c0 + c, q.r0 + r, q.c1 - q.c0, q.r1 - q.r0)),
+                    );
                 } else {
                     warnings.push(format!(
                         "the key entry {:?} does not fit inside the margins {} mm clear of the drawing",
@@ -766,8 +814,18 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                 mask: label_mask,
                 meta: json!({"part": part, "role": "braille", "text": e.label, "braille": item["braille"]}),
             });
-            let sr = Rect::at(c + sh[0].c0, r + sh[0].r0, sh[0].c1 - sh[0].c0, sh[0].r1 - sh[0].r0);
-            let lr = Rect::at(c + sh[1].c0, r + sh[1].r0, sh[1].c1 - sh[1].c0, sh[1].r1 - sh[1].r0);
+            let sr = Rect::at(
+                c + sh[0].c0,
+                r + sh[0].r0,
+                sh[0].c1 - sh[0].c0,
+                sh[0].r1 - sh[0].r0,
+            );
+            let lr = Rect::at(
+                c + sh[1].c0,
+                r + sh[1].r0,
+                sh[1].c1 - sh[1].c0,
+                sh[1].r1 - sh[1].r0,
+            );
             item["swatch_mm"] = sr.mm(s);
             item["label_mm"] = lr.mm(s);
         }
@@ -830,7 +888,10 @@ mod tests {
     /// An a4 sheet at `s` px/mm with a raised rectangle (sheet mm) and texture layers, each
     /// (part, texture name, rectangle, horizontal lines?).
     fn sheet(s: f64, drawing: [f64; 4], textures: &[(&str, Option<&str>, [f64; 4], bool)]) -> Inputs {
-        let paper = Paper::named("a4", false, 12.7).unwrap().with_label_space(10.0, 26.0).unwrap();
+        let paper = Paper::named("a4", false, 12.7)
+            .unwrap()
+            .with_label_space(10.0, 26.0)
+            .unwrap();
         let (w, h) = paper.pixels(s);
         let mut mask = Array2::from_elem((h, w), false);
         let rect = |m: &mut Array2<bool>, [x0, y0, x1, y1]: [f64; 4], f: &dyn Fn(usize, usize) -> bool| {
@@ -847,7 +908,13 @@ mod tests {
         let mut layers = Vec::new();
         for (part, tex, r, horizontal) in textures {
             let mut m = Array2::from_elem((h, w), false);
-            rect(&mut m, *r, &|row, col| if *horizontal { row % pitch < line } else { col % pitch < line });
+            rect(&mut m, *r, &|row, col| {
+                if *horizontal {
+                    row % pitch < line
+                } else {
+                    col % pitch < line
+                }
+            });
             mask.zip_mut_with(&m, |a, &b| *a |= b);
             let mut meta = json!({"part": part, "role": "texture"});
             if let Some(t) = tex {
@@ -862,7 +929,10 @@ mod tests {
         let mut v = BTreeMap::new();
         v.insert("sheet", std::sync::Arc::new(Value::Mask(mask)));
         v.insert("layers", std::sync::Arc::new(Value::Layers(layers)));
-        v.insert("paper", std::sync::Arc::new(Value::Data(json!({"paper": paper.to_json()}))));
+        v.insert(
+            "paper",
+            std::sync::Arc::new(Value::Data(json!({"paper": paper.to_json()}))),
+        );
         Inputs::new(v)
     }
 
@@ -900,7 +970,9 @@ mod tests {
             .iter()
             .map(|a| (a.0 / a.2 as f64, a.1 / a.2 as f64, a.4 + 1 - a.3))
             .collect();
-        d.sort_by(|a, b| (a.1.round() as i64, a.0.round() as i64).cmp(&(b.1.round() as i64, b.0.round() as i64)));
+        d.sort_by(|a, b| {
+            (a.1.round() as i64, a.0.round() as i64).cmp(&(b.1.round() as i64, b.0.round() as i64))
+        });
         d
     }
 
@@ -921,7 +993,11 @@ mod tests {
             // reading order: row 1: a1 b1 c1 c4; row 2: b2; line 2: a1
             let (a1, b1, c1, c4, b2, a1l2) = (d[0], d[1], d[2], d[3], d[4], d[5]);
             let near = |got_px: f64, want_mm: f64, what: &str| {
-                assert!((got_px - want_mm * s).abs() <= 1.0, "{s} px/mm: {what} {} mm, want {want_mm}", got_px / s);
+                assert!(
+                    (got_px - want_mm * s).abs() <= 1.0,
+                    "{s} px/mm: {what} {} mm, want {want_mm}",
+                    got_px / s
+                );
             };
             for dot in &d {
                 near(dot.2 as f64, 1.5, "dot diameter");
@@ -951,10 +1027,21 @@ mod tests {
         let out = (KIND.run)(&inputs, &params(&[]), &Context::default()).unwrap();
         let (sheet_out, layers, labels) = outputs(&out);
         assert_eq!(labels["fits"], json!(true), "{labels}");
-        let key: Vec<&str> = labels["key"].as_array().unwrap().iter().map(|k| k["label"].as_str().unwrap()).collect();
-        assert_eq!(key, ["seat", "leg"], "parts sharing a texture share the key entry named by their stem");
+        let key: Vec<&str> = labels["key"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|k| k["label"].as_str().unwrap())
+            .collect();
+        assert_eq!(
+            key,
+            ["seat", "leg"],
+            "parts sharing a texture share the key entry named by their stem"
+        );
         assert_eq!(labels["key"][1]["parts"], json!(["leg-1", "leg-2"]));
-        let Value::Mask(drawing) = inputs.get("sheet").unwrap() else { panic!() };
+        let Value::Mask(drawing) = inputs.get("sheet").unwrap() else {
+            panic!()
+        };
         let drawing = Canvas::from_mask(s, drawing.clone());
         let new: Vec<&Layer> = layers.iter().filter(|l| l.meta["role"] != "texture").collect();
         assert_eq!(new.len(), 1 + 2 * 2, "title, and a swatch and a label per entry");
@@ -967,7 +1054,11 @@ mod tests {
             for ((r, col), &v) in l.mask.indexed_iter() {
                 if v {
                     let (x, y) = (col as f64 + 0.5, r as f64 + 0.5);
-                    assert!(x >= m && y >= m && x <= w as f64 - m && y <= h as f64 - m, "{} at {x}, {y}", l.name);
+                    assert!(
+                        x >= m && y >= m && x <= w as f64 - m && y <= h as f64 - m,
+                        "{} at {x}, {y}",
+                        l.name
+                    );
                 }
             }
             // at least the gap of paper (centre distance - 1 px) from the drawing and each other
@@ -993,7 +1084,9 @@ mod tests {
         let sw = new.iter().find(|l| l.name == "key seat swatch").unwrap();
         let (r0, r1, c0, c1) = crate::raster::true_bbox(&sw.mask).unwrap();
         let mid = (c0 + c1) / 2;
-        let starts: Vec<usize> = (r0..=r1).filter(|&r| sw.mask[[r, mid]] && !sw.mask[[r - 1, mid]]).collect();
+        let starts: Vec<usize> = (r0..=r1)
+            .filter(|&r| sw.mask[[r, mid]] && !sw.mask[[r - 1, mid]])
+            .collect();
         assert!(starts.len() >= 3, "{starts:?}");
         assert!(starts.windows(2).all(|p| p[1] - p[0] == 10));
     }
@@ -1002,37 +1095,72 @@ mod tests {
     fn what_does_not_fit_is_a_warning_or_an_error() {
         let s = 4.0;
         // the drawing fills the paper inside the margins
-        let inputs = sheet(s, [12.7, 12.7, 197.3, 284.3], &[("seat", None, [20.0, 20.0, 100.0, 100.0], true)]);
+        let inputs = sheet(
+            s,
+            [12.7, 12.7, 197.3, 284.3],
+            &[("seat", None, [20.0, 20.0, 100.0, 100.0], true)],
+        );
         let out = (KIND.run)(&inputs, &params(&[]), &Context::default()).unwrap();
         let (_, layers, labels) = outputs(&out);
         assert_eq!(labels["fits"], json!(false));
         let warnings = labels["warnings"].to_string();
-        assert!(warnings.contains("the title") && warnings.contains("\\\"seat\\\""), "{warnings}");
+        assert!(
+            warnings.contains("the title") && warnings.contains("\\\"seat\\\""),
+            "{warnings}"
+        );
         assert!(layers.iter().all(|l| l.meta["role"] == "texture"));
-        let err = (KIND.run)(&inputs, &params(&[("on_overflow", ParamValue::Choice("error".into()))]), &Context::default())
-            .unwrap_err();
-        assert!(err.message.contains("on_overflow") && err.message.contains("title"), "{}", err.message);
+        let err = (KIND.run)(
+            &inputs,
+            &params(&[("on_overflow", ParamValue::Choice("error".into()))]),
+            &Context::default(),
+        )
+        .unwrap_err();
+        assert!(
+            err.message.contains("on_overflow") && err.message.contains("title"),
+            "{}",
+            err.message
+        );
     }
 
     #[test]
     fn bad_inputs_are_named() {
         let inputs = sheet(4.0, [60.0, 100.0, 150.0, 200.0], &[]);
-        let err = (KIND.run)(&inputs, &params(&[("title", ParamValue::Names(vec!["café".into()]))]), &Context::default())
-            .unwrap_err();
-        assert!(err.message.contains("\"title\"") && err.message.contains("'é'"), "{}", err.message);
+        let err = (KIND.run)(
+            &inputs,
+            &params(&[("title", ParamValue::Names(vec!["café".into()]))]),
+            &Context::default(),
+        )
+        .unwrap_err();
+        assert!(
+            err.message.contains("\"title\"") && err.message.contains("'é'"),
+            "{}",
+            err.message
+        );
         let mut v = BTreeMap::new();
-        v.insert("sheet", std::sync::Arc::new(Value::Mask(Array2::from_elem((10, 10), false))));
+        v.insert(
+            "sheet",
+            std::sync::Arc::new(Value::Mask(Array2::from_elem((10, 10), false))),
+        );
         v.insert("layers", std::sync::Arc::new(Value::Layers(vec![])));
-        v.insert("paper", inputs.get("paper").cloned().map(std::sync::Arc::new).unwrap());
+        v.insert(
+            "paper",
+            inputs.get("paper").cloned().map(std::sync::Arc::new).unwrap(),
+        );
         let err = (KIND.run)(&Inputs::new(v), &params(&[]), &Context::default()).unwrap_err();
         assert!(err.message.contains("a4 paper"), "{}", err.message);
     }
 
     #[test]
     fn wrapping_and_labels() {
-        assert_eq!(wrap(&[1, 1, 0, 2, 0, 3, 3, 3], 4), vec![vec![1, 1, 0, 2], vec![3, 3, 3]]);
+        assert_eq!(
+            wrap(&[1, 1, 0, 2, 0, 3, 3, 3], 4),
+            vec![vec![1, 1, 0, 2], vec![3, 3, 3]]
+        );
         assert_eq!(label_text("leg_front-left.001"), "leg front left 001");
-        assert_eq!(group_label(&["earpiece-left".into(), "earpiece-right".into()]), "earpiece");
+        assert_eq!(
+            group_label(&["earpiece-left".into(), "earpiece-right".into()]),
+            "earpiece"
+        );
         assert_eq!(group_label(&["seat".into(), "back".into()]), "seat, back");
     }
 }
