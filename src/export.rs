@@ -148,7 +148,11 @@ pub fn encode_file(value: &Value) -> Vec<u8> {
             let colors: Vec<[u8; 3]> = (0..layers.len()).map(fallback_color).collect();
             ImageBuffer::from_fn(w as u32, h as u32, |x, y| {
                 let t = top[y as usize * w + x as usize];
-                Rgb(if t == u32::MAX { [255, 255, 255] } else { colors[t as usize] })
+                Rgb(if t == u32::MAX {
+                    [255, 255, 255]
+                } else {
+                    colors[t as usize]
+                })
             })
             .write_to(&mut out, png)
         }

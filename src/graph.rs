@@ -382,7 +382,9 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
             }
         }
         for spec in kind.params {
-            if raw.entries.contains_key(spec.name) || matches!(spec.default, stylfab_nodes::api::Default::Auto) {
+            if raw.entries.contains_key(spec.name)
+                || matches!(spec.default, stylfab_nodes::api::Default::Auto)
+            {
                 continue;
             }
             match spec.default_value() {

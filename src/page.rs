@@ -274,7 +274,9 @@ fn node_html(
                 Some(d) if changed => format!("default {d}"),
                 Some(_) if node.explicit.contains(spec.name) => "set to the default".to_string(),
                 Some(_) => "default".to_string(),
-                None if matches!(spec.default, stylfab_nodes::api::Default::Auto) => "default auto".to_string(),
+                None if matches!(spec.default, stylfab_nodes::api::Default::Auto) => {
+                    "default auto".to_string()
+                }
                 None => "required".to_string(),
             };
             let unit = if spec.unit.is_empty() {

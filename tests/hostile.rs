@@ -412,7 +412,7 @@ fn cases() -> Vec<Case> {
             "node-output-over-pixel-limit",
             format!(
                 "[limits]\nmax_image_pixels = 200000\n{}",
-                photo_and("[nodes.g]\nkind = \"grayscale\"\nimage = \"photo\"\n[nodes.t]\nkind = \"threshold\"\nmap = \"g\"\n[nodes.cut]\nkind = \"laser-export\"\nmask = \"t\"\npurpose = \"tactile\"\n")
+                photo_and("[nodes.g]\nkind = \"grayscale\"\nimage = \"photo\"\n[nodes.t]\nkind = \"threshold\"\nmap = \"g\"\n[nodes.cut]\nkind = \"laser-export\"\nmask = \"t\"\npurpose = \"tactile\"\nblock_width_mm = 200.0\nblock_height_mm = 150.0\n")
             ),
             1,
             &["cut", "output", "limits.max_image_pixels (200000)"],

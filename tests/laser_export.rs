@@ -139,7 +139,7 @@ fn export_fine(extra: &[(&str, ParamValue)]) -> Export {
     let mut params: BTreeMap<String, ParamValue> = kind
         .params
         .iter()
-        .map(|p| (p.name.to_string(), p.default_value().unwrap()))
+        .filter_map(|p| Some((p.name.to_string(), p.default_value()?)))
         .collect();
     params.insert("spot_compensation".into(), ParamValue::Length(Length::mm(0.0)));
     params.insert("registration".into(), ParamValue::Choice("none".into()));
@@ -325,7 +325,13 @@ fn woodblock_files_match_the_mask_and_have_the_exact_size() {
 
 #[test]
 fn tactile_files_match_the_mask_unmirrored() {
-    let e = export_fine(&[("purpose", ParamValue::Choice("tactile".into()))]);
+    // on the woodblock test's frame (tactile's own defaults are the print 1:1 at 300 dpi)
+    let e = export_fine(&[
+        ("purpose", ParamValue::Choice("tactile".into())),
+        ("block_width_mm", ParamValue::Float(200.0)),
+        ("block_height_mm", ParamValue::Float(150.0)),
+        ("dpcm", ParamValue::Float(170.0)),
+    ]);
     for v in ious(&e, &expected(&e, true, false), "tactile, 12 px/mm") {
         assert!(v >= 0.99, "IoU {v}");
     }

@@ -975,6 +975,62 @@ pub fn mask_image(mask: &Array2<bool>) -> Image {
     Image { rgb, alpha: None }
 }
 
+/// Keeps only the raised pixels that belong to a raised 2 x 2 block: the one-pixel nib a
+/// round cap rasterises to where its end falls between pixel centres goes (a tracer turns
+/// it into a long taper thinner than the line, which the laser's rules reject), and so do
+/// one-pixel diagonal bridges; anything two pixels wide or more is unchanged.
+pub fn without_nibs(mut c: Canvas) -> Canvas {
+    let m = &c.mask;
+    let (h, w) = m.dim();
+    if h < 2 || w < 2 {
+        c.mask.fill(false);
+        return c;
+    }
+    // blocks[y][x]: the 2 x 2 block with top-left (y, x) is all raised
+    let mut keep = Array2::from_elem((h, w), false);
+    for y in 0..h - 1 {
+        for x in 0..w - 1 {
+            if m[[y, x]] && m[[y, x + 1]] && m[[y + 1, x]] && m[[y + 1, x + 1]] {
+                keep[[y, x]] = true;
+                keep[[y, x + 1]] = true;
+                keep[[y + 1, x]] = true;
+                keep[[y + 1, x + 1]] = true;
+            }
+        }
+    }
+    c.mask = keep;
+    c
+}
+
+/// A morphological opening by a disk of `radius` px (what a disk of that size cannot reach
+/// inside the raised pixels is removed), after which the raised pixels next to what it kept
+/// (8-neighbours) come back: the square corners of a line's cut end, which the disk rounds
+/// off into a one-pixel step that a tracer reads as the line's edge and so draws the whole
+/// line half a pixel thinner. Slivers the disk removed whole stay removed.
+pub fn opened(c: Canvas, radius: f64) -> Canvas {
+    if radius <= 0.0 {
+        return c;
+    }
+    let mut eroded = c.clone();
+    eroded.paint(&c.inner_outline(radius), false);
+    let mut o = eroded.grown(radius);
+    o.keep_within(&c);
+    let kept = o.reframed(c.window());
+    let (h, w) = kept.mask.dim();
+    let mut out = c;
+    for y in 0..h {
+        for x in 0..w {
+            if !out.mask[[y, x]] || kept.mask[[y, x]] {
+                continue;
+            }
+            let near = (y.saturating_sub(1)..(y + 2).min(h))
+                .any(|yy| (x.saturating_sub(1)..(x + 2).min(w)).any(|xx| kept.mask[[yy, xx]]));
+            out.mask[[y, x]] = near;
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

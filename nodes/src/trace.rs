@@ -214,33 +214,38 @@ pub fn trace(mask: &Array2<bool>, opts: &TraceOptions) -> Vec<Outline> {
 
 /// The adjusted polygons of the true pixels of `mask` (steps 1 to 3).
 pub fn polygons(mask: &Array2<bool>, opts: &TraceOptions) -> Vec<Polygon> {
-    traced_polygons(mask, opts, true)
-}
-
-/// The optimal polygons of the true pixels of `mask` with their vertices left on the pixel
-/// lattice (steps 1 and 2; no vertex adjustment). Adjustment may move a vertex up to half a
-/// pixel across the boundary, which on a line a few pixels wide takes half a pixel off each
-/// side wherever the line's ends pull the fitted edges in; on the lattice every straight
-/// run of the boundary stays exactly where the pixels end.
-pub fn lattice_polygons(mask: &Array2<bool>, opts: &TraceOptions) -> Vec<Polygon> {
-    traced_polygons(mask, opts, false)
-}
-
-fn traced_polygons(mask: &Array2<bool>, opts: &TraceOptions, adjust: bool) -> Vec<Polygon> {
     let (h, w) = mask.dim();
     paths(mask, opts.turnpolicy, opts.turdsize)
         .iter()
         .map(|p| {
             let idx = optimal_polygon(&p.points);
-            let mut points = if adjust {
-                adjust_vertices(&p.points, &idx, w as i64, h as i64)
-            } else {
-                idx.iter()
-                    .map(|&i| [p.points[i][0] as f64, p.points[i][1] as f64])
-                    .collect()
-            };
+            let mut points = adjust_vertices(&p.points, &idx, w as i64, h as i64);
             if p.hole {
                 // traced with the hole on the right: turn round so black is on the right
+                points.reverse();
+            }
+            Polygon { points, hole: p.hole }
+        })
+        .collect()
+}
+
+/// The exact boundaries of the true pixels of `mask` (step 1 only): every corner where the
+/// lattice path turns, so the polygons filled at pixel centres give back `mask` pixel for
+/// pixel (less the paths `turdsize` drops). No straight run is fitted across a staircase,
+/// so no line loses width and no gap narrows; the price is more vertices on slanted edges.
+pub fn pixel_polygons(mask: &Array2<bool>, opts: &TraceOptions) -> Vec<Polygon> {
+    paths(mask, opts.turnpolicy, opts.turdsize)
+        .iter()
+        .map(|p| {
+            let n = p.points.len();
+            let mut points: Vec<Point> = (0..n)
+                .filter(|&i| {
+                    let (a, b, c) = (p.points[(i + n - 1) % n], p.points[i], p.points[(i + 1) % n]);
+                    (b[0] - a[0], b[1] - a[1]) != (c[0] - b[0], c[1] - b[1])
+                })
+                .map(|i| [p.points[i][0] as f64, p.points[i][1] as f64])
+                .collect();
+            if p.hole {
                 points.reverse();
             }
             Polygon { points, hole: p.hole }

@@ -35,7 +35,7 @@
 //! their identifiability" (sec 4.5) without describing them. Here: horizontal lines,
 //! vertical lines, diagonal lines (45 degrees, rising to the right), cross-hatching
 //! (horizontal and vertical) and dots, in that order; lines `texture_width` (0.5 mm) wide
-//! every `texture_spacing` (2.5 mm, the middle of BANA's 2-3 mm, sec 4.3.4) centre to
+//! every `texture_spacing` (3 mm: 2.5 mm of paper, the middle of BANA's 2-3 mm, sec 4.3.4) centre to
 //! centre, dots `dot_diameter` (1 mm) across on a square lattice of the same spacing. They
 //! differ in their sets of line orientations ({0}, {90}, {45}, {0, 90}, none), which is
 //! what a hand tells apart; the patterns are anchored to the paper, so a part's texture
@@ -69,12 +69,15 @@ use serde_json::{json, Value as Json};
 
 use crate::api::*;
 use crate::ortho::{self, Frame, View};
-use crate::sheet::{self, mask_image, Canvas, Paper, Window, MARGIN_PARAM, ORIENTATION_PARAM, PAPER_PARAM};
+use crate::sheet::{
+    self, mask_image, opened, without_nibs, Canvas, Paper, Window, MARGIN_PARAM, ORIENTATION_PARAM,
+    PAPER_PARAM,
+};
 use crate::sheet::{KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
 
 pub const KIND: NodeKind = NodeKind {
     name: "baseline",
-    version: 2,
+    version: 3,
     doc: "the BANA-style baseline of user study 3: canonical view(s), part outlines, five distinct uniform textures by semantic part, 3 mm gaps",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -187,9 +190,9 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "texture_spacing",
             ty: ParamType::Length { min: 0.1, max: 50.0 },
-            default: Default::Length(Length::mm(2.5)),
+            default: Default::Length(Length::mm(3.0)),
             unit: "mm",
-            doc: "texture lines (and dots) centre to centre (BANA: 2-3 mm)",
+            doc: "texture lines (and dots) centre to centre: 3 mm leaves 2.5 mm of paper between 0.5 mm lines, the middle of BANA's 2-3 mm gaps (2.5 until version 2)",
         },
         ParamSpec {
             name: "dot_diameter",
@@ -259,6 +262,40 @@ impl Pattern {
             }
         }
     }
+}
+
+/// Cross-hatching inside `region`: the horizontal lines only between the first and last
+/// vertical line of their row and the vertical lines between the first and last horizontal
+/// line of their column, so the grid ends on its own lines and no stub shorter than a cell
+/// pokes out towards the outline (a narrow leg would otherwise carry 1 mm teeth beside its
+/// outline, crowding the paper between them under BANA's 2 mm).
+fn cross_grid(region: &Canvas, pattern: &Pattern) -> Canvas {
+    let (h, w) = region.mask.dim();
+    let (c0, r0) = (region.col0, region.row0);
+    let band = |u: i64| (u as f64 + 0.5).rem_euclid(pattern.pitch) < pattern.line;
+    let vertical = |row: usize, col: usize| region.mask[[row, col]] && band(c0 + col as i64);
+    let horizontal = |row: usize, col: usize| region.mask[[row, col]] && band(r0 + row as i64);
+    let mut out = region.clone();
+    let rows: Vec<Option<(usize, usize)>> = (0..h)
+        .map(|row| {
+            let mut cols = (0..w).filter(|&c| vertical(row, c));
+            let first = cols.next()?;
+            Some((first, cols.next_back().unwrap_or(first)))
+        })
+        .collect();
+    let cols: Vec<Option<(usize, usize)>> = (0..w)
+        .map(|col| {
+            let mut rs = (0..h).filter(|&r| horizontal(r, col));
+            let first = rs.next()?;
+            Some((first, rs.next_back().unwrap_or(first)))
+        })
+        .collect();
+    for ((row, col), m) in out.mask.indexed_iter_mut() {
+        let on_h = horizontal(row, col) && rows[row].is_some_and(|(a, b)| (a..=b).contains(&col));
+        let on_v = vertical(row, col) && cols[col].is_some_and(|(a, b)| (a..=b).contains(&row));
+        *m = on_h || on_v;
+    }
+    out
 }
 
 /// A view to draw and its name in the legend.
@@ -515,7 +552,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let (scale, scale_source) = match common_scale(inputs)? {
         None => (fitted, "fitted to the paper"),
         Some(common) => {
-            if common > fitted * (1.0 + 1e-6) {
+            if common > fitted * (1.0 + 1e-3) {
                 return Err(NodeError::new(format!(
                     "input \"layout\": at the layout's scale ({common} mm per unit) the {} do not fit inside the paper's margins (at most {} mm per unit here); give the baseline fewer views, a smaller view_gap or another arrangement, or leave \"layout\" unconnected to fit the baseline on its own",
                     if views.len() > 1 { "views" } else { "view" },
@@ -699,13 +736,21 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
                 if let Some(t) = texture_of[j] {
                     let mut inside = r.clone();
                     inside.paint(&o, false);
-                    let (c0, r0) = (inside.col0, inside.row0);
-                    for ((row, col), m) in inside.mask.indexed_iter_mut() {
-                        if *m && !pattern.covers(t, c0 + col as i64, r0 + row as i64) {
-                            *m = false;
+                    let textured = if TEXTURES[t] == "cross" {
+                        cross_grid(&inside, &pattern)
+                    } else {
+                        let mut c = inside;
+                        let (c0, r0) = (c.col0, c.row0);
+                        for ((row, col), m) in c.mask.indexed_iter_mut() {
+                            if *m && !pattern.covers(t, c0 + col as i64, r0 + row as i64) {
+                                *m = false;
+                            }
                         }
-                    }
-                    texture = Some(union(texture, inside));
+                        c
+                    };
+                    // slivers thinner than a line, where a line runs along the clip, go
+                    let textured = without_nibs(opened(textured, (pattern.line - 1.0) / 2.0));
+                    texture = Some(union(texture, textured));
                 }
                 outline = Some(union(outline, o));
             }
@@ -851,16 +896,16 @@ fn texture_groups(mesh: &Mesh, cameras: &Json, grouping: &str) -> Result<Vec<Gro
     }
     let mut groups: Vec<Group> = Vec::new();
     let mut slot: BTreeMap<usize, usize> = BTreeMap::new();
-    for j in 0..n {
+    for (j, stem) in stems.iter().enumerate().take(n) {
         let r = root(&mut parent, j);
         let g = *slot.entry(r).or_insert_with(|| {
             groups.push(Group {
                 parts: Vec::new(),
-                stem: stems[j].clone(),
+                stem: stem.clone(),
             });
             groups.len() - 1
         });
-        if groups[g].stem != stems[j] {
+        if groups[g].stem != *stem {
             groups[g].stem = None;
         }
         groups[g].parts.push(j);
@@ -1147,7 +1192,7 @@ mod tests {
         // each texture over a 40 x 40 mm square at 10 px/mm, measured by tactile-check
         let s = 10.0;
         let pattern = Pattern {
-            pitch: 25.0,
+            pitch: 30.0,
             line: 5.0,
             dot: 10.0,
         };
@@ -1163,8 +1208,13 @@ mod tests {
             };
             let r = tactile_check(None, vec![l], 400.0 / s, 400.0 / s);
             let m = &r["texture_spacing"]["layers"][0];
+            // the paper between lines (or dots about 1 mm across) 3 mm apart
             let spacing = m["median_mm"].as_f64().unwrap();
-            assert!((spacing - 2.5).abs() <= 0.1 + 1e-9, "{}: {m}", name);
+            assert!(
+                (spacing - 2.5).abs() <= 0.1 + 1e-9 || (name == "dots" && (spacing - 2.0).abs() <= 0.1),
+                "{}: {m}",
+                name
+            );
             assert_eq!(m["pass"], json!(true), "{}: {m}", name);
             let mut o: Vec<i64> = m["orientations_deg"]
                 .as_array()

@@ -446,6 +446,10 @@ struct Entry {
     text: Braille,
 }
 
+/// Key entries flowed into a block: each entry's offset inside it, the block's width and
+/// height (px).
+type Flowed = (Vec<(i64, i64)>, i64, i64);
+
 fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
     let sheet_in = inputs.mask("sheet")?;
     let layers_in = inputs.layers("layers")?;
@@ -456,8 +460,21 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         ))
     })?;
     let (h, w) = sheet_in.dim();
-    let s = w as f64 / paper.width_mm;
-    if paper.pixels(s) != (w, h) {
+    // the resolution: from either side (each is rounded to whole pixels), or the round
+    // number both came from (4 px/mm on 279.4 x 292.1 mm paper gives 1118 x 1168 px, whose
+    // sides alone say 4.0014 and 3.9986)
+    let (sw, sh) = (w as f64 / paper.width_mm, h as f64 / paper.height_mm);
+    let fits = |s: &f64| paper.pixels(*s) == (w, h);
+    let found = [
+        sw,
+        sh,
+        (sw * 1000.0).round() / 1000.0,
+        ((sw + sh) / 2.0 * 1000.0).round() / 1000.0,
+    ]
+    .into_iter()
+    .find(fits);
+    let s = found.unwrap_or(sw);
+    if found.is_none() {
         return Err(NodeError::new(format!(
             "the sheet ({w} x {h} px) is not the {} x {} mm {} paper of input \"paper\" at any resolution",
             paper.width_mm, paper.height_mm, paper.name
@@ -605,7 +622,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         }
         let cells = braille::translate(&label, grade, capitals)
             .map_err(|e| NodeError::new(format!("key label {label:?}: {e}")))?;
-        let text = geo.block(&[cells.clone()]);
+        let text = geo.block(std::slice::from_ref(&cells));
         entries.push(Entry {
             label,
             parts,
@@ -693,7 +710,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         })
         .collect();
     let between = 2 * (clearance.floor() as i64 + 1);
-    let flow = |max_w: i64| -> Option<(Vec<(i64, i64)>, i64, i64)> {
+    let flow = |max_w: i64| -> Option<Flowed> {
         // entry offsets inside the block, the block's width and height
         let (mut x, mut y, mut row_h, mut bw) = (0i64, 0i64, 0i64, 0i64);
         let mut at = Vec::new();

@@ -71,7 +71,7 @@ use crate::trace::{self, Frozen, Outline, Point, Segment, TurnPolicy};
 
 pub const KIND: NodeKind = NodeKind {
     name: "laser-export",
-    version: 2,
+    version: 3,
     doc: "cut, engrave and print files (SVG, PDF, PNG) of woodblocks or a tactile sheet, with the fabrication rules checked",
     inputs: &[
         PortSpec::optional("layers", PortType::Layers, "the woodblocks of a print, or the elements of a tactile sheet"),
@@ -181,7 +181,7 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Choice(&["auto", "adjusted", "on-pixels"]),
             default: Default::Choice("auto"),
             unit: "",
-            doc: "the traced polygon's vertices: adjusted (potrace: within half a pixel of the boundary, smoother, but a line a few pixels wide can lose a pixel of width) or on-pixels (exactly on the pixels' corners); auto: adjusted on woodblocks, on-pixels on tactile sheets, whose 0.5 mm lines must keep their width",
+            doc: "the traced outline: adjusted (potrace: polygon vertices within half a pixel of the boundary, then curves; smoother, but a line a few pixels wide can lose a pixel of width and a gap a fraction of one) or on-pixels (the pixels' exact boundary, every turn a corner: filled again it is the mask); auto: adjusted on woodblocks, on-pixels on tactile sheets, whose 0.5 mm lines and 3 mm gaps must survive exactly",
         },
         ParamSpec {
             name: "check_tolerance",
@@ -265,7 +265,7 @@ struct Setup {
     step: f64,
     /// Slack in the design's favour on the thin-feature rule, mm.
     tolerance: f64,
-    /// Polygon vertices stay on the pixel lattice (no potrace adjustment).
+    /// Outlines are the pixels' exact boundary (no potrace polygon or curves).
     lattice: bool,
     frozen: Frozen,
     marks: Vec<[f64; 4]>,
@@ -639,7 +639,7 @@ fn trace_layer(layer: &Layer, id: &str, setup: &Setup, opts: &trace::TraceOption
         layer.mask.clone()
     };
     let polygons = if setup.lattice {
-        trace::lattice_polygons(&black, opts)
+        trace::pixel_polygons(&black, opts)
     } else {
         trace::polygons(&black, opts)
     };
@@ -651,7 +651,9 @@ fn trace_layer(layer: &Layer, id: &str, setup: &Setup, opts: &trace::TraceOption
     let fix_offset = if setup.woodblock { -thickened } else { thickened };
     let s = setup.px_per_mm;
     let outlines = |offset_mm: f64| -> Vec<Outline> {
-        trace::smooth(&polygons, offset_mm * s, &setup.frozen, opts.alphamax)
+        // on the pixels' boundary every vertex is a corner
+        let alphamax = if setup.lattice { 0.0 } else { opts.alphamax };
+        trace::smooth(&polygons, offset_mm * s, &setup.frozen, alphamax)
             .iter()
             .map(|o| o.map(|p| setup.to_block(p)))
             .collect()
@@ -1231,7 +1233,12 @@ fn check(setup: &Setup, traced: &[Traced], layers: &[Layer]) -> Json {
             .iter()
             .zip(traced)
             .map(|(l, t)| {
-                let name = l.meta.get("part").and_then(Json::as_str).unwrap_or(&t.id).to_string();
+                let name = l
+                    .meta
+                    .get("part")
+                    .and_then(Json::as_str)
+                    .unwrap_or(&t.id)
+                    .to_string();
                 let at = names.iter().position(|n| *n == name).unwrap_or_else(|| {
                     names.push(name);
                     names.len() - 1
@@ -1371,7 +1378,16 @@ mod tests {
             .message
             .contains("no layer"));
         // a print larger than the block
-        let big = export(Value::Mask(Array2::from_elem((10, 10), true)), &[], &ctx(300.0)).unwrap_err();
+        let block = [
+            ("block_width_mm", ParamValue::Float(200.0)),
+            ("block_height_mm", ParamValue::Float(150.0)),
+        ];
+        let big = export(
+            Value::Mask(Array2::from_elem((10, 10), true)),
+            &block,
+            &ctx(300.0),
+        )
+        .unwrap_err();
         assert!(big.message.contains("does not fit"), "{big}");
     }
 
@@ -1409,7 +1425,7 @@ mod tests {
         // tactile: black is raised and nothing is mirrored
         let mut p = size.to_vec();
         p.push(("purpose", choice("tactile")));
-        p.push(("spot_compensation", ParamValue::Length(Length::mm(0.0))));
+        p.push(("dpcm", ParamValue::Float(170.0)));
         let out = export(Value::Mask(mask.clone()), &p, &c).unwrap();
         let Some(Value::Document(d)) = out.get("png") else {
             panic!()
@@ -1588,6 +1604,64 @@ mod tests {
         assert!((20.0..=23.0).contains(&at[1].as_f64().unwrap()), "{at:?}");
         assert_eq!(checks["violations"], 2);
         // the line is 30 mm from b: no gap reported for it
+    }
+
+    #[test]
+    fn tactile_lines_keep_their_width_and_gaps_their_3_mm() {
+        // 10 px/mm, 60 x 40 mm: element a, 0.5 mm vertical lines 10 mm long with round caps
+        // (as braille-labels' key swatches); element b, 0.5 mm lines at 30 degrees, whose
+        // staircase edges a fitted polygon cuts across; b starts 3 mm (30 px) right of a
+        let a = Array2::from_shape_fn((400, 600), |(y, x)| {
+            let (xc, yc) = (x as f64 + 0.5, y as f64 + 0.5);
+            (0..4).any(|k| {
+                let cx = 52.5 + 30.0 * k as f64;
+                let body = (cx - xc).abs() < 2.5 && (100.0..200.0).contains(&yc);
+                body || (cx - xc).hypot(yc - 100.0) < 2.5
+            })
+        });
+        let t = 30f64.to_radians();
+        let b = Array2::from_shape_fn((400, 600), |(y, x)| {
+            let (dx, dy) = (x as f64 + 0.5 - 340.0, y as f64 + 0.5 - 200.0);
+            let along = dx * t.cos() + dy * t.sin();
+            let across = -dx * t.sin() + dy * t.cos();
+            along.abs() <= 120.0 && (0..6).any(|k| (0.0..5.0).contains(&(across + 90.0 - 30.0 * k as f64)))
+        });
+        let layer = |name: &str, mask: &Array2<bool>| Layer {
+            name: name.into(),
+            mask: mask.clone(),
+            meta: json!({"part": name, "role": "texture"}),
+        };
+        let out = export(
+            Value::Layers(vec![layer("a", &a), layer("b", &b)]),
+            &[("purpose", choice("tactile")), ("dpcm", ParamValue::Float(100.0))],
+            &ctx(60.0),
+        )
+        .unwrap();
+        let Some(Value::Data(checks)) = out.get("checks") else {
+            panic!()
+        };
+        assert_eq!(checks["violations"], 0, "{checks:#}");
+        assert_eq!(checks["ok"], true);
+        // at the design's own resolution the cut file is the design, pixel for pixel
+        let Some(Value::Document(d)) = out.get("png") else {
+            panic!()
+        };
+        let (got, _) = decode_png(&d.bytes);
+        let want = Array2::from_shape_fn((400, 600), |i| a[i] || b[i]);
+        let differ = got.iter().zip(want.iter()).filter(|(g, w)| g != w).count();
+        assert_eq!(got.dim(), want.dim());
+        assert_eq!(differ, 0);
+        // fitted polygons (potrace's adjusted vertices) narrow the capped lines
+        let adjusted = export(
+            Value::Layers(vec![layer("a", &a), layer("b", &b)]),
+            &[("purpose", choice("tactile")), ("vertices", choice("adjusted"))],
+            &ctx(60.0),
+        )
+        .unwrap();
+        let Some(Value::Data(checks)) = adjusted.get("checks") else {
+            panic!()
+        };
+        assert!(checks["violations"].as_u64().unwrap() > 0, "{checks:#}");
     }
 
     #[test]

@@ -684,7 +684,11 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             .max_by(|a, b| {
                 let off = |j: &Json| {
                     let m = j["median_mm"].as_f64().unwrap_or(0.0);
-                    let low = if by_gap { j["p5_mm"].as_f64().unwrap_or(0.0) } else { m };
+                    let low = if by_gap {
+                        j["p5_mm"].as_f64().unwrap_or(0.0)
+                    } else {
+                        m
+                    };
                     (s.mm(spacing_lo) - low).max(m - s.mm(spacing_hi))
                 };
                 off(a).total_cmp(&off(b))
@@ -1475,14 +1479,20 @@ mod tests {
     }
 
     #[test]
-    fn hatching_spacing_is_measured_within_a_pixel() {
-        for (deg, pitch_mm) in [(0.0, 2.5), (90.0, 2.5), (45.0, 2.5), (30.0, 2.0), (0.0, 3.0)] {
+    fn hatching_gaps_are_measured_within_a_pixel() {
+        // 0.5 mm lines: the paper between them is the pitch less 0.5 mm
+        for (deg, pitch_mm) in [(0.0, 3.0), (90.0, 3.0), (45.0, 3.0), (30.0, 2.6), (0.0, 3.4)] {
             let m = hatching(300, 300, deg, pitch_mm * S, 5.0);
             let (r, _) = check(None, Some(vec![layer("t", "p", "texture", m)]));
             let t = &r["texture_spacing"];
             let l = &t["layers"][0];
+            let gap = pitch_mm - 0.5;
             assert!(
-                (f(&l["median_mm"]) - pitch_mm).abs() <= 0.1 + 1e-9,
+                (f(&l["median_mm"]) - gap).abs() <= 0.1 + 1e-9,
+                "{deg} deg {pitch_mm} mm: {l}"
+            );
+            assert!(
+                (f(&l["p5_mm"]) - gap).abs() <= 0.15 + 1e-9,
                 "{deg} deg {pitch_mm} mm: {l}"
             );
             assert_eq!(t["pass"], json!(true), "{t}");
@@ -1490,8 +1500,8 @@ mod tests {
             assert!((o - deg).abs() < 1e-9, "{deg}: {l}");
             assert!((f(&l["line_width_mm"]) - 0.5).abs() <= 0.1 + 1e-9, "{l}");
         }
-        // too dense and too sparse
-        for pitch_mm in [1.5, 4.0] {
+        // too dense (1.7 mm of paper) and too sparse (3.5 mm)
+        for pitch_mm in [2.2, 4.0] {
             let m = hatching(300, 300, 0.0, pitch_mm * S, 5.0);
             let (r, pic) = check(None, Some(vec![layer("t", "p", "texture", m)]));
             assert_eq!(
@@ -1500,16 +1510,51 @@ mod tests {
                 "{pitch_mm}: {}",
                 r["texture_spacing"]
             );
-            assert!((f(&r["texture_spacing"]["layers"][0]["median_mm"]) - pitch_mm).abs() <= 0.1 + 1e-9);
+            let median = f(&r["texture_spacing"]["layers"][0]["median_mm"]);
+            assert!((median - (pitch_mm - 0.5)).abs() <= 0.1 + 1e-9);
             assert!(red_pixels(&pic) > 0);
             assert_eq!(r["pass"], json!(false));
         }
     }
 
     #[test]
+    fn centre_measure_is_version_2s_reading() {
+        // 2.3 mm centre to centre is within 2-3 mm as version 2 read it, but leaves 1.8 mm
+        // of paper between 0.5 mm lines, under BANA's 2 mm
+        let centre = [("texture_measure", ParamValue::Choice("centre".into()))];
+        let m = hatching(300, 300, 0.0, 23.0, 5.0);
+        let (r, _) = check_with(None, Some(vec![layer("t", "p", "texture", m.clone())]), &centre);
+        let l = &r["texture_spacing"]["layers"][0];
+        assert!((f(&l["median_mm"]) - 2.3).abs() <= 0.1 + 1e-9, "{l}");
+        assert_eq!(r["texture_spacing"]["pass"], json!(true));
+        let (r, _) = check(None, Some(vec![layer("t", "p", "texture", m)]));
+        assert_eq!(
+            r["texture_spacing"]["pass"],
+            json!(false),
+            "{}",
+            r["texture_spacing"]
+        );
+    }
+
+    #[test]
+    fn a_crowded_band_fails_on_the_low_percentile_though_the_median_passes() {
+        // lines 3 mm apart, but one stretch at the bottom where four lines crowd 1.2 mm apart
+        let mut ys: Vec<usize> = (0..10).map(|k| 10 + 30 * k).collect();
+        ys.extend([310, 322, 334, 346]);
+        let m = Array2::from_shape_fn((360, 300), |(y, x)| {
+            (20..280).contains(&x) && ys.iter().any(|&c| y >= c && y < c + 5)
+        });
+        let (r, _) = check(None, Some(vec![layer("t", "p", "texture", m)]));
+        let l = &r["texture_spacing"]["layers"][0];
+        assert!((f(&l["median_mm"]) - 2.5).abs() <= 0.1 + 1e-9, "{l}");
+        assert!(f(&l["p5_mm"]) < 1.0, "{l}");
+        assert_eq!(l["pass"], json!(false), "{l}");
+    }
+
+    #[test]
     fn cross_hatching_and_dots_are_measured() {
-        let a = hatching(300, 300, 0.0, 25.0, 5.0);
-        let b = hatching(300, 300, 90.0, 25.0, 5.0);
+        let a = hatching(300, 300, 0.0, 30.0, 5.0);
+        let b = hatching(300, 300, 90.0, 30.0, 5.0);
         let cross = Array2::from_shape_fn((300, 300), |i| a[i] || b[i]);
         let (r, _) = check(None, Some(vec![layer("t", "p", "texture", cross)]));
         let l = &r["texture_spacing"]["layers"][0];
@@ -1517,18 +1562,20 @@ mod tests {
         let mut o: Vec<f64> = l["orientations_deg"].as_array().unwrap().iter().map(f).collect();
         o.sort_by(|a, b| a.total_cmp(b));
         assert_eq!(o, vec![0.0, 90.0], "{l}");
-        // dots 1 mm across on a 2.5 mm square lattice
+        // dots 1 mm across on a 3 mm square lattice: about 2 mm of paper between them
         let dots = Array2::from_shape_fn((300, 300), |(y, x)| {
             let (cx, cy) = (
-                ((x as f64 - 12.0) / 25.0).round() * 25.0 + 12.0,
-                ((y as f64 - 12.0) / 25.0).round() * 25.0 + 12.0,
+                ((x as f64 - 12.0) / 30.0).round() * 30.0 + 12.0,
+                ((y as f64 - 12.0) / 30.0).round() * 30.0 + 12.0,
             );
             (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= 25.0
         });
         let (r, _) = check(None, Some(vec![layer("d", "p", "texture", dots)]));
         let l = &r["texture_spacing"]["layers"][0];
         assert!(f(&l["dots"]) > 50.0 && f(&l["lines"]) == 0.0, "{l}");
-        assert!((f(&l["median_mm"]) - 2.5).abs() <= 0.1 + 1e-9, "{l}");
+        // 81 px of dot: the disc of that area is 1.016 mm across
+        let want = 3.0 - 2.0 * (81.0 / std::f64::consts::PI).sqrt() / S;
+        assert!((f(&l["median_mm"]) - want).abs() <= 0.05, "{l} vs {want}");
         assert_eq!(l["orientations_deg"], json!([]));
     }
 

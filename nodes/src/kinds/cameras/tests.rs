@@ -498,9 +498,9 @@ fn a_cabinet_stays_upright_and_shows_its_drawer_front() {
             assert!(is_up(&cam.view), "part {p} at azimuth {az}: up {:?}", cam.view.up);
             assert!(cam.view.direction.dot(master.direction) > 0.0);
         }
-        for p in 0..3 {
-            assert!(c[p].view.direction.y > 0.999, "part {p} seen from the front");
-            assert!(!c[p].front, "part {p}: its largest face is its front already");
+        for (p, cam) in c.iter().enumerate().take(3) {
+            assert!(cam.view.direction.y > 0.999, "part {p} seen from the front");
+            assert!(!cam.front, "part {p}: its largest face is its front already");
         }
         // the drawer's lid is its largest face; its front has 0.18/0.41 of that area
         let drawer = &c[3];
