@@ -115,6 +115,14 @@ pub struct Layer {
     pub meta: serde_json::Value,
 }
 
+impl Layer {
+    /// The part the layer draws (`meta.part`), if it names one: the element the tactile
+    /// rules group a part's outline and texture into.
+    pub fn part(&self) -> Option<&str> {
+        self.meta.get("part").and_then(serde_json::Value::as_str)
+    }
+}
+
 /// A value travelling along an edge of the graph.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Value {

@@ -286,6 +286,18 @@ impl Paper {
         )
     }
 
+    /// The resolution at which [`Paper::pixels`] gives `width` x `height` px, if any: from
+    /// either side (each is rounded to whole pixels), or the round number both came from
+    /// (4 px/mm on 279.4 x 292.1 mm paper gives 1118 x 1168 px, whose sides alone say
+    /// 4.0014 and 3.9986).
+    pub fn resolution_of(&self, width: usize, height: usize) -> Option<f64> {
+        let (sw, sh) = (width as f64 / self.width_mm, height as f64 / self.height_mm);
+        let round = |s: f64| (s * 1000.0).round() / 1000.0;
+        [sw, sh, round(sw), round((sw + sh) / 2.0)]
+            .into_iter()
+            .find(|&s| self.pixels(s) == (width, height))
+    }
+
     /// The drawable area inside the margins, less the title and key spaces: `[x0, y0, x1,
     /// y1]` in sheet mm.
     pub fn inner(&self) -> [f64; 4] {

@@ -242,12 +242,17 @@ pub(crate) struct Pattern {
 }
 
 impl Pattern {
+    /// Whether a point `u` px across a line family lies on one of its lines.
+    pub fn on_line(&self, u: f64) -> bool {
+        u.rem_euclid(self.pitch) < self.line
+    }
+
     /// Whether texture `t` covers the centre of sheet pixel (col, row). Lines cover the
     /// pixels whose centres lie in `[k pitch, k pitch + line)` across them, so a line of an
     /// integer width in px is exactly that many pixels across.
     pub fn covers(&self, t: usize, col: i64, row: i64) -> bool {
         let (x, y) = (col as f64 + 0.5, row as f64 + 0.5);
-        let band = |u: f64| u.rem_euclid(self.pitch) < self.line;
+        let band = |u: f64| self.on_line(u);
         match TEXTURES[t] {
             "horizontal" => band(y),
             "vertical" => band(x),
@@ -272,24 +277,21 @@ impl Pattern {
 fn cross_grid(region: &Canvas, pattern: &Pattern) -> Canvas {
     let (h, w) = region.mask.dim();
     let (c0, r0) = (region.col0, region.row0);
-    let band = |u: i64| (u as f64 + 0.5).rem_euclid(pattern.pitch) < pattern.line;
+    let band = |u: i64| pattern.on_line(u as f64 + 0.5);
     let vertical = |row: usize, col: usize| region.mask[[row, col]] && band(c0 + col as i64);
     let horizontal = |row: usize, col: usize| region.mask[[row, col]] && band(r0 + row as i64);
+    // the first and last index a line family reaches, per row (or column)
+    fn span(mut on: impl DoubleEndedIterator<Item = usize>) -> Option<(usize, usize)> {
+        let first = on.next()?;
+        Some((first, on.next_back().unwrap_or(first)))
+    }
+    let rows: Vec<_> = (0..h)
+        .map(|row| span((0..w).filter(|&c| vertical(row, c))))
+        .collect();
+    let cols: Vec<_> = (0..w)
+        .map(|col| span((0..h).filter(|&r| horizontal(r, col))))
+        .collect();
     let mut out = region.clone();
-    let rows: Vec<Option<(usize, usize)>> = (0..h)
-        .map(|row| {
-            let mut cols = (0..w).filter(|&c| vertical(row, c));
-            let first = cols.next()?;
-            Some((first, cols.next_back().unwrap_or(first)))
-        })
-        .collect();
-    let cols: Vec<Option<(usize, usize)>> = (0..w)
-        .map(|col| {
-            let mut rs = (0..h).filter(|&r| horizontal(r, col));
-            let first = rs.next()?;
-            Some((first, rs.next_back().unwrap_or(first)))
-        })
-        .collect();
     for ((row, col), m) in out.mask.indexed_iter_mut() {
         let on_h = horizontal(row, col) && rows[row].is_some_and(|(a, b)| (a..=b).contains(&col));
         let on_v = vertical(row, col) && cols[col].is_some_and(|(a, b)| (a..=b).contains(&row));

@@ -460,26 +460,12 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         ))
     })?;
     let (h, w) = sheet_in.dim();
-    // the resolution: from either side (each is rounded to whole pixels), or the round
-    // number both came from (4 px/mm on 279.4 x 292.1 mm paper gives 1118 x 1168 px, whose
-    // sides alone say 4.0014 and 3.9986)
-    let (sw, sh) = (w as f64 / paper.width_mm, h as f64 / paper.height_mm);
-    let fits = |s: &f64| paper.pixels(*s) == (w, h);
-    let found = [
-        sw,
-        sh,
-        (sw * 1000.0).round() / 1000.0,
-        ((sw + sh) / 2.0 * 1000.0).round() / 1000.0,
-    ]
-    .into_iter()
-    .find(fits);
-    let s = found.unwrap_or(sw);
-    if found.is_none() {
+    let Some(s) = paper.resolution_of(w, h) else {
         return Err(NodeError::new(format!(
             "the sheet ({w} x {h} px) is not the {} x {} mm {} paper of input \"paper\" at any resolution",
             paper.width_mm, paper.height_mm, paper.name
         )));
-    }
+    };
     if let Some(l) = layers_in.iter().find(|l| l.mask.dim() != (h, w)) {
         return Err(NodeError::new(format!(
             "layer {:?} is {} x {} px, not the sheet's {w} x {h}",
@@ -563,10 +549,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             if l.meta.get("role").and_then(Json::as_str) != Some("texture") {
                 continue;
             }
-            let key = match (
-                l.meta.get("texture").and_then(Json::as_str),
-                l.meta.get("part").and_then(Json::as_str),
-            ) {
+            let key = match (l.meta.get("texture").and_then(Json::as_str), l.part()) {
                 (Some(t), _) => format!("texture {t}"),
                 (None, Some(p)) => format!("part {p}"),
                 (None, None) => format!("layer {}", l.name),
@@ -582,12 +565,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         let mut parts: Vec<String> = Vec::new();
         for &i in members {
             let l = &layers_in[i];
-            let p = l
-                .meta
-                .get("part")
-                .and_then(Json::as_str)
-                .unwrap_or(&l.name)
-                .to_string();
+            let p = l.part().unwrap_or(&l.name).to_string();
             if !parts.contains(&p) {
                 parts.push(p);
             }

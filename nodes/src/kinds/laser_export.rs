@@ -1233,12 +1233,7 @@ fn check(setup: &Setup, traced: &[Traced], layers: &[Layer]) -> Json {
             .iter()
             .zip(traced)
             .map(|(l, t)| {
-                let name = l
-                    .meta
-                    .get("part")
-                    .and_then(Json::as_str)
-                    .unwrap_or(&t.id)
-                    .to_string();
+                let name = l.part().unwrap_or(&t.id).to_string();
                 let at = names.iter().position(|n| *n == name).unwrap_or_else(|| {
                     names.push(name);
                     names.len() - 1

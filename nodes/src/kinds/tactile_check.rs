@@ -916,7 +916,7 @@ fn elements(
             let mut names: Vec<String> = Vec::new();
             let mut of_layer = Vec::new();
             for l in ls {
-                let name = match (mode, l.meta.get("part").and_then(|p| p.as_str())) {
+                let name = match (mode, l.part()) {
                     ("parts", Some(p)) => p.to_string(),
                     _ => l.name.clone(),
                 };
