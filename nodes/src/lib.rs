@@ -49,6 +49,7 @@ mod kinds {
     pub mod tactile_check;
     pub mod threshold;
     pub mod water_map;
+    pub mod woodblock_check;
 }
 
 use api::NodeKind;
@@ -84,6 +85,7 @@ pub const ALL: &[NodeKind] = &[
     kinds::tactile_check::KIND,
     kinds::threshold::KIND,
     kinds::water_map::KIND,
+    kinds::woodblock_check::KIND,
 ];
 
 /// The node kind of that name.

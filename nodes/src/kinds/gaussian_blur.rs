@@ -78,7 +78,7 @@ fn taps(kernel: &[f32], n: usize) -> Vec<(isize, f32)> {
 }
 
 /// `map` blurred with a Gaussian of `sigma` px.
-fn blur(map: &Array2<f32>, sigma: f64) -> Array2<f32> {
+pub(crate) fn blur(map: &Array2<f32>, sigma: f64) -> Array2<f32> {
     let (h, w) = map.dim();
     if sigma <= 0.0 || h == 0 || w == 0 {
         return map.clone();

@@ -58,7 +58,7 @@ use rayon::prelude::*;
 use serde_json::{json, Value as Json};
 
 use crate::api::*;
-use crate::raster::{self, components, squared_edt, Ties, NO_FEATURE};
+use crate::raster::{self, components, thin_parts, Thin, Ties};
 use crate::sheet::xml_escape;
 use crate::trace::{self, Frozen, Outline, Point, Segment, TurnPolicy};
 
@@ -861,98 +861,6 @@ fn r3(v: f64) -> f64 {
     } else {
         r
     }
-}
-
-/// A part of a solid region thinner than a limit, in check-grid pixels.
-struct Thin {
-    centre: Point,
-    bbox: [f64; 4],
-    width: f64,
-}
-
-/// The parts of `solid` thinner than `2 r` px: removed by an opening with the disk of
-/// radius `r` and farther than `r` from what the opening keeps. Outside the grid is empty.
-/// Works on the bounding box of the solid pixels (all of it lies there), so a small element
-/// on a large sheet costs what its own box does.
-fn thin_parts(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
-    let Some((y0, y1, x0, x1)) = raster::true_bbox(solid) else {
-        return Vec::new();
-    };
-    let boxed = solid.slice(ndarray::s![y0..=y1, x0..=x1]).to_owned();
-    let (dx, dy) = (x0 as f64, y0 as f64);
-    thin_parts_in(&boxed, r)
-        .into_iter()
-        .map(|t| Thin {
-            centre: [t.centre[0] + dx, t.centre[1] + dy],
-            bbox: [t.bbox[0] + dx, t.bbox[1] + dy, t.bbox[2] + dx, t.bbox[3] + dy],
-            width: t.width,
-        })
-        .collect()
-}
-
-/// [`thin_parts`] over the whole of `solid`.
-fn thin_parts_in(solid: &Array2<bool>, r: f64) -> Vec<Thin> {
-    let (h, w) = solid.dim();
-    let pad = r.ceil() as usize + 2;
-    let (ph, pw) = (h + 2 * pad, w + 2 * pad);
-    let mut p = Array2::from_elem((ph, pw), false);
-    p.slice_mut(ndarray::s![pad..pad + h, pad..pad + w]).assign(solid);
-    let r2 = (r * r).floor() as u64;
-    let inner = squared_edt(&p.mapv(|b| !b));
-    let eroded = inner.mapv(|d| d == NO_FEATURE || d > r2);
-    let opened = squared_edt(&eroded).mapv(|d| d != NO_FEATURE && d <= r2);
-    let from_kept = squared_edt(&opened);
-    let mut seen = Array2::from_elem((ph, pw), false);
-    let mut out = Vec::new();
-    for y in 0..ph {
-        for x in 0..pw {
-            if seen[[y, x]] || !p[[y, x]] || opened[[y, x]] {
-                continue;
-            }
-            // one 8-connected part of the residue
-            let mut stack = vec![(y, x)];
-            seen[[y, x]] = true;
-            let (mut n, mut sx, mut sy) = (0usize, 0.0, 0.0);
-            let mut bbox = [f64::MAX, f64::MAX, f64::MIN, f64::MIN];
-            let (mut significant, mut widest) = (false, 0u64);
-            while let Some((cy, cx)) = stack.pop() {
-                n += 1;
-                let (fx, fy) = (cx as f64 - pad as f64 + 0.5, cy as f64 - pad as f64 + 0.5);
-                sx += fx;
-                sy += fy;
-                bbox = [
-                    bbox[0].min(fx - 0.5),
-                    bbox[1].min(fy - 0.5),
-                    bbox[2].max(fx + 0.5),
-                    bbox[3].max(fy + 0.5),
-                ];
-                let k = from_kept[[cy, cx]];
-                significant |= k == NO_FEATURE || k > r2;
-                widest = widest.max(inner[[cy, cx]]);
-                for dy in -1i64..=1 {
-                    for dx in -1i64..=1 {
-                        let (ny, nx) = (cy as i64 + dy, cx as i64 + dx);
-                        if ny < 0 || nx < 0 || ny >= ph as i64 || nx >= pw as i64 {
-                            continue;
-                        }
-                        let (ny, nx) = (ny as usize, nx as usize);
-                        if !seen[[ny, nx]] && p[[ny, nx]] && !opened[[ny, nx]] {
-                            seen[[ny, nx]] = true;
-                            stack.push((ny, nx));
-                        }
-                    }
-                }
-            }
-            if significant {
-                out.push(Thin {
-                    centre: [sx / n as f64, sy / n as f64],
-                    bbox,
-                    width: (2.0 * (widest as f64).sqrt() - 1.0).max(1.0),
-                });
-            }
-        }
-    }
-    out
 }
 
 /// For every pixel, the flat index of the nearest `true` pixel (`u32::MAX` if none; of two

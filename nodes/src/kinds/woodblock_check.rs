@@ -1,0 +1,1176 @@
+//! `woodblock-check`: measures a finished woodblock set against the wood rules and its preview
+//! against the photograph (the counterpart of `tactile-check` for chapter 3's prints), each rule
+//! with its value, limit, pass and the places in mm, and a picture marking the problems.
+//!
+//! **Geometry.** Every block's mask (true = raised wood, where the block prints) is measured at
+//! the print scale of the recipe's `[print]`; positions `at_mm` are from the print's top-left
+//! corner, unmirrored (as `laser-export`'s `at_mm`).
+//! - *Relief and slits* (`min_relief`, `min_slit`, 0.7 mm): measured on the geometry of the cut
+//!   files, whose carved (black) regions `laser-export` shrinks by `spot_compensation`
+//!   (0.05 mm): raised wood is wider by twice it, carved slits narrower by twice it. Each mask
+//!   is upsampled (every pixel a square of `k` x `k`, `k` the least integer making the step at
+//!   most `check_step`) and `laser-export`'s thin-feature rule is applied
+//!   ([`crate::raster::thin_parts`]: what an opening by a disk removes and lies farther than its
+//!   radius from what the opening keeps), with the disk's diameter `min_relief - 2 spot` on the
+//!   raised wood and `min_slit + 2 spot` on the carved wood. Outside the print is the block's
+//!   uncut margin: wood, not carving. Widths are between pixel centres, to within a step, and
+//!   reported after compensation. Set `spot_compensation` to 0 to measure the design as drawn.
+//! - *Pieces and specks*: the 8-connected parts of every block's raised wood, counted over all
+//!   blocks; a speck is a piece of less than `speck_area` (1 mm²) on the print. The rule: specks
+//!   are at most `max_speck_share` (2%) of the pieces.
+//! - *Shadow share*: per wet colour block (role `wet`), the share of its raised pixels that
+//!   the shadow blocks (role `shadow`, all together) also print, at most `max_shadow_share`
+//!   (30%), unless the photo is that dark there: the block also passes when the share is at
+//!   most the share of its pixels where the blurred photo is `dark_margin` (10) L* darker than
+//!   the colour map.
+//!
+//! **Colour.** The photo is blurred in linear sRGB by a Gaussian of σ = `blur_sigma` (1 mm on
+//! the print; kernel as the `gaussian-blur` kind, mirrored borders) and converted to CIE Lab
+//! (D65). *ΔE* is the mean CIE76 difference over all pixels between the preview and that
+//! blurred photo; the *floor* is the same mean for the colour map itself (every labelled pixel
+//! its region's colour): what a perfect k-colour print could reach. The rule: the preview's ΔE
+//! is at most `max_delta_e_ratio` (1.5) times the floor; the places listed are the
+//! `cell` x `cell` (5 mm) squares of the print where the preview's mean ΔE exceeds the floor's
+//! most. *White loss*: the pixels the preview leaves paper-white (within `paper_tolerance` ΔE
+//! of `paper`) where the blurred photo is darker than L* `dark_lightness` (80), as a share of
+//! the print's pixels, under `max_white_loss` (2%); also given as a share of the photo's pixels
+//! darker than that.
+//!
+//! **Picture**: the preview, faded to half, with thin relief boxed in red, narrow slits in
+//! blue, specks in orange, white loss filled cyan, the worst ΔE cells outlined yellow when the
+//! ΔE rule fails and the shadow overlap of a failing wet block hatched magenta.
+
+use ndarray::{Array2, Array3};
+use rayon::prelude::*;
+use serde_json::{json, Value as Json};
+
+use crate::api::*;
+use crate::color;
+use crate::kinds::gaussian_blur;
+use crate::raster::{self, thin_parts, Thin, NO_PIXEL};
+use crate::sheet::r6;
+
+pub const KIND: NodeKind = NodeKind {
+    name: "woodblock-check",
+    version: 1,
+    doc: "measures a woodblock set and its preview: thin relief and slits after spot compensation, specks, shadow share, ΔE against the photo and its floor, white loss",
+    inputs: &[
+        PortSpec::new("blocks", PortType::Layers, "the `blocks` kind's wood blocks (meta role masking/wet/shadow/dry/detail)"),
+        PortSpec::new("preview", PortType::Image, "the `preview` kind's simulated print"),
+        PortSpec::new("photo", PortType::Image, "the photograph the print reproduces"),
+        PortSpec::new("color_map", PortType::Labels, "the colour map (palette index per pixel, with its colours)"),
+    ],
+    outputs: &[
+        PortSpec::new("report", PortType::Data, "per rule value, limit, pass and places in mm; per block and in total"),
+        PortSpec::new("picture", PortType::Image, "the preview, faded, with the problems marked"),
+    ],
+    params: &[
+        ParamSpec {
+            name: "min_relief",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(0.7)),
+            unit: "mm",
+            doc: "raised wood thinner than this (after spot compensation) breaks under the press",
+        },
+        ParamSpec {
+            name: "min_slit",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(0.7)),
+            unit: "mm",
+            doc: "carved slits narrower than this (after spot compensation) fill with paint",
+        },
+        ParamSpec {
+            name: "spot_compensation",
+            ty: ParamType::Length { min: 0.0, max: 10.0 },
+            default: Default::Length(Length::mm(0.05)),
+            unit: "mm",
+            doc: "as laser-export's: carved regions shrink by this much in the files (0: the design as drawn)",
+        },
+        ParamSpec {
+            name: "check_step",
+            ty: ParamType::Length { min: 0.01, max: 5.0 },
+            default: Default::Length(Length::mm(0.1)),
+            unit: "mm",
+            doc: "the masks are upsampled by a whole factor to at most this step for the wood rules",
+        },
+        ParamSpec {
+            name: "speck_area",
+            ty: ParamType::Float { min: 0.0, max: 1.0e6 },
+            default: Default::Float(1.0),
+            unit: "mm²",
+            doc: "a piece of raised wood smaller than this on the print is a speck",
+        },
+        ParamSpec {
+            name: "max_speck_share",
+            ty: ParamType::Float { min: 0.0, max: 1.0 },
+            default: Default::Float(0.02),
+            unit: "",
+            doc: "the largest share of the pieces (over all blocks) that may be specks",
+        },
+        ParamSpec {
+            name: "max_shadow_share",
+            ty: ParamType::Float { min: 0.0, max: 1.0 },
+            default: Default::Float(0.3),
+            unit: "",
+            doc: "the largest share of a wet colour block the shadow blocks may print over",
+        },
+        ParamSpec {
+            name: "dark_margin",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Float(10.0),
+            unit: "L*",
+            doc: "the photo is dark (a shadow is due) where its blur is this much darker than the colour map",
+        },
+        ParamSpec {
+            name: "blur_sigma",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(1.0)),
+            unit: "mm",
+            doc: "the Gaussian σ the photo is blurred by (in linear light) before it is compared",
+        },
+        ParamSpec {
+            name: "max_delta_e_ratio",
+            ty: ParamType::Float { min: 0.0, max: 1.0e3 },
+            default: Default::Float(1.5),
+            unit: "",
+            doc: "the preview's mean ΔE may be at most this times the colour map's (the floor)",
+        },
+        ParamSpec {
+            name: "cell",
+            ty: ParamType::Length { min: 0.1, max: 1000.0 },
+            default: Default::Length(Length::mm(5.0)),
+            unit: "mm",
+            doc: "the side of the squares the worst ΔE places are reported in",
+        },
+        ParamSpec {
+            name: "dark_lightness",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Float(80.0),
+            unit: "L*",
+            doc: "paper left white where the blurred photo is darker than this is white loss",
+        },
+        ParamSpec {
+            name: "max_white_loss",
+            ty: ParamType::Float { min: 0.0, max: 1.0 },
+            default: Default::Float(0.02),
+            unit: "",
+            doc: "the largest share of the print that may be white loss",
+        },
+        ParamSpec {
+            name: "paper",
+            ty: ParamType::Color,
+            default: Default::Color([255, 255, 255]),
+            unit: "",
+            doc: "the paper's colour in the preview",
+        },
+        ParamSpec {
+            name: "paper_tolerance",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Float(2.0),
+            unit: "ΔE",
+            doc: "a preview pixel this close (CIE76) to the paper is left paper-white",
+        },
+        ParamSpec {
+            name: "max_places",
+            ty: ParamType::Int { min: 0, max: 100_000 },
+            default: Default::Int(20),
+            unit: "",
+            doc: "at most this many places are listed per rule (the counts are complete)",
+        },
+    ],
+    run,
+};
+
+/// Pixel to print millimetre conversion.
+#[derive(Clone, Copy)]
+struct Scale {
+    px_per_mm: f64,
+}
+
+impl Scale {
+    fn mm(&self, px: f64) -> f64 {
+        px / self.px_per_mm
+    }
+    /// A position (x, y in pixel-edge coordinates) in mm, rounded.
+    fn at(&self, x: f64, y: f64) -> Json {
+        json!([r6(self.mm(x)), r6(self.mm(y))])
+    }
+}
+
+/// One 8-connected part of a mask: pixel count, centroid (x, y), box (x0, y0, x1, y1) in
+/// pixel edges.
+#[derive(Clone, Debug)]
+struct Piece {
+    pixels: usize,
+    centre: [f64; 2],
+    bbox: [usize; 4],
+}
+
+/// The 8-connected parts of `mask` in raster order of their first pixel.
+fn pieces(mask: &Array2<bool>) -> Vec<Piece> {
+    let (labels, n) = raster::components(mask);
+    let mut acc = vec![(0usize, 0.0f64, 0.0f64, [usize::MAX, usize::MAX, 0, 0]); n as usize];
+    for ((y, x), &l) in labels.indexed_iter() {
+        if l == NO_PIXEL {
+            continue;
+        }
+        let a = &mut acc[l as usize];
+        a.0 += 1;
+        a.1 += x as f64 + 0.5;
+        a.2 += y as f64 + 0.5;
+        a.3 = [a.3[0].min(x), a.3[1].min(y), a.3[2].max(x + 1), a.3[3].max(y + 1)];
+    }
+    acc.into_iter()
+        .map(|(n, sx, sy, bbox)| Piece {
+            pixels: n,
+            centre: [sx / n as f64, sy / n as f64],
+            bbox,
+        })
+        .collect()
+}
+
+/// `mask` with every pixel a `k` x `k` square, framed by `pad` pixels of `frame`.
+fn upsample(mask: &Array2<bool>, k: usize, pad: usize, frame: bool) -> Array2<bool> {
+    let (h, w) = mask.dim();
+    Array2::from_shape_fn((h * k + 2 * pad, w * k + 2 * pad), |(y, x)| {
+        if y < pad || x < pad || y >= h * k + pad || x >= w * k + pad {
+            frame
+        } else {
+            mask[[(y - pad) / k, (x - pad) / k]]
+        }
+    })
+}
+
+/// The thin parts of one block's raised wood and of its carving, in fine pixels of the
+/// print (the frame removed).
+fn wood_rules(mask: &Array2<bool>, k: usize, r_relief: f64, r_slit: f64) -> (Vec<Thin>, Vec<Thin>) {
+    let relief = if r_relief > 0.0 {
+        // the margin around the print is uncut wood: frame the relief with enough of it that
+        // the frame itself survives the opening
+        let pad = 2 * r_relief.ceil() as usize + 2;
+        let framed = upsample(mask, k, pad, true);
+        let shift = pad as f64;
+        thin_parts(&framed, r_relief)
+            .into_iter()
+            .map(|t| Thin {
+                centre: [t.centre[0] - shift, t.centre[1] - shift],
+                bbox: [
+                    t.bbox[0] - shift,
+                    t.bbox[1] - shift,
+                    t.bbox[2] - shift,
+                    t.bbox[3] - shift,
+                ],
+                width: t.width,
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let slits = if r_slit > 0.0 {
+        thin_parts(&upsample(&mask.mapv(|b| !b), k, 0, false), r_slit)
+    } else {
+        Vec::new()
+    };
+    (relief, slits)
+}
+
+/// The mean of `values` over the pixels where `keep`, summed row by row in a fixed order.
+fn mean_where(values: &Array2<f32>, keep: impl Fn(usize, usize) -> bool + Sync) -> Option<f64> {
+    let rows: Vec<(f64, usize)> = (0..values.nrows())
+        .into_par_iter()
+        .map(|y| {
+            let mut s = 0.0;
+            let mut n = 0;
+            for (x, &v) in values.row(y).iter().enumerate() {
+                if keep(y, x) {
+                    s += v as f64;
+                    n += 1;
+                }
+            }
+            (s, n)
+        })
+        .collect();
+    let (s, n) = rows.iter().fold((0.0, 0), |(a, b), &(s, n)| (a + s, b + n));
+    (n > 0).then(|| s / n as f64)
+}
+
+/// Per pixel CIE Lab of an sRGB image.
+fn image_lab(img: &Image) -> Array3<f32> {
+    let (h, w) = (img.height(), img.width());
+    lab_rows(h, w, |y, x| {
+        color::srgb_to_lab([0, 1, 2].map(|k| img.rgb[[y, x, k]] as f64))
+    })
+}
+
+/// An (h, w, 3) array of `f(y, x)`, rows in parallel.
+fn lab_rows(h: usize, w: usize, f: impl Fn(usize, usize) -> [f64; 3] + Sync) -> Array3<f32> {
+    let mut data = vec![0f32; h * w * 3];
+    data.par_chunks_mut((w * 3).max(1))
+        .enumerate()
+        .for_each(|(y, row)| {
+            for x in 0..w {
+                let l = f(y, x);
+                for k in 0..3 {
+                    row[3 * x + k] = l[k] as f32;
+                }
+            }
+        });
+    Array3::from_shape_vec((h, w, 3), data).expect("shape matches")
+}
+
+/// The photo blurred in linear light by a Gaussian of `sigma` px, in CIE Lab.
+fn blurred_lab(img: &Image, sigma: f64) -> Array3<f32> {
+    if sigma <= 0.0 {
+        return image_lab(img);
+    }
+    let (h, w) = (img.height(), img.width());
+    let channels: Vec<Array2<f32>> = (0..3)
+        .into_par_iter()
+        .map(|k| {
+            let lin = Array2::from_shape_fn((h, w), |(y, x)| {
+                color::srgb_to_linear(img.rgb[[y, x, k]] as f64) as f32
+            });
+            gaussian_blur::blur(&lin, sigma)
+        })
+        .collect();
+    lab_rows(h, w, |y, x| {
+        color::xyz_to_lab(color::linear_to_xyz(
+            [0, 1, 2].map(|k| channels[k][[y, x]] as f64),
+        ))
+    })
+}
+
+fn lab_at(lab: &Array3<f32>, y: usize, x: usize) -> [f64; 3] {
+    [0, 1, 2].map(|k| lab[[y, x, k]] as f64)
+}
+
+fn size_error(port: &str, what: &str, got: (usize, usize), want: (usize, usize)) -> NodeError {
+    NodeError::new(format!(
+        "{port} {what}is {}x{} px, the blocks are {}x{} px: all inputs must be the same size",
+        got.1, got.0, want.1, want.0
+    ))
+}
+
+fn role(l: &Layer) -> &str {
+    l.meta.get("role").and_then(|r| r.as_str()).unwrap_or("")
+}
+
+fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
+    let blocks = inputs.layers("blocks")?;
+    let preview = inputs.image("preview")?;
+    let photo = inputs.image("photo")?;
+    let cmap = inputs.labels("color_map")?;
+    let first = blocks
+        .first()
+        .ok_or_else(|| NodeError::new("input \"blocks\" holds no block"))?;
+    let (h, w) = first.mask.dim();
+    if h == 0 || w == 0 {
+        return Err(NodeError::new("the blocks are empty (0 px wide or high)"));
+    }
+    for l in blocks {
+        if l.mask.dim() != (h, w) {
+            return Err(size_error(
+                "block",
+                &format!("{:?} ", l.name),
+                l.mask.dim(),
+                (h, w),
+            ));
+        }
+    }
+    for (port, dim) in [
+        ("preview", (preview.height(), preview.width())),
+        ("photo", (photo.height(), photo.width())),
+        ("color_map", cmap.labels.dim()),
+    ] {
+        if dim != (h, w) {
+            return Err(size_error("input", &format!("{port:?} "), dim, (h, w)));
+        }
+    }
+    if let Some(&bad) = cmap
+        .labels
+        .iter()
+        .find(|&&l| l != UNLABELED && l as usize >= cmap.regions())
+    {
+        return Err(NodeError::new(format!(
+            "input \"color_map\" has label {bad} but only {} colours",
+            cmap.regions()
+        )));
+    }
+    let scale = ctx.scale_for(w, h);
+    let s = Scale {
+        px_per_mm: scale.px_per_mm,
+    };
+    let px = |name: &str| crate::sheet::length_px(params, name, scale);
+    let (min_relief, min_slit, spot, step) = (
+        px("min_relief")?,
+        px("min_slit")?,
+        px("spot_compensation")?,
+        px("check_step")?,
+    );
+    if step <= 0.0 {
+        return Err(NodeError::new("parameter \"check_step\" must be more than 0"));
+    }
+    let k = ((1.0 / step).ceil() as usize).max(1);
+    // the colour maps (a few f32 per pixel) and, per block at a time, the fine rasters
+    ctx.limits
+        .check_raster("woodblock-check's colour maps", w as u64, h as u64, 64)?;
+    ctx.limits.check_raster(
+        "woodblock-check's upsampled blocks",
+        (w * k) as u64,
+        (h * k) as u64,
+        32 * rayon::current_num_threads().min(blocks.len()) as u64,
+    )?;
+    let speck_px = params.float("speck_area")? * s.px_per_mm * s.px_per_mm;
+    let max_places = params.int("max_places")? as usize;
+    let kf = k as f64;
+    // disk radii on the fine grid: the files widen raised wood and narrow slits by 2 spot
+    let r_relief = (min_relief - 2.0 * spot) * kf / 2.0;
+    let r_slit = if min_slit > 0.0 {
+        (min_slit + 2.0 * spot) * kf / 2.0
+    } else {
+        0.0
+    };
+    let fine = Scale {
+        px_per_mm: s.px_per_mm * kf,
+    };
+    let mut notes: Vec<String> = Vec::new();
+
+    // ---- wood rules, pieces and specks, per block
+    struct BlockResult {
+        relief: Vec<Thin>,
+        slits: Vec<Thin>,
+        pieces: Vec<Piece>,
+    }
+    let results: Vec<BlockResult> = blocks
+        .par_iter()
+        .map(|l| {
+            let (relief, slits) = wood_rules(&l.mask, k, r_relief, r_slit);
+            BlockResult {
+                relief,
+                slits,
+                pieces: pieces(&l.mask),
+            }
+        })
+        .collect();
+    let place = |t: &Thin, block: &str, widen: f64, limit: f64| {
+        json!({
+            "block": block,
+            "at_mm": fine.at(t.centre[0], t.centre[1]),
+            "bbox_mm": [r6(fine.mm(t.bbox[0])), r6(fine.mm(t.bbox[1])), r6(fine.mm(t.bbox[2])), r6(fine.mm(t.bbox[3]))],
+            "width_mm": r6((fine.mm(t.width) + widen).max(0.0)),
+            "limit_mm": r6(s.mm(limit)),
+        })
+    };
+    let wood_rule = |name: &str, limit: f64, widen: f64, pick: &dyn Fn(&BlockResult) -> &Vec<Thin>| {
+        let mut places = Vec::new();
+        let mut narrowest: Option<f64> = None;
+        let mut per_block = Vec::new();
+        for (l, r) in blocks.iter().zip(&results) {
+            let thin = pick(r);
+            per_block.push(thin.len());
+            for t in thin {
+                let wmm = (fine.mm(t.width) + widen).max(0.0);
+                narrowest = Some(narrowest.map_or(wmm, |n: f64| n.min(wmm)));
+                if places.len() < max_places {
+                    places.push(place(t, &l.name, widen, limit));
+                }
+            }
+        }
+        let n: usize = per_block.iter().sum();
+        (
+            json!({
+                "rule": name,
+                "limit_mm": r6(s.mm(limit)),
+                "spot_compensation_mm": r6(s.mm(spot)),
+                "value": n,
+                "narrowest_mm": narrowest.map(r6),
+                "pass": n == 0,
+                "places": places,
+                "places_left_off": n.saturating_sub(max_places),
+            }),
+            per_block,
+        )
+    };
+    let (relief_json, relief_counts) = wood_rule("min_relief", min_relief, s.mm(2.0 * spot), &|r| &r.relief);
+    let (slit_json, slit_counts) = wood_rule("min_slit", min_slit, -s.mm(2.0 * spot), &|r| &r.slits);
+    if r_relief <= 0.0 && min_relief > 0.0 {
+        notes.push("min_relief is at most twice the spot compensation: raised wood not checked".into());
+    }
+
+    let total_pieces: usize = results.iter().map(|r| r.pieces.len()).sum();
+    let is_speck = |p: &Piece| (p.pixels as f64) < speck_px;
+    let total_specks: usize = results
+        .iter()
+        .map(|r| r.pieces.iter().filter(|p| is_speck(p)).count())
+        .sum();
+    let max_speck_share = params.float("max_speck_share")?;
+    let speck_share = if total_pieces == 0 {
+        0.0
+    } else {
+        total_specks as f64 / total_pieces as f64
+    };
+    let mut speck_places = Vec::new();
+    for (l, r) in blocks.iter().zip(&results) {
+        for p in r.pieces.iter().filter(|p| is_speck(p)) {
+            if speck_places.len() < max_places {
+                speck_places.push(json!({
+                    "block": l.name,
+                    "at_mm": s.at(p.centre[0], p.centre[1]),
+                    "area_mm2": r6(p.pixels as f64 / (s.px_per_mm * s.px_per_mm)),
+                }));
+            }
+        }
+    }
+    let speck_json = json!({
+        "rule": "max_speck_share",
+        "speck_area_mm2": r6(params.float("speck_area")?),
+        "pieces": total_pieces,
+        "specks": total_specks,
+        "value": r6(speck_share),
+        "limit": r6(max_speck_share),
+        "pass": speck_share <= max_speck_share,
+        "places": speck_places,
+        "places_left_off": total_specks.saturating_sub(max_places),
+    });
+
+    // ---- colour: blurred photo, ΔE maps
+    let sigma = px("blur_sigma")?;
+    let target = blurred_lab(photo, sigma);
+    let prev_lab = image_lab(preview);
+    let region_lab: Vec<[f64; 3]> = cmap.colors.iter().map(|&c| color::srgb8_to_lab(c)).collect();
+    let de_preview = Array2::from_shape_fn((h, w), |(y, x)| {
+        color::delta_e76(lab_at(&prev_lab, y, x), lab_at(&target, y, x)) as f32
+    });
+    let de_floor = Array2::from_shape_fn((h, w), |(y, x)| match cmap.labels[[y, x]] {
+        UNLABELED => 0.0,
+        l => color::delta_e76(region_lab[l as usize], lab_at(&target, y, x)) as f32,
+    });
+    let labelled = |y: usize, x: usize| cmap.labels[[y, x]] != UNLABELED;
+    let unlabelled = cmap.labels.iter().filter(|&&l| l == UNLABELED).count();
+    if unlabelled > 0 {
+        notes.push(format!(
+            "{unlabelled} pixels of the colour map have no colour: the floor is over the others"
+        ));
+    }
+    let mean_preview = mean_where(&de_preview, |_, _| true).unwrap_or(0.0);
+    let mean_floor = mean_where(&de_floor, labelled).unwrap_or(0.0);
+    let max_ratio = params.float("max_delta_e_ratio")?;
+    let ratio = if mean_floor > 0.0 {
+        Some(mean_preview / mean_floor)
+    } else {
+        None
+    };
+    let de_pass = match ratio {
+        Some(r) => r <= max_ratio,
+        None => mean_preview == 0.0,
+    };
+    // the worst cells: preview mean minus floor mean, largest first (ties in raster order)
+    let cell = (px("cell")?.round() as usize).max(1);
+    let (ny, nx) = (h.div_ceil(cell), w.div_ceil(cell));
+    let mut cells: Vec<(f64, f64, f64, usize, usize)> = (0..ny * nx)
+        .into_par_iter()
+        .map(|i| {
+            let (cy, cx) = (i / nx, i % nx);
+            let (y0, x0) = (cy * cell, cx * cell);
+            let (y1, x1) = ((y0 + cell).min(h), (x0 + cell).min(w));
+            let (mut sp, mut sf, mut n) = (0.0, 0.0, 0usize);
+            for y in y0..y1 {
+                for x in x0..x1 {
+                    sp += de_preview[[y, x]] as f64;
+                    sf += de_floor[[y, x]] as f64;
+                    n += 1;
+                }
+            }
+            let n = n.max(1) as f64;
+            (sp / n - sf / n, sp / n, sf / n, cy, cx)
+        })
+        .collect();
+    cells.sort_by(|a, b| b.0.total_cmp(&a.0).then((a.3, a.4).cmp(&(b.3, b.4))));
+    let worst_cells: Vec<_> = cells.iter().take(max_places).copied().collect();
+    let de_json = json!({
+        "rule": "max_delta_e_ratio",
+        "blur_sigma_mm": r6(s.mm(sigma)),
+        "preview_delta_e": r6(mean_preview),
+        "floor_delta_e": r6(mean_floor),
+        "value": ratio.map(r6),
+        "limit": r6(max_ratio),
+        "pass": de_pass,
+        "cell_mm": r6(s.mm(cell as f64)),
+        "places": worst_cells.iter().map(|&(_, p, f, cy, cx)| json!({
+            "at_mm": s.at((cx * cell) as f64 + (cell.min(w - cx * cell)) as f64 / 2.0, (cy * cell) as f64 + (cell.min(h - cy * cell)) as f64 / 2.0),
+            "preview_delta_e": r6(p),
+            "floor_delta_e": r6(f),
+        })).collect::<Vec<_>>(),
+    });
+
+    // ---- white loss
+    let paper = color::srgb8_to_lab(params.color("paper")?);
+    let tol = params.float("paper_tolerance")?;
+    let dark_l = params.float("dark_lightness")?;
+    let dark = Array2::from_shape_fn((h, w), |(y, x)| (target[[y, x, 0]] as f64) < dark_l);
+    let loss = Array2::from_shape_fn((h, w), |(y, x)| {
+        dark[[y, x]] && color::delta_e76(lab_at(&prev_lab, y, x), paper) <= tol
+    });
+    let loss_px = loss.iter().filter(|&&b| b).count();
+    let dark_px = dark.iter().filter(|&&b| b).count();
+    let max_loss = params.float("max_white_loss")?;
+    let loss_share = loss_px as f64 / (w * h) as f64;
+    let mut loss_pieces = pieces(&loss);
+    loss_pieces.sort_by(|a, b| b.pixels.cmp(&a.pixels));
+    let white_json = json!({
+        "rule": "max_white_loss",
+        "dark_lightness": r6(dark_l),
+        "pixels": loss_px,
+        "value": r6(loss_share),
+        "share_of_dark": if dark_px == 0 { 0.0 } else { r6(loss_px as f64 / dark_px as f64) },
+        "limit": r6(max_loss),
+        "pass": loss_share <= max_loss,
+        "places": loss_pieces.iter().take(max_places).map(|p| json!({
+            "at_mm": s.at(p.centre[0], p.centre[1]),
+            "area_mm2": r6(p.pixels as f64 / (s.px_per_mm * s.px_per_mm)),
+        })).collect::<Vec<_>>(),
+        "places_left_off": loss_pieces.len().saturating_sub(max_places),
+    });
+
+    // ---- shadow share per wet colour block
+    let mut shadow = Array2::from_elem((h, w), false);
+    for l in blocks.iter().filter(|l| role(l) == "shadow") {
+        shadow.zip_mut_with(&l.mask, |a, &b| *a |= b);
+    }
+    let margin = params.float("dark_margin")?;
+    let photo_dark = Array2::from_shape_fn((h, w), |(y, x)| match cmap.labels[[y, x]] {
+        UNLABELED => false,
+        l => (target[[y, x, 0]] as f64) < region_lab[l as usize][0] - margin,
+    });
+    let max_shadow = params.float("max_shadow_share")?;
+    let mut shadow_blocks = Vec::new();
+    let mut failing_wet = Vec::new();
+    let mut worst_shadow: Option<(f64, String)> = None;
+    for (i, l) in blocks.iter().enumerate().filter(|(_, l)| role(l) == "wet") {
+        let (mut n, mut under, mut darkn, mut sx, mut sy) = (0usize, 0usize, 0usize, 0.0, 0.0);
+        for ((y, x), &m) in l.mask.indexed_iter() {
+            if m {
+                n += 1;
+                if shadow[[y, x]] {
+                    under += 1;
+                    sx += x as f64 + 0.5;
+                    sy += y as f64 + 0.5;
+                }
+                darkn += photo_dark[[y, x]] as usize;
+            }
+        }
+        let share = if n == 0 { 0.0 } else { under as f64 / n as f64 };
+        let dark_share = if n == 0 { 0.0 } else { darkn as f64 / n as f64 };
+        let pass = share <= max_shadow || share <= dark_share;
+        if !pass {
+            failing_wet.push(i);
+        }
+        if worst_shadow.as_ref().is_none_or(|(v, _)| share > *v) {
+            worst_shadow = Some((share, l.name.clone()));
+        }
+        shadow_blocks.push(json!({
+            "block": l.name,
+            "pixels": n,
+            "under_shadow": under,
+            "value": r6(share),
+            "photo_dark_share": r6(dark_share),
+            "at_mm": if under > 0 { s.at(sx / under as f64, sy / under as f64) } else { Json::Null },
+            "pass": pass,
+        }));
+    }
+    if shadow_blocks.is_empty() {
+        notes.push("no block with role wet: shadow share not measured".into());
+    }
+    let shadow_json = json!({
+        "rule": "max_shadow_share",
+        "limit": r6(max_shadow),
+        "dark_margin": r6(margin),
+        "value": worst_shadow.as_ref().map(|(v, _)| r6(*v)),
+        "worst": worst_shadow.as_ref().map(|(_, n)| n.clone()),
+        "pass": failing_wet.is_empty(),
+        "violations": failing_wet.len(),
+        "blocks": shadow_blocks,
+    });
+
+    // ---- per block summary and totals
+    let per_block: Vec<Json> = blocks
+        .iter()
+        .zip(&results)
+        .enumerate()
+        .map(|(i, (l, r))| {
+            let specks = r.pieces.iter().filter(|p| is_speck(p)).count();
+            json!({
+                "name": l.name,
+                "role": role(l),
+                "order": l.meta.get("order").cloned().unwrap_or(Json::Null),
+                "area_mm2": r6(l.mask.iter().filter(|&&b| b).count() as f64 / (s.px_per_mm * s.px_per_mm)),
+                "thin_relief": relief_counts[i],
+                "narrow_slits": slit_counts[i],
+                "pieces": r.pieces.len(),
+                "specks": specks,
+                "pass": relief_counts[i] == 0 && slit_counts[i] == 0,
+            })
+        })
+        .collect();
+    let wood_violations: usize = relief_counts.iter().sum::<usize>() + slit_counts.iter().sum::<usize>();
+    let pass = wood_violations == 0
+        && speck_json["pass"] == json!(true)
+        && de_pass
+        && white_json["pass"] == json!(true)
+        && failing_wet.is_empty();
+    let report = json!({
+        "size_px": [w, h],
+        "px_per_mm": r6(s.px_per_mm),
+        "size_mm": [r6(s.mm(w as f64)), r6(s.mm(h as f64))],
+        "check_step_mm": r6(fine.mm(1.0)),
+        "blocks": per_block,
+        "min_relief": relief_json,
+        "min_slit": slit_json,
+        "specks": speck_json,
+        "shadow_share": shadow_json,
+        "delta_e": de_json,
+        "white_loss": white_json,
+        "total": {
+            "blocks": blocks.len(),
+            "wood_violations": wood_violations,
+            "pieces": total_pieces,
+            "specks": total_specks,
+            "preview_delta_e": r6(mean_preview),
+            "floor_delta_e": r6(mean_floor),
+            "white_loss": r6(loss_share),
+            "worst_shadow_share": worst_shadow.as_ref().map(|(v, _)| r6(*v)),
+        },
+        "notes": notes,
+        "pass": pass,
+    });
+
+    // ---- picture
+    let mut rgb = preview.rgb.mapv(|v| 0.5 + 0.5 * v.clamp(0.0, 1.0));
+    let put = |rgb: &mut Array3<f32>, y: usize, x: usize, c: [f32; 3]| {
+        for k in 0..3 {
+            rgb[[y, x, k]] = c[k];
+        }
+    };
+    for &i in &failing_wet {
+        for ((y, x), &m) in blocks[i].mask.indexed_iter() {
+            if m && shadow[[y, x]] && (x + y) % 4 == 0 {
+                put(&mut rgb, y, x, [0.85, 0.1, 0.75]);
+            }
+        }
+    }
+    for ((y, x), &b) in loss.indexed_iter() {
+        if b {
+            put(&mut rgb, y, x, [0.0, 0.75, 0.9]);
+        }
+    }
+    let line = ((0.2 * s.px_per_mm).round() as usize).max(1);
+    // an outlined box, pixel edges (x0, y0, x1, y1), grown by `grow` px
+    let outline = |rgb: &mut Array3<f32>, b: [f64; 4], grow: usize, c: [f32; 3]| {
+        let g = grow as f64;
+        let x0 = (b[0] - g).floor().max(0.0) as usize;
+        let y0 = (b[1] - g).floor().max(0.0) as usize;
+        let x1 = ((b[2] + g).ceil() as usize).min(w);
+        let y1 = ((b[3] + g).ceil() as usize).min(h);
+        for y in y0..y1 {
+            for x in x0..x1 {
+                if x < x0 + line || x + line >= x1 || y < y0 + line || y + line >= y1 {
+                    put(rgb, y, x, c);
+                }
+            }
+        }
+    };
+    if !de_pass {
+        for &(_, _, _, cy, cx) in &worst_cells {
+            let b = [
+                (cx * cell) as f64,
+                (cy * cell) as f64,
+                ((cx + 1) * cell) as f64,
+                ((cy + 1) * cell) as f64,
+            ];
+            outline(&mut rgb, b, 0, [0.95, 0.8, 0.0]);
+        }
+    }
+    for r in &results {
+        for p in r.pieces.iter().filter(|p| is_speck(p)) {
+            let b = p.bbox.map(|v| v as f64);
+            outline(&mut rgb, b, line + 1, [1.0, 0.5, 0.0]);
+        }
+    }
+    let to_mask = |b: [f64; 4]| b.map(|v| v / kf);
+    for r in &results {
+        for t in &r.slits {
+            outline(&mut rgb, to_mask(t.bbox), line + 1, [0.1, 0.2, 0.95]);
+        }
+        for t in &r.relief {
+            outline(&mut rgb, to_mask(t.bbox), line + 1, [0.9, 0.05, 0.05]);
+        }
+    }
+    Ok(Outputs::from([
+        ("report", Value::Data(report)),
+        ("picture", Value::Image(Image { rgb, alpha: None })),
+    ]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+    use std::sync::Arc;
+
+    /// px per mm of the test prints.
+    const S: f64 = 10.0;
+
+    fn params(extra: &[(&str, ParamValue)]) -> Params {
+        let mut m = KIND.default_params();
+        for (k, v) in extra {
+            m.insert(k.to_string(), v.clone());
+        }
+        Params::new(m)
+    }
+
+    fn layer(name: &str, role: &str, mask: Array2<bool>) -> Layer {
+        Layer {
+            name: name.into(),
+            mask,
+            meta: json!({"role": role}),
+        }
+    }
+
+    fn flat(h: usize, w: usize, c: [f32; 3]) -> Image {
+        Image {
+            rgb: Array3::from_shape_fn((h, w, 3), |(_, _, k)| c[k]),
+            alpha: None,
+        }
+    }
+
+    /// A one-colour map of `c` (8 bit).
+    fn one_colour(h: usize, w: usize, c: [u8; 3]) -> LabelMap {
+        LabelMap {
+            labels: Array2::zeros((h, w)),
+            colors: vec![c],
+            names: vec![],
+        }
+    }
+
+    fn check_with(
+        blocks: Vec<Layer>,
+        preview: Image,
+        photo: Image,
+        cmap: LabelMap,
+        extra: &[(&str, ParamValue)],
+    ) -> Result<(Json, Image), NodeError> {
+        let w = blocks[0].mask.dim().1;
+        let ctx = Context {
+            print: Some(PrintSize {
+                width_mm: Some(w as f64 / S),
+                height_mm: None,
+            }),
+            ..Context::default()
+        };
+        let m = BTreeMap::from([
+            ("blocks", Arc::new(Value::Layers(blocks))),
+            ("preview", Arc::new(Value::Image(preview))),
+            ("photo", Arc::new(Value::Image(photo))),
+            ("color_map", Arc::new(Value::Labels(cmap))),
+        ]);
+        let out = (KIND.run)(&Inputs::new(m), &params(extra), &ctx)?;
+        let Some(Value::Data(r)) = out.get("report") else {
+            panic!()
+        };
+        let Some(Value::Image(i)) = out.get("picture") else {
+            panic!()
+        };
+        Ok((r.clone(), i.clone()))
+    }
+
+    /// The check of blocks over a plain gray photo, its colour map and preview the same gray.
+    fn check_blocks(blocks: Vec<Layer>, extra: &[(&str, ParamValue)]) -> Json {
+        let (h, w) = blocks[0].mask.dim();
+        let g = 0.5f32;
+        let gray8 = color::to_u8(g as f64);
+        let img = flat(h, w, [g; 3]);
+        check_with(blocks, img.clone(), img, one_colour(h, w, [gray8; 3]), extra)
+            .unwrap()
+            .0
+    }
+
+    /// Raised wood everywhere but a carved frame, plus a vertical bar `width` px wide.
+    fn bar_block(width: usize) -> Array2<bool> {
+        Array2::from_shape_fn((200, 300), |(y, x)| {
+            let bar = (100..100 + width).contains(&x) && (40..160).contains(&y);
+            let square = (180..260).contains(&x) && (40..160).contains(&y);
+            bar || square
+        })
+    }
+
+    #[test]
+    fn a_half_mm_relief_line_fails_and_a_one_mm_line_passes() {
+        let r = check_blocks(vec![layer("b", "dry", bar_block(5))], &[]);
+        let v = &r["min_relief"];
+        assert_eq!(v["value"], 1, "{r:#}");
+        assert_eq!(v["pass"], false);
+        let at = v["places"][0]["at_mm"].as_array().unwrap();
+        assert!((at[0].as_f64().unwrap() - 10.25).abs() < 0.15, "{at:?}");
+        assert!((at[1].as_f64().unwrap() - 10.0).abs() < 0.5, "{at:?}");
+        // 0.5 mm drawn, 0.6 mm in the file (the carving around it shrinks by 0.05 mm a side)
+        let width = v["places"][0]["width_mm"].as_f64().unwrap();
+        assert!((width - 0.6).abs() <= 0.11, "{width}");
+        assert_eq!(r["blocks"][0]["thin_relief"], 1);
+        assert_eq!(r["pass"], false);
+        let r = check_blocks(vec![layer("b", "dry", bar_block(10))], &[]);
+        assert_eq!(r["min_relief"]["value"], 0, "{r:#}");
+        assert_eq!(r["min_relief"]["pass"], true);
+    }
+
+    #[test]
+    fn slits_are_narrowed_by_the_spot_compensation() {
+        // wood everywhere with a carved slit 0.7 mm wide: 0.6 mm in the file
+        let mask = Array2::from_shape_fn((200, 300), |(y, x)| {
+            !((100..107).contains(&x) && (40..160).contains(&y))
+        });
+        let spot = |mm| ("spot_compensation", ParamValue::Length(Length::mm(mm)));
+        let r = check_blocks(vec![layer("b", "dry", mask.clone())], &[]);
+        assert_eq!(r["min_slit"]["value"], 1, "{r:#}");
+        assert_eq!(r["min_relief"]["value"], 0, "{r:#}");
+        let width = r["min_slit"]["places"][0]["width_mm"].as_f64().unwrap();
+        assert!((width - 0.6).abs() <= 0.11, "{width}");
+        // the design as drawn: 0.7 mm, passes
+        let r = check_blocks(vec![layer("b", "dry", mask)], &[spot(0.0)]);
+        assert_eq!(r["min_slit"]["value"], 0, "{r:#}");
+    }
+
+    #[test]
+    fn relief_along_the_print_border_joins_the_margin() {
+        // a 0.3 mm strip of wood along the left edge of the print, carving beside it: the
+        // margin beyond the print is wood, so the strip is part of a wide edge
+        let mask = Array2::from_shape_fn((200, 300), |(_, x)| x < 3 || x >= 150);
+        let r = check_blocks(vec![layer("b", "dry", mask)], &[]);
+        assert_eq!(r["min_relief"]["value"], 0, "{r:#}");
+    }
+
+    #[test]
+    fn specks_are_counted_per_block_and_in_total() {
+        // block a: a big square and a 0.8 x 0.8 mm speck (0.64 mm²); block b: one square
+        let a = Array2::from_shape_fn((200, 300), |(y, x)| {
+            ((20..120).contains(&x) && (20..120).contains(&y))
+                || ((200..208).contains(&x) && (150..158).contains(&y))
+        });
+        let b = Array2::from_shape_fn((200, 300), |(y, x)| {
+            (150..250).contains(&x) && (20..80).contains(&y)
+        });
+        let a_block = a.clone();
+        let r = check_blocks(vec![layer("a", "dry", a), layer("b", "dry", b)], &[]);
+        let sp = &r["specks"];
+        assert_eq!(sp["pieces"], 3, "{r:#}");
+        assert_eq!(sp["specks"], 1);
+        assert!((sp["value"].as_f64().unwrap() - 1.0 / 3.0).abs() < 1e-5);
+        assert_eq!(sp["pass"], false);
+        assert_eq!(sp["places"][0]["block"], "a");
+        assert_eq!(sp["places"][0]["area_mm2"], 0.64);
+        assert_eq!(sp["places"][0]["at_mm"], json!([20.4, 15.4]));
+        assert_eq!(r["blocks"][0]["specks"], 1);
+        assert_eq!(r["blocks"][1]["specks"], 0);
+        // with a speck area of 0.5 mm² the 0.64 mm² piece is no speck
+        let r2 = check_blocks(
+            vec![layer("a", "dry", a_block)],
+            &[("speck_area", ParamValue::Float(0.5))],
+        );
+        assert_eq!(r2["specks"]["specks"], 0, "{r2:#}");
+        assert_eq!(r2["specks"]["pass"], true);
+    }
+
+    #[test]
+    fn shadow_share_is_exact() {
+        // wet block: 100 x 100 px; shadow blocks cover 30 x 100 and 10 x 100 px of it (one
+        // overlapping the other by 5 columns) and some of the outside
+        let wet = Array2::from_shape_fn((200, 300), |(y, x)| {
+            (50..150).contains(&x) && (50..150).contains(&y)
+        });
+        let s1 = Array2::from_shape_fn((200, 300), |(y, x)| {
+            (20..80).contains(&x) && (50..150).contains(&y)
+        });
+        let s2 = Array2::from_shape_fn((200, 300), |(y, x)| {
+            (75..85).contains(&x) && (50..150).contains(&y)
+        });
+        let r = check_blocks(
+            vec![
+                layer("w", "wet", wet),
+                layer("s1", "shadow", s1),
+                layer("s2", "shadow", s2),
+            ],
+            &[],
+        );
+        let b = &r["shadow_share"]["blocks"][0];
+        // columns 50..85 of the wet block: 35 of 100
+        assert_eq!(b["under_shadow"], 3500, "{r:#}");
+        assert_eq!(b["value"], 0.35);
+        assert_eq!(b["photo_dark_share"], 0.0);
+        assert_eq!(b["pass"], false);
+        assert_eq!(r["shadow_share"]["pass"], false);
+        assert_eq!(r["shadow_share"]["worst"], "w");
+        // allowed 40 %: passes
+        let r = check_blocks(
+            vec![
+                layer("w", "wet", r_mask(50, 150)),
+                layer("s1", "shadow", r_mask(50, 85)),
+            ],
+            &[("max_shadow_share", ParamValue::Float(0.4))],
+        );
+        assert_eq!(r["shadow_share"]["pass"], true, "{r:#}");
+    }
+
+    fn r_mask(x0: usize, x1: usize) -> Array2<bool> {
+        Array2::from_shape_fn((200, 300), |(y, x)| {
+            (x0..x1).contains(&x) && (50..150).contains(&y)
+        })
+    }
+
+    #[test]
+    fn a_shadow_where_the_photo_is_dark_passes() {
+        // the photo is much darker than the colour map over the left half of the wet block
+        let (h, w) = (200, 300);
+        let mut photo = flat(h, w, [0.7; 3]);
+        for y in 0..h {
+            for x in 0..100 {
+                for k in 0..3 {
+                    photo.rgb[[y, x, k]] = 0.2;
+                }
+            }
+        }
+        let blocks = vec![
+            layer("w", "wet", r_mask(50, 150)),
+            layer("s", "shadow", r_mask(50, 90)),
+        ];
+        let (r, _) = check_with(
+            blocks,
+            photo.clone(),
+            photo,
+            one_colour(h, w, [178, 178, 178]),
+            &[("blur_sigma", ParamValue::Length(Length::mm(0.0)))],
+        )
+        .unwrap();
+        let b = &r["shadow_share"]["blocks"][0];
+        assert_eq!(b["value"], 0.4, "{r:#}");
+        assert_eq!(b["photo_dark_share"], 0.5);
+        assert_eq!(b["pass"], true);
+    }
+
+    #[test]
+    fn delta_e_of_identical_images_is_zero_and_the_floor_is_measured() {
+        let (h, w) = (60, 90);
+        let img = Image {
+            rgb: Array3::from_shape_fn((h, w, 3), |(y, x, k)| ((x + 2 * y + 7 * k) % 17) as f32 / 16.0),
+            alpha: None,
+        };
+        let blocks = vec![layer("w", "wet", Array2::from_elem((h, w), true))];
+        let no_blur = ("blur_sigma", ParamValue::Length(Length::mm(0.0)));
+        let cmap = one_colour(h, w, [128, 128, 128]);
+        let (r, _) = check_with(
+            blocks.clone(),
+            img.clone(),
+            img.clone(),
+            cmap.clone(),
+            &[no_blur.clone()],
+        )
+        .unwrap();
+        assert_eq!(r["delta_e"]["preview_delta_e"], 0.0, "{r:#}");
+        assert!(r["delta_e"]["floor_delta_e"].as_f64().unwrap() > 1.0);
+        assert_eq!(r["delta_e"]["value"], 0.0);
+        assert_eq!(r["delta_e"]["pass"], true);
+        // a uniform photo: its blur is itself; a preview 10 L* off, a map exactly it
+        let gray = flat(h, w, [0.5; 3]);
+        let g = color::srgb_to_lab([0.5; 3]);
+        let darker = color::lab_to_srgb([g[0] - 10.0, g[1], g[2]]).map(|v| v as f32);
+        let g8 = color::to_u8(0.5);
+        let map_lab = color::srgb8_to_lab([g8; 3]);
+        let (r, _) = check_with(blocks, flat(h, w, darker), gray, one_colour(h, w, [g8; 3]), &[]).unwrap();
+        let p = r["delta_e"]["preview_delta_e"].as_f64().unwrap();
+        assert!((p - 10.0).abs() < 0.01, "{p}");
+        let f = r["delta_e"]["floor_delta_e"].as_f64().unwrap();
+        assert!((f - color::delta_e76(map_lab, g)).abs() < 1e-3, "{f}");
+        assert_eq!(r["delta_e"]["pass"], false);
+    }
+
+    #[test]
+    fn white_loss_counts_paper_left_white_on_dark_photo() {
+        let (h, w) = (100, 100);
+        let photo = flat(h, w, [0.3; 3]);
+        // the preview is white on its left quarter, the photo's gray elsewhere
+        let mut preview = photo.clone();
+        for y in 0..h {
+            for x in 0..25 {
+                for k in 0..3 {
+                    preview.rgb[[y, x, k]] = 1.0;
+                }
+            }
+        }
+        let blocks = vec![layer("w", "wet", Array2::from_elem((h, w), true))];
+        let (r, pic) = check_with(blocks, preview, photo, one_colour(h, w, [77, 77, 77]), &[]).unwrap();
+        let wl = &r["white_loss"];
+        assert_eq!(wl["pixels"], 2500, "{r:#}");
+        assert_eq!(wl["value"], 0.25);
+        assert_eq!(wl["share_of_dark"], 0.25);
+        assert_eq!(wl["pass"], false);
+        assert_eq!(wl["places"][0]["at_mm"], json!([1.25, 5.0]));
+        // marked cyan in the picture
+        assert_eq!(pic.rgb[[30, 10, 0]], 0.0);
+        assert_eq!(pic.rgb[[30, 10, 2]], 0.9);
+        assert_ne!(pic.rgb[[30, 60, 2]], 0.9);
+    }
+
+    #[test]
+    fn bad_inputs_are_named() {
+        let (h, w) = (20, 30);
+        let img = flat(h, w, [0.5; 3]);
+        let small = flat(h, w - 1, [0.5; 3]);
+        let blocks = vec![layer("w", "wet", Array2::from_elem((h, w), true))];
+        let e = check_with(
+            blocks.clone(),
+            small,
+            img.clone(),
+            one_colour(h, w, [1, 2, 3]),
+            &[],
+        )
+        .unwrap_err();
+        assert!(e.message.contains("\"preview\""), "{e}");
+        let mut bad = one_colour(h, w, [1, 2, 3]);
+        bad.labels[[3, 3]] = 5;
+        let e = check_with(blocks, img.clone(), img, bad, &[]).unwrap_err();
+        assert!(
+            e.message.contains("color_map") && e.message.contains("label 5"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn same_report_on_any_number_of_threads() {
+        let mask = Array2::from_shape_fn((90, 120), |(y, x)| {
+            ((x * 7 + y * 3) % 23 < 9) || (x + y) % 31 == 0
+        });
+        let blocks = vec![
+            layer("a", "wet", mask.clone()),
+            layer("b", "shadow", mask.mapv(|b| !b)),
+        ];
+        let photo = Image {
+            rgb: Array3::from_shape_fn((90, 120, 3), |(y, x, k)| ((x * 3 + y * 5 + k) % 29) as f32 / 28.0),
+            alpha: None,
+        };
+        let on = |threads| {
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| {
+                    check_with(
+                        blocks.clone(),
+                        flat(90, 120, [0.9, 0.8, 0.7]),
+                        photo.clone(),
+                        one_colour(90, 120, [200, 100, 50]),
+                        &[],
+                    )
+                    .unwrap()
+                })
+        };
+        assert_eq!(on(1), on(3));
+    }
+}
