@@ -9,9 +9,10 @@
 //!   files, whose carved (black) regions `laser-export` shrinks by `spot_compensation`
 //!   (0.05 mm): raised wood is wider by twice it, carved slits narrower by twice it. Each mask
 //!   is upsampled (every pixel a square of `k` x `k`, `k` the least integer making the step at
-//!   most `check_step`) and `laser-export`'s thin-feature rule is applied
-//!   ([`crate::raster::thin_parts`]: what an opening by a disk removes and lies farther than its
-//!   radius from what the opening keeps), with the disk's diameter `min_relief - 2 spot` on the
+//!   most `check_step`, 0.15 mm: a third of a mask pixel at 2.25 px/mm, half at 4 px/mm) and
+//!   `laser-export`'s thin-feature rule is applied ([`crate::raster::thin_parts`]: what an
+//!   opening by a disk removes and lies farther than its radius from what the opening keeps),
+//!   with the disk's diameter `min_relief - 2 spot` on the
 //!   raised wood and `min_slit + 2 spot` on the carved wood. Outside the print is the block's
 //!   uncut margin: wood, not carving. Widths are between pixel centres, to within a step, and
 //!   reported after compensation. Set `spot_compensation` to 0 to measure the design as drawn.
@@ -89,9 +90,9 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "check_step",
             ty: ParamType::Length { min: 0.01, max: 5.0 },
-            default: Default::Length(Length::mm(0.1)),
+            default: Default::Length(Length::mm(0.15)),
             unit: "mm",
-            doc: "the masks are upsampled by a whole factor to at most this step for the wood rules",
+            doc: "the masks are upsampled by a whole factor to at most this step for the wood rules (the masks' own pixels are 0.25-0.45 mm at the thesis' scales)",
         },
         ParamSpec {
             name: "speck_area",
@@ -309,9 +310,8 @@ fn lab_rows(h: usize, w: usize, f: impl Fn(usize, usize) -> [f64; 3] + Sync) -> 
         .enumerate()
         .for_each(|(y, row)| {
             for x in 0..w {
-                let l = f(y, x);
-                for k in 0..3 {
-                    row[3 * x + k] = l[k] as f32;
+                for (k, v) in f(y, x).into_iter().enumerate() {
+                    row[3 * x + k] = v as f32;
                 }
             }
         });
@@ -763,7 +763,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             put(&mut rgb, y, x, [0.0, 0.75, 0.9]);
         }
     }
-    let line = ((0.2 * s.px_per_mm).round() as usize).max(1);
+    let line = 1;
     // an outlined box, pixel edges (x0, y0, x1, y1), grown by `grow` px
     let outline = |rgb: &mut Array3<f32>, b: [f64; 4], grow: usize, c: [f32; 3]| {
         let g = grow as f64;
@@ -793,16 +793,16 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     for r in &results {
         for p in r.pieces.iter().filter(|p| is_speck(p)) {
             let b = p.bbox.map(|v| v as f64);
-            outline(&mut rgb, b, line + 1, [1.0, 0.5, 0.0]);
+            outline(&mut rgb, b, 1, [1.0, 0.5, 0.0]);
         }
     }
     let to_mask = |b: [f64; 4]| b.map(|v| v / kf);
     for r in &results {
         for t in &r.slits {
-            outline(&mut rgb, to_mask(t.bbox), line + 1, [0.1, 0.2, 0.95]);
+            outline(&mut rgb, to_mask(t.bbox), 0, [0.1, 0.2, 0.95]);
         }
         for t in &r.relief {
-            outline(&mut rgb, to_mask(t.bbox), line + 1, [0.9, 0.05, 0.05]);
+            outline(&mut rgb, to_mask(t.bbox), 0, [0.9, 0.05, 0.05]);
         }
     }
     Ok(Outputs::from([
