@@ -616,7 +616,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let max_loss = params.float("max_white_loss")?;
     let loss_share = loss_px as f64 / (w * h) as f64;
     let mut loss_pieces = pieces(&loss);
-    loss_pieces.sort_by(|a, b| b.pixels.cmp(&a.pixels));
+    loss_pieces.sort_by_key(|p| std::cmp::Reverse(p.pixels));
     let white_json = json!({
         "rule": "max_white_loss",
         "dark_lightness": r6(dark_l),
@@ -943,7 +943,7 @@ mod tests {
     fn relief_along_the_print_border_joins_the_margin() {
         // a 0.3 mm strip of wood along the left edge of the print, carving beside it: the
         // margin beyond the print is wood, so the strip is part of a wide edge
-        let mask = Array2::from_shape_fn((200, 300), |(_, x)| x < 3 || x >= 150);
+        let mask = Array2::from_shape_fn((200, 300), |(_, x)| !(3..150).contains(&x));
         let r = check_blocks(vec![layer("b", "dry", mask)], &[]);
         assert_eq!(r["min_relief"]["value"], 0, "{r:#}");
     }
@@ -1070,7 +1070,7 @@ mod tests {
             img.clone(),
             img.clone(),
             cmap.clone(),
-            &[no_blur.clone()],
+            std::slice::from_ref(&no_blur),
         )
         .unwrap();
         assert_eq!(r["delta_e"]["preview_delta_e"], 0.0, "{r:#}");
