@@ -20,6 +20,7 @@ pub mod slice;
 pub mod sparse;
 pub mod superpixels;
 pub mod trace;
+pub mod wood;
 
 mod kinds {
     pub mod baseline;
@@ -51,6 +52,7 @@ mod kinds {
     pub mod tactile_check;
     pub mod threshold;
     pub mod water_map;
+    pub mod woodblock_check;
 }
 
 use api::NodeKind;
@@ -87,6 +89,7 @@ pub const ALL: &[NodeKind] = &[
     kinds::tactile_check::KIND,
     kinds::threshold::KIND,
     kinds::water_map::KIND,
+    kinds::woodblock_check::KIND,
 ];
 
 /// The node kind of that name.

@@ -37,11 +37,12 @@ use serde_json::json;
 use crate::api::*;
 use crate::color;
 use crate::kinds::dilate::{check_size, optional_mask};
-use crate::raster::{squared_edt, NO_FEATURE};
+use crate::raster::{self, squared_edt, Ties, NO_FEATURE};
+use crate::wood::{add_strokes, clean_mask, clean_partition, thicken, trim_mask, WoodRule};
 
 pub const KIND: NodeKind = NodeKind {
     name: "blocks",
-    version: 1,
+    version: 2,
     doc: "the woodblock set: masking, wet colour, shadow, dry colour and detail blocks with paints and order",
     inputs: &[
         PortSpec::new("water", PortType::Mask, "the water map, true where wet"),
@@ -142,6 +143,41 @@ pub const KIND: NodeKind = NodeKind {
             unit: "",
             doc: "whether the detail blocks are printed (figure 3.8)",
         },
+        ParamSpec {
+            name: "cuttable",
+            ty: ParamType::Bool,
+            default: Default::Bool(true),
+            unit: "",
+            doc: "make every block meet the wood rule at the print scale (thin relief, narrow slits and specks go to the colour around them; off: the thesis' blocks as analysed)",
+        },
+        ParamSpec {
+            name: "min_relief",
+            ty: ParamType::Length { min: 0.0, max: 10.0 },
+            default: Default::Length(Length::mm(0.7)),
+            unit: "mm",
+            doc: "narrowest raised wood after spot compensation (thesis 3.6.2: plywood broke under 0.7 mm)",
+        },
+        ParamSpec {
+            name: "min_slit",
+            ty: ParamType::Length { min: 0.0, max: 10.0 },
+            default: Default::Length(Length::mm(0.7)),
+            unit: "mm",
+            doc: "narrowest carved slit after spot compensation",
+        },
+        ParamSpec {
+            name: "spot_compensation",
+            ty: ParamType::Length { min: 0.0, max: 1.0 },
+            default: Default::Length(Length::mm(0.05)),
+            unit: "mm",
+            doc: "the laser-export spot compensation the blocks will be cut with (raised wood widened, slits narrowed by twice it)",
+        },
+        ParamSpec {
+            name: "min_piece",
+            ty: ParamType::Float { min: 0.0, max: 1000.0 },
+            default: Default::Float(1.0),
+            unit: "mm²",
+            doc: "pieces of raised wood smaller than this area on the print go to the colour around them",
+        },
     ],
     run,
 };
@@ -212,16 +248,131 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let shadows = layers_input("shadows", params.bool("use_shadows")?)?;
     let details = layers_input("details", params.bool("use_details")?)?;
     let darken = (params.float("shadow_darken")?, params.float("detail_darken")?);
-    let parts = parts(
-        water, colors, &palette, edges, wet, highlights, &shadows, &details, darken,
-    );
-    let d = params.length("share_distance")?.to_px(ctx.scale_for(w, h));
+    let scale = ctx.scale_for(w, h);
+    let rule = if params.bool("cuttable")? {
+        let mm = |name: &str| -> Result<f64, NodeError> {
+            Ok(params.length(name)?.to_px(scale) / scale.px_per_mm)
+        };
+        Some(WoodRule::at_scale(
+            scale.px_per_mm,
+            mm("min_relief")?,
+            mm("min_slit")?,
+            mm("spot_compensation")?,
+            params.float("min_piece")?,
+        ))
+    } else {
+        None
+    };
+    let parts = match &rule {
+        None => parts(
+            water, colors, &palette, edges, wet, highlights, &shadows, &details, darken,
+        ),
+        Some(rule) => {
+            // the partition into (colour, wet or dry) first: it fixes the water map, the
+            // dry blocks and the masking block's dry part; lines are then drawn with the
+            // rule's square brush so they are wide enough to cut
+            let (water, colors) = cuttable_partition(water, colors, rule);
+            let edges = edges.map(|e| {
+                let mut t = thicken(e, rule.relief);
+                t.zip_mut_with(&water, |b, &w| *b &= w);
+                add_strokes(&water.mapv(|w| !w), &t, rule)
+            });
+            let details: Vec<(usize, Array2<bool>)> = details
+                .iter()
+                .map(|&(c, m)| (c, thicken(m, rule.relief)))
+                .collect();
+            let details: Vec<(usize, &Array2<bool>)> = details.iter().map(|(c, m)| (*c, m)).collect();
+            let ps = parts(
+                &water,
+                &colors,
+                &palette,
+                edges.as_ref(),
+                wet,
+                highlights,
+                &shadows,
+                &details,
+                darken,
+            );
+            cuttable_parts(ps, &water, rule)
+        }
+    };
+    let d = params.length("share_distance")?.to_px(scale);
     let groups = share(&parts, d);
     let (blocks, inks) = layers(&parts, &groups);
     Ok(Outputs::from([
         ("blocks", Value::Layers(blocks)),
         ("inks", Value::Layers(inks)),
     ]))
+}
+
+/// The water map and colour map made cuttable together: their joint partition into
+/// (colour, wet or dry) labels, every label at least the rule's square wide and no speck,
+/// each removed pixel given to the label around it.
+fn cuttable_partition(water: &Array2<bool>, colors: &LabelMap, rule: &WoodRule) -> (Array2<bool>, LabelMap) {
+    let k = colors.regions().max(1);
+    let mut joint = Array2::from_shape_fn(water.dim(), |p| colors.labels[p] * 2 + u32::from(water[p]));
+    clean_partition(&mut joint, 2 * k, rule);
+    let water = joint.mapv(|j| j % 2 == 1);
+    let colors = LabelMap {
+        labels: joint.mapv(|j| j / 2),
+        ..colors.clone()
+    };
+    (water, colors)
+}
+
+/// The parts made cuttable one by one. Wet pixels a wet part loses and no other wet part prints go to the
+/// nearest wet part, so the wet area keeps its paint; then that part is cleaned again.
+fn cuttable_parts(mut parts: Vec<Part>, water: &Array2<bool>, rule: &WoodRule) -> Vec<Part> {
+    use rayon::prelude::*;
+    let union = |parts: &[Part]| {
+        let mut u = Array2::from_elem(water.dim(), false);
+        for p in parts.iter().filter(|p| p.role == "wet") {
+            u.zip_mut_with(&p.mask, |a, &b| *a |= b);
+        }
+        u
+    };
+    let painted = union(&parts);
+    parts.par_iter_mut().for_each(|p| {
+        // a dry part is a label of the cleaned partition: what its last rounds left thin is
+        // trimmed, and nothing added (the pixels around belong to other colours)
+        p.mask = if p.role == "dry" {
+            trim_mask(&p.mask, rule)
+        } else {
+            clean_mask(&p.mask, rule)
+        };
+    });
+    let now = union(&parts);
+    let lost = Array2::from_shape_fn(water.dim(), |q| painted[q] && !now[q]);
+    if lost.iter().any(|&b| b) {
+        // the wet part nearest each lost pixel, by the wet parts' own pixels
+        let wet: Vec<usize> = (0..parts.len()).filter(|&i| parts[i].role == "wet").collect();
+        let mut owner = Array2::from_elem(water.dim(), u32::MAX);
+        for &i in wet.iter().rev() {
+            owner.zip_mut_with(&parts[i].mask, |o, &b| {
+                if b {
+                    *o = i as u32
+                }
+            });
+        }
+        let nearest = raster::nearest_feature(&owner.mapv(|o| o != u32::MAX), Ties::Right);
+        let flat: Vec<u32> = owner.iter().copied().collect();
+        let mut touched = std::collections::BTreeSet::new();
+        for (q, &l) in lost.indexed_iter() {
+            let f = nearest[q];
+            if l && f != u32::MAX {
+                let i = flat[f as usize] as usize;
+                parts[i].mask[q] = true;
+                touched.insert(i);
+            }
+        }
+        parts
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(i, _)| touched.contains(i))
+            .for_each(|(_, p)| p.mask = clean_mask(&p.mask, rule));
+    }
+    parts.retain(|p| p.mask.iter().any(|&b| b));
+    parts
 }
 
 /// The palette's colours from its JSON (`colors[i].hex` or `.rgb`).
@@ -568,6 +719,71 @@ mod tests {
         assert!(!wet0.mask[[5, 5]] && wet0.mask[[4, 5]]);
         let dry2 = ps.iter().find(|p| p.role == "dry").unwrap();
         assert!(dry2.mask[[5, 50]]);
+    }
+
+    #[test]
+    fn cuttable_blocks_meet_the_wood_rule_and_keep_every_dry_pixel_painted() {
+        use crate::wood::open;
+        // 40 x 60 at 2.255 px/mm: two dry colours with a speck and a one-pixel line of a
+        // third inside, a wet stripe with a one-pixel edge line, a one-pixel detail line
+        let (h, w) = (40, 60);
+        let water = Array2::from_shape_fn((h, w), |(y, _)| y >= 30);
+        let labels = Array2::from_shape_fn((h, w), |(y, x)| match (y, x) {
+            (10, 10) => 2,
+            (20, 5..=40) => 2,
+            (_, x) if x < 30 => 0,
+            _ => 1,
+        });
+        let colors = LabelMap {
+            labels,
+            colors: vec![[200, 180, 120], [90, 120, 160], [60, 40, 30]],
+            names: vec![],
+        };
+        let edges = Array2::from_shape_fn((h, w), |(y, x)| y == 35 && (10..50).contains(&x));
+        let detail = Array2::from_shape_fn((h, w), |(y, x)| x == 45 && (2..25).contains(&y));
+        let rule = WoodRule::at_scale(2.255, 0.7, 0.7, 0.05, 1.0);
+        let (water2, colors2) = cuttable_partition(&water, &colors, &rule);
+        let edges2 = add_strokes(&water2.mapv(|w| !w), &thicken(&edges, rule.relief), &rule);
+        let detail2 = thicken(&detail, rule.relief);
+        let ps = parts(
+            &water2,
+            &colors2,
+            &colors.colors,
+            Some(&edges2),
+            None,
+            None,
+            &[],
+            &[(2, &detail2)],
+            (20.0, 30.0),
+        );
+        let ps = cuttable_parts(ps, &water2, &rule);
+        for p in &ps {
+            let relief = open(&p.mask, rule.relief, true);
+            assert_eq!(relief, p.mask, "{} {:?}: thin relief", p.role, p.color);
+            let carved = p.mask.mapv(|b| !b);
+            assert_eq!(
+                open(&carved, rule.slit, false),
+                carved,
+                "{} {:?}: narrow slit",
+                p.role,
+                p.color
+            );
+        }
+        // the speck and the line went to the colour around them: every dry pixel has exactly
+        // one dry paint, and colour 2 prints no dry block
+        let dry: Vec<&Part> = ps.iter().filter(|p| p.role == "dry").collect();
+        assert!(dry.iter().all(|p| p.color != Some(2)));
+        for (q, &wet) in water2.indexed_iter() {
+            let n = dry.iter().filter(|p| p.mask[q]).count();
+            assert_eq!(n, usize::from(!wet), "dry paints at {q:?}");
+        }
+        assert_eq!(colors2.labels[[10, 10]], 0);
+        assert_eq!(colors2.labels[[20, 35]], 1);
+        // the edge line and the detail line survive, drawn at least the rule wide
+        let masking = ps.iter().find(|p| p.role == "masking").unwrap();
+        assert!(masking.mask[[35, 20]] && masking.mask[[36, 20]]);
+        let det = ps.iter().find(|p| p.role == "detail").unwrap();
+        assert!(det.mask[[10, 45]] && det.mask[[10, 46]]);
     }
 
     #[test]

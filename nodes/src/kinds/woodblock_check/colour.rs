@@ -1,0 +1,78 @@
+//! Colour measures of a print: CIE Lab of the preview and of the photo blurred in linear light,
+//! and masked means summed in a fixed order.
+
+use ndarray::{Array2, Array3};
+use rayon::prelude::*;
+
+use crate::api::*;
+use crate::color;
+use crate::kinds::gaussian_blur;
+
+/// The mean of `values` over the pixels where `keep`, summed row by row in a fixed order.
+pub(super) fn mean_where(values: &Array2<f32>, keep: impl Fn(usize, usize) -> bool + Sync) -> Option<f64> {
+    let rows: Vec<(f64, usize)> = (0..values.nrows())
+        .into_par_iter()
+        .map(|y| {
+            let mut s = 0.0;
+            let mut n = 0;
+            for (x, &v) in values.row(y).iter().enumerate() {
+                if keep(y, x) {
+                    s += v as f64;
+                    n += 1;
+                }
+            }
+            (s, n)
+        })
+        .collect();
+    let (s, n) = rows.iter().fold((0.0, 0), |(a, b), &(s, n)| (a + s, b + n));
+    (n > 0).then(|| s / n as f64)
+}
+
+/// Per pixel CIE Lab of an sRGB image.
+pub(super) fn image_lab(img: &Image) -> Array3<f32> {
+    let (h, w) = (img.height(), img.width());
+    lab_rows(h, w, |y, x| {
+        color::srgb_to_lab([0, 1, 2].map(|k| img.rgb[[y, x, k]] as f64))
+    })
+}
+
+/// An (h, w, 3) array of `f(y, x)`, rows in parallel.
+pub(super) fn lab_rows(h: usize, w: usize, f: impl Fn(usize, usize) -> [f64; 3] + Sync) -> Array3<f32> {
+    let mut data = vec![0f32; h * w * 3];
+    data.par_chunks_mut((w * 3).max(1))
+        .enumerate()
+        .for_each(|(y, row)| {
+            for x in 0..w {
+                for (k, v) in f(y, x).into_iter().enumerate() {
+                    row[3 * x + k] = v as f32;
+                }
+            }
+        });
+    Array3::from_shape_vec((h, w, 3), data).expect("shape matches")
+}
+
+/// The photo blurred in linear light by a Gaussian of `sigma` px, in CIE Lab.
+pub(super) fn blurred_lab(img: &Image, sigma: f64) -> Array3<f32> {
+    if sigma <= 0.0 {
+        return image_lab(img);
+    }
+    let (h, w) = (img.height(), img.width());
+    let channels: Vec<Array2<f32>> = (0..3)
+        .into_par_iter()
+        .map(|k| {
+            let lin = Array2::from_shape_fn((h, w), |(y, x)| {
+                color::srgb_to_linear(img.rgb[[y, x, k]] as f64) as f32
+            });
+            gaussian_blur::blur(&lin, sigma)
+        })
+        .collect();
+    lab_rows(h, w, |y, x| {
+        color::xyz_to_lab(color::linear_to_xyz(
+            [0, 1, 2].map(|k| channels[k][[y, x]] as f64),
+        ))
+    })
+}
+
+pub(super) fn lab_at(lab: &Array3<f32>, y: usize, x: usize) -> [f64; 3] {
+    [0, 1, 2].map(|k| lab[[y, x, k]] as f64)
+}

@@ -1,0 +1,479 @@
+//! The wood rule at the print scale: woodblock masks whose raised wood and carved slits are at
+//! least a square of `n` pixels wide everywhere and whose pieces are not specks, enforced on
+//! one mask or on a whole partition (a label map) so that no pixel loses its label.
+//!
+//! A mask is *n-open* when every true pixel lies in an n x n square of true pixels (the
+//! opening by that square keeps it). A disk of diameter up to `n` px fits in the square, so an
+//! n-open mask loses nothing to `laser-export`'s and `woodblock-check`'s thin-feature rule (an
+//! opening by such a disk) but the rounding of its corners, which those rules spare. The
+//! square is chosen over a disk because at the recipes' 2-4 px/mm a disk of 0.6 mm is under
+//! one pixel wide and opens nothing on the pixel grid.
+
+use ndarray::Array2;
+use rayon::prelude::*;
+
+use crate::raster::{self, Ties, NO_PIXEL};
+
+/// How many rounds of cleaning a mask or partition gets before it is left as it is (in
+/// practice two or three suffice).
+const MAX_ROUNDS: usize = 8;
+
+/// The wood rule in pixels of the masks.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WoodRule {
+    /// Side of the square every raised pixel must lie in.
+    pub relief: usize,
+    /// Side of the square every carved pixel must lie in.
+    pub slit: usize,
+    /// Pieces of raised wood smaller than this many pixels are removed.
+    pub min_area: usize,
+}
+
+impl WoodRule {
+    /// The rule for masks at `px_per_mm` cut with a laser whose spot compensation widens the
+    /// raised wood by `2 spot` and narrows the carving by as much: relief at least
+    /// `min_relief` and slits at least `min_slit` after compensation, pieces of at least
+    /// `min_area` mm².
+    pub fn at_scale(px_per_mm: f64, min_relief: f64, min_slit: f64, spot: f64, min_area: f64) -> WoodRule {
+        // a band of n x n squares stepped diagonally is only sqrt(2) (n - 1) px across, so
+        // the side is the larger of what the axis and the diagonal need
+        let side = |mm: f64| {
+            let w = mm * px_per_mm;
+            (w - 1e-9)
+                .ceil()
+                .max((1.0 + w / std::f64::consts::SQRT_2 - 1e-9).ceil())
+                .max(1.0) as usize
+        };
+        WoodRule {
+            relief: side(min_relief - 2.0 * spot),
+            slit: side(min_slit + 2.0 * spot),
+            min_area: (min_area * px_per_mm * px_per_mm).ceil().max(0.0) as usize,
+        }
+    }
+
+    /// The square both a label and everything around it must fit: a partition's labels are
+    /// each other's carving.
+    fn partition_side(&self) -> usize {
+        self.relief.max(self.slit)
+    }
+}
+
+/// Along each row, whether the `n` pixels from x rightwards are all true (past the end: the
+/// row is continued with `outside`).
+fn erode_rows(m: &Array2<bool>, n: usize, outside: bool) -> Array2<bool> {
+    let (h, w) = m.dim();
+    let mut out = Array2::from_elem((h, w), false);
+    for y in 0..h {
+        // run: how many true pixels start at x (the outside counting as `n` when true)
+        let mut run = if outside { n } else { 0 };
+        for x in (0..w).rev() {
+            run = if m[[y, x]] { run + 1 } else { 0 };
+            out[[y, x]] = run >= n;
+        }
+    }
+    out
+}
+
+/// Along each row, whether any of the `n` pixels from x leftwards is true.
+fn dilate_rows(m: &Array2<bool>, n: usize) -> Array2<bool> {
+    let (h, w) = m.dim();
+    let mut out = Array2::from_elem((h, w), false);
+    for y in 0..h {
+        let mut since = usize::MAX;
+        for x in 0..w {
+            since = if m[[y, x]] { 0 } else { since.saturating_add(1) };
+            out[[y, x]] = since < n;
+        }
+    }
+    out
+}
+
+fn transposed(m: &Array2<bool>) -> Array2<bool> {
+    m.t().as_standard_layout().to_owned()
+}
+
+/// The opening of `m` by the n x n square, the grid continued with `outside` (true: the
+/// uncut margin of a block is wood, so a region at the edge of the print is not thin there).
+pub fn open(m: &Array2<bool>, n: usize, outside: bool) -> Array2<bool> {
+    if n <= 1 {
+        return m.clone();
+    }
+    let (h, w) = m.dim();
+    // pad by n - 1 so squares reaching over the edge count when the outside is true
+    let p = n - 1;
+    let mut padded = Array2::from_elem((h + 2 * p, w + 2 * p), outside);
+    padded.slice_mut(ndarray::s![p..p + h, p..p + w]).assign(m);
+    let eroded = transposed(&erode_rows(
+        &transposed(&erode_rows(&padded, n, outside)),
+        n,
+        outside,
+    ));
+    let opened = transposed(&dilate_rows(&transposed(&dilate_rows(&eroded, n)), n));
+    let mut out = opened.slice(ndarray::s![p..p + h, p..p + w]).to_owned();
+    out.zip_mut_with(m, |o, &v| *o &= v);
+    out
+}
+
+/// `m` drawn with an n x n square brush: every true pixel the top-left of a true square.
+pub fn thicken(m: &Array2<bool>, n: usize) -> Array2<bool> {
+    if n <= 1 {
+        return m.clone();
+    }
+    transposed(&dilate_rows(&transposed(&dilate_rows(m, n)), n))
+}
+
+/// The pixels of `m` that touch another of `m` only at a corner: in a 2 x 2 window whose
+/// true pixels are one diagonal, the upper one. A cut outline pinches to nothing there and a
+/// smoothed one to a neck far under the rule, so one side of the contact is given up.
+/// Each with the pixel beside it in the window (the other upper one).
+fn pinches(m: &Array2<bool>) -> Vec<((usize, usize), (usize, usize))> {
+    let (h, w) = m.dim();
+    let mut out = Vec::new();
+    for y in 0..h.saturating_sub(1) {
+        for x in 0..w.saturating_sub(1) {
+            let (a, b, c, d) = (m[[y, x]], m[[y, x + 1]], m[[y + 1, x]], m[[y + 1, x + 1]]);
+            if a && d && !b && !c {
+                out.push(((y, x), (y, x + 1)));
+            } else if b && c && !a && !d {
+                out.push(((y, x + 1), (y, x)));
+            }
+        }
+    }
+    out
+}
+
+/// `m` opened by the n x n square and without corner-only contacts (the upper pixel of each
+/// goes, and the opening is repeated so what is left of its square goes too).
+fn open_unpinched(m: &Array2<bool>, n: usize, outside: bool) -> Array2<bool> {
+    let mut o = open(m, n, outside);
+    for _ in 0..MAX_ROUNDS {
+        let p = pinches(&o);
+        if p.is_empty() {
+            break;
+        }
+        for (q, _) in p {
+            o[q] = false;
+        }
+        o = open(&o, n, outside);
+    }
+    o
+}
+
+/// `m` without its relief thinner than the rule, corner-only contacts and specks (nothing is
+/// added: for a label of a partition whose neighbours keep their pixels).
+pub fn trim_mask(m: &Array2<bool>, rule: &WoodRule) -> Array2<bool> {
+    without_specks(&open_unpinched(m, rule.relief, true), rule.min_area)
+}
+
+/// `m` without its 8-connected pieces of fewer than `min_area` pixels.
+fn without_specks(m: &Array2<bool>, min_area: usize) -> Array2<bool> {
+    if min_area <= 1 {
+        return m.clone();
+    }
+    let (labels, count) = raster::components(m);
+    let mut size = vec![0usize; count as usize];
+    for &l in labels.iter() {
+        if l != NO_PIXEL {
+            size[l as usize] += 1;
+        }
+    }
+    labels.mapv(|l| l != NO_PIXEL && size[l as usize] >= min_area)
+}
+
+/// One mask made cuttable: thin relief and specks removed, narrow slits filled, repeated until
+/// nothing changes (at most [`MAX_ROUNDS`] times).
+pub fn clean_mask(m: &Array2<bool>, rule: &WoodRule) -> Array2<bool> {
+    let mut m = m.clone();
+    for _ in 0..MAX_ROUNDS {
+        let relief = without_specks(&open_unpinched(&m, rule.relief, true), rule.min_area);
+        // the carving, opened: outside the print is not carved
+        let carved = relief.mapv(|b| !b);
+        let wide = open_unpinched(&carved, rule.slit, false);
+        if relief == m && wide == carved {
+            return m;
+        }
+        // a narrow slit is filled with whole squares of relief, so the filling is wide
+        // enough itself where it bridges a thin neck of carving
+        let slits = Array2::from_shape_fn(m.dim(), |q| carved[q] && !wide[q]);
+        let mut next = thicken(&slits, rule.relief);
+        next.zip_mut_with(&relief, |a, &b| *a |= b);
+        m = next;
+    }
+    // not settled: the relief rule wins (a slit too narrow fills with ink, thin relief breaks)
+    without_specks(&open_unpinched(&m, rule.relief, true), rule.min_area)
+}
+
+/// Lines (`strokes`, drawn with the rule's brush) added to the raised wood of `solid` where
+/// they leave room to cut: wherever a stroke comes closer to the rest than the narrowest
+/// slit, the stroke gives way there (its pixels beside the slit are dropped, and what is
+/// left too thin goes), so crowded lines such as fur or foliage edges thin out instead of
+/// merging into a solid patch. `solid` must meet the rule itself.
+pub fn add_strokes(solid: &Array2<bool>, strokes: &Array2<bool>, rule: &WoodRule) -> Array2<bool> {
+    let mut strokes = Array2::from_shape_fn(solid.dim(), |q| strokes[q] && !solid[q]);
+    for _ in 0..MAX_ROUNDS {
+        let m = Array2::from_shape_fn(solid.dim(), |q| solid[q] || strokes[q]);
+        let relief = open_unpinched(&m, rule.relief, true);
+        let carved = relief.mapv(|b| !b);
+        let wide = open(&carved, rule.slit, false);
+        let slit_px: Vec<(usize, usize)> = carved
+            .indexed_iter()
+            .filter(|&(q, &c)| c && !wide[q])
+            .map(|(q, _)| q)
+            .collect();
+        let thin = Array2::from_shape_fn(solid.dim(), |q| m[q] && !relief[q]);
+        if slit_px.is_empty() && !thin.iter().any(|&b| b) {
+            break;
+        }
+        strokes.zip_mut_with(&thin, |s, &t| *s &= !t);
+        let (h, w) = solid.dim();
+        let reach = rule.slit;
+        for (y, x) in slit_px {
+            for yy in y.saturating_sub(reach)..(y + reach + 1).min(h) {
+                for xx in x.saturating_sub(reach)..(x + reach + 1).min(w) {
+                    strokes[[yy, xx]] = false;
+                }
+            }
+        }
+    }
+    let m = Array2::from_shape_fn(solid.dim(), |q| solid[q] || strokes[q]);
+    clean_mask(&m, rule)
+}
+
+/// A label other than `own` that fills an n x n window around `q` but for `q` itself: given
+/// it, `q` lies in a square of that label (the first such window in raster order).
+fn fitting_label(labels: &Array2<u32>, q: (usize, usize), n: usize, own: u32) -> Option<u32> {
+    let (h, w) = labels.dim();
+    if n > h || n > w {
+        return None;
+    }
+    let (y0, x0) = (q.0.saturating_sub(n - 1), q.1.saturating_sub(n - 1));
+    for wy in y0..=q.0.min(h - n) {
+        for wx in x0..=q.1.min(w - n) {
+            let mut label = None;
+            let fits = (wy..wy + n).all(|y| {
+                (wx..wx + n).all(|x| {
+                    if (y, x) == q {
+                        return true;
+                    }
+                    let l = labels[[y, x]];
+                    l != own && *label.get_or_insert(l) == l
+                })
+            });
+            if fits {
+                if let Some(l) = label {
+                    return Some(l);
+                }
+            }
+        }
+    }
+    None
+}
+
+/// A partition made cuttable in place: every label's pixels that are thinner than the rule or
+/// in specks go to the label of the nearest pixel that keeps its own, repeated until every
+/// label keeps all its pixels (at most [`MAX_ROUNDS`] times). Labels are `0..count`; since
+/// every label is each other's carving, relief and slits share the larger square. Returns the
+/// number of relabellings (a pixel may be counted more than once).
+pub fn clean_partition(labels: &mut Array2<u32>, count: usize, rule: &WoodRule) -> usize {
+    let n = rule.partition_side();
+    let mut moved = 0;
+    for _ in 0..4 * MAX_ROUNDS {
+        let kept_by: Vec<Array2<bool>> = (0..count as u32)
+            .into_par_iter()
+            .map(|c| {
+                let m = labels.mapv(|l| l == c);
+                without_specks(&open(&m, n, false), rule.min_area)
+            })
+            .collect();
+        let mut kept = Array2::from_elem(labels.dim(), false);
+        for k in &kept_by {
+            kept.zip_mut_with(k, |a, &b| *a |= b);
+        }
+        let lost = kept.iter().filter(|&&b| !b).count();
+        if lost == 0 {
+            // settled but for corner-only contacts: the upper pixel of each takes the label
+            // beside it in its 2 x 2 window
+            let mut changed = 0;
+            for c in 0..count as u32 {
+                for (q, _) in pinches(&labels.mapv(|l| l == c)) {
+                    let (h, w) = labels.dim();
+                    // the label most of its other neighbours have (ties: the smaller)
+                    let mut votes = std::collections::BTreeMap::new();
+                    for (ny, nx) in raster::neighbours8(q.0, q.1, h, w) {
+                        let l = labels[[ny, nx]];
+                        if l != c {
+                            *votes.entry(l).or_insert(0usize) += 1;
+                        }
+                    }
+                    let best = votes
+                        .iter()
+                        .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+                        .map(|(&l, _)| l);
+                    if let (true, Some(to)) = (labels[q] == c, best) {
+                        labels[q] = to;
+                        changed += 1;
+                    }
+                }
+            }
+            moved += changed;
+            if changed == 0 {
+                break;
+            }
+            continue;
+        }
+        if lost == kept.len() {
+            break;
+        }
+        // each lost pixel goes to the nearest kept pixel of another label (its own label's
+        // nearest kept pixel would hand it straight back)
+        let flat: Vec<u32> = labels.iter().copied().collect();
+        let moves: Vec<Vec<((usize, usize), u32)>> = (0..count as u32)
+            .into_par_iter()
+            .map(|c| {
+                let lost_here: Vec<(usize, usize)> = labels
+                    .indexed_iter()
+                    .filter(|&(q, &l)| l == c && !kept[q])
+                    .map(|(q, _)| q)
+                    .collect();
+                if lost_here.is_empty() {
+                    return Vec::new();
+                }
+                let others = Array2::from_shape_fn(labels.dim(), |q| kept[q] && labels[q] != c);
+                let nearest = raster::nearest_feature(&others, Ties::Right);
+                lost_here
+                    .into_iter()
+                    .filter_map(|q| {
+                        fitting_label(labels, q, n, c)
+                            .or_else(|| (nearest[q] != NO_PIXEL).then(|| flat[nearest[q] as usize]))
+                            .map(|to| (q, to))
+                    })
+                    .collect()
+            })
+            .collect();
+        for (q, to) in moves.into_iter().flatten() {
+            labels[q] = to;
+            moved += 1;
+        }
+    }
+    moved
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn from_rows(rows: &[&str]) -> Array2<bool> {
+        Array2::from_shape_fn((rows.len(), rows[0].len()), |(y, x)| {
+            rows[y].as_bytes()[x] == b'#'
+        })
+    }
+
+    #[test]
+    fn the_rule_follows_the_print_scale() {
+        // 2.255 px/mm: 0.6 mm of relief is 1.35 px, 2 px across the axis and 1.41 px on the
+        // diagonal; 0.8 mm of slit is 1.8 px, 2 px on the axis but only 1.41 on the diagonal
+        let r = WoodRule::at_scale(2.255, 0.7, 0.7, 0.05, 1.0);
+        assert_eq!((r.relief, r.slit, r.min_area), (2, 3, 6));
+        // 3.2 px/mm: 1.92 px of relief needs 2 on the axis, 3 on the diagonal
+        let r = WoodRule::at_scale(3.2, 0.7, 0.7, 0.05, 1.0);
+        assert_eq!((r.relief, r.slit), (3, 3));
+        // the thesis' 4 px/mm: 2.4 -> 3 and 3.2 -> 4 (diagonal 2.7 and 3.26)
+        let r = WoodRule::at_scale(4.0, 0.7, 0.7, 0.05, 1.0);
+        assert_eq!((r.relief, r.slit, r.min_area), (3, 4, 16));
+    }
+
+    #[test]
+    fn opening_drops_one_pixel_lines_and_keeps_two_pixel_ones() {
+        let m = from_rows(&[
+            "..........",
+            ".#######..",
+            "..........",
+            ".######...",
+            ".######...",
+            "......#...",
+        ]);
+        let o = open(&m, 2, false);
+        assert!(!o.row(1).iter().any(|&b| b), "the one-pixel line goes");
+        assert_eq!(o.row(3), m.row(3));
+        assert_eq!(o.row(4), m.row(4));
+        assert!(!o[[5, 6]], "the one-pixel spur goes");
+    }
+
+    #[test]
+    fn the_margin_is_wood_for_relief() {
+        // a one-pixel strip along the top edge is not thin: it joins the uncut margin
+        let m = from_rows(&["#####", ".....", "....."]);
+        assert_eq!(open(&m, 2, true), m);
+        assert!(!open(&m, 2, false).iter().any(|&b| b));
+    }
+
+    #[test]
+    fn clean_mask_fills_slits_and_drops_specks() {
+        let m = from_rows(&[
+            "############",
+            "############",
+            "#####.######",
+            "#####.######",
+            "############",
+            "............",
+            "............",
+            "..##........",
+            "..##........",
+        ]);
+        let rule = WoodRule {
+            relief: 2,
+            slit: 2,
+            min_area: 6,
+        };
+        let c = clean_mask(&m, &rule);
+        assert!(c[[2, 5]] && c[[3, 5]], "the one-pixel slit is filled");
+        assert!(!c[[7, 2]], "the 4-pixel speck goes");
+        assert_eq!(open(&c, 2, true), c);
+        assert_eq!(open(&c.mapv(|b| !b), 2, false), c.mapv(|b| !b));
+    }
+
+    #[test]
+    fn clean_partition_gives_specks_to_the_colour_around_them() {
+        // label 0 everywhere, a one-pixel line of 1 and a single pixel of 2 inside
+        let mut l = Array2::from_elem((8, 10), 0u32);
+        for x in 1..9 {
+            l[[2, x]] = 1;
+        }
+        l[[5, 5]] = 2;
+        // a proper 3x3 region of 2 survives
+        for y in 5..8 {
+            for x in 0..3 {
+                l[[y, x]] = 2;
+            }
+        }
+        let before = l.clone();
+        let rule = WoodRule {
+            relief: 2,
+            slit: 2,
+            min_area: 4,
+        };
+        let moved = clean_partition(&mut l, 3, &rule);
+        let changed = l.iter().zip(before.iter()).filter(|(a, b)| a != b).count();
+        assert_eq!(changed, 9);
+        assert!(moved >= changed);
+        assert!(l.row(2).iter().all(|&v| v == 0));
+        assert_eq!(l[[5, 5]], 0);
+        for y in 5..8 {
+            for x in 0..3 {
+                assert_eq!(l[[y, x]], before[[y, x]]);
+            }
+        }
+        for c in 0..3 {
+            let m = l.mapv(|v| v == c);
+            assert_eq!(open(&m, 2, false), m, "label {c} is 2-open");
+        }
+    }
+
+    #[test]
+    fn thicken_makes_lines_the_brush_wide() {
+        let m = from_rows(&["......", ".####.", "......"]);
+        let t = thicken(&m, 2);
+        assert_eq!(t.iter().filter(|&&b| b).count(), 10);
+        assert_eq!(open(&t, 2, false), t);
+    }
+}
