@@ -108,10 +108,24 @@ fn every_recipe_runs_and_then_is_cached() {
 }
 
 /// The fabrication checks of repository recipes that still fail at the recipe's settings,
-/// as (recipe file, node). Issue 16 ("Tactile sheets that pass their rules on real meshes")
-/// is open until this list is empty; a check that starts to pass must leave the list, so the
+/// as (recipe file, node). Issues 15 and 16 (woodblocks from any photo; tactile sheets on
+/// real meshes) are open until this list is empty; a check that starts to pass must leave the list, so the
 /// list stays what is true.
 const KNOWN_FAILING: &[(&str, &str)] = &[
+    // issue 15 ("Woodblocks from any photo"): every block set cuts cleanly (its laser-export
+    // passes), but the measured print still fails on colour (preview ΔE against the colour
+    // map's floor), shadow share, white loss or a few narrow slits in the dry blocks
+    ("ablation-abutting.toml", "check"),
+    ("ablation-edges-not-masked.toml", "check"),
+    ("ablation-gap.toml", "check"),
+    ("ablation-minima-whole-image.toml", "check"),
+    ("ablation-no-details.toml", "check"),
+    ("ablation-no-semantic.toml", "check"),
+    ("ablation-no-shading.toml", "check"),
+    ("woodblocks-cat.toml", "check"),
+    ("woodblocks-flower.toml", "check"),
+    ("woodblocks-pagoda.toml", "check"),
+    ("woodblocks-portrait.toml", "check"),
     ("tactile-blender.toml", "check"),
     ("tactile-chair-print.toml", "check"),
     ("tactile-desk-lamp.toml", "baseline-check"),
@@ -158,12 +172,18 @@ fn failing_rules(report: &serde_json::Value) -> String {
     } else if let Some(rules) = report.as_object() {
         for (name, r) in rules {
             if r["pass"] == serde_json::json!(false) {
-                let at = if r["at_mm"].is_null() {
-                    &r["closest"]["at_mm"]
+                // tactile-check: measured_mm and at_mm (or the closest place); woodblock-check:
+                // value and its first place
+                let at = [&r["at_mm"], &r["closest"]["at_mm"], &r["places"][0]["at_mm"]]
+                    .into_iter()
+                    .find(|a| !a.is_null())
+                    .unwrap_or(&serde_json::Value::Null);
+                let measured = if r["measured_mm"].is_null() {
+                    &r["value"]
                 } else {
-                    &r["at_mm"]
+                    &r["measured_mm"]
                 };
-                out.push(format!("{name} {} at {at}", r["measured_mm"]));
+                out.push(format!("{name} {measured} at {at}"));
             }
         }
     }

@@ -183,6 +183,21 @@ fn without_specks(m: &Array2<bool>, min_area: usize) -> Array2<bool> {
 /// One mask made cuttable: thin relief and specks removed, narrow slits filled, repeated until
 /// nothing changes (at most [`MAX_ROUNDS`] times).
 pub fn clean_mask(m: &Array2<bool>, rule: &WoodRule) -> Array2<bool> {
+    clean_mask_with(m, rule, Slits::Fill)
+}
+
+/// What a narrow slit becomes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Slits {
+    /// Raised wood (the block prints there): for blocks whose paint the pixel should keep.
+    Fill,
+    /// A wider carving (the relief beside it gives way): for blocks that add paint over
+    /// others, such as shadows, where filling would darken more than the analysis asked.
+    Widen,
+}
+
+/// [`clean_mask`] with the choice of what narrow slits become.
+pub fn clean_mask_with(m: &Array2<bool>, rule: &WoodRule, slits_become: Slits) -> Array2<bool> {
     let mut m = m.clone();
     for _ in 0..MAX_ROUNDS {
         let relief = without_specks(&open_unpinched(&m, rule.relief, true), rule.min_area);
@@ -195,9 +210,30 @@ pub fn clean_mask(m: &Array2<bool>, rule: &WoodRule) -> Array2<bool> {
         // a narrow slit is filled with whole squares of relief, so the filling is wide
         // enough itself where it bridges a thin neck of carving
         let slits = Array2::from_shape_fn(m.dim(), |q| carved[q] && !wide[q]);
-        let mut next = thicken(&slits, rule.relief);
-        next.zip_mut_with(&relief, |a, &b| *a |= b);
-        m = next;
+        m = match slits_become {
+            Slits::Fill => {
+                let mut next = thicken(&slits, rule.relief);
+                next.zip_mut_with(&relief, |a, &b| *a |= b);
+                next
+            }
+            Slits::Widen => {
+                // carve a whole square around each narrow slit pixel
+                let around = relief.clone();
+                let (h, w) = m.dim();
+                let mut next = around;
+                let r = rule.slit.saturating_sub(1);
+                for ((y, x), &s) in slits.indexed_iter() {
+                    if s {
+                        for yy in y.saturating_sub(r)..(y + r + 1).min(h) {
+                            for xx in x.saturating_sub(r)..(x + r + 1).min(w) {
+                                next[[yy, xx]] = false;
+                            }
+                        }
+                    }
+                }
+                next
+            }
+        };
     }
     // not settled: the relief rule wins (a slit too narrow fills with ink, thin relief breaks)
     without_specks(&open_unpinched(&m, rule.relief, true), rule.min_area)

@@ -38,7 +38,9 @@ use crate::api::*;
 use crate::color;
 use crate::kinds::dilate::{check_size, optional_mask};
 use crate::raster::{self, squared_edt, Ties, NO_FEATURE};
-use crate::wood::{add_strokes, clean_mask, clean_partition, thicken, trim_mask, WoodRule};
+use crate::wood::{
+    add_strokes, clean_mask, clean_mask_with, clean_partition, thicken, trim_mask, Slits, WoodRule,
+};
 
 pub const KIND: NodeKind = NodeKind {
     name: "blocks",
@@ -335,10 +337,12 @@ fn cuttable_parts(mut parts: Vec<Part>, water: &Array2<bool>, rule: &WoodRule) -
     parts.par_iter_mut().for_each(|p| {
         // a dry part is a label of the cleaned partition: what its last rounds left thin is
         // trimmed, and nothing added (the pixels around belong to other colours)
-        p.mask = if p.role == "dry" {
-            trim_mask(&p.mask, rule)
-        } else {
-            clean_mask(&p.mask, rule)
+        // shadow and detail blocks add darker paint over the rest: a narrow gap in one is
+        // widened, not filled
+        p.mask = match p.role {
+            "dry" => trim_mask(&p.mask, rule),
+            "shadow" | "detail" => clean_mask_with(&p.mask, rule, Slits::Widen),
+            _ => clean_mask(&p.mask, rule),
         };
     });
     let now = union(&parts);
