@@ -91,22 +91,6 @@ fn every_recipe_validates() {
     }
 }
 
-#[test]
-fn every_recipe_runs_and_then_is_cached() {
-    // one store for all: recipes extending others share their common nodes
-    let dir = tempfile::tempdir().unwrap();
-    let cache = dir.path().join("cache");
-    for r in recipes() {
-        if skip(&r) {
-            continue;
-        }
-        let report = dir.path().join("report.json");
-        run_recipe(common::bin(), &cache, &r, &report, &[]);
-        let rep = run_recipe(common::bin(), &cache, &r, &report, &[]);
-        assert_eq!(rep["ran"], 0, "{}: second run re-ran nodes", r.display());
-    }
-}
-
 /// The fabrication checks of repository recipes that still fail at the recipe's settings,
 /// as (recipe file, node). Issues 15 and 16 (woodblocks from any photo; tactile sheets on
 /// real meshes) are open until this list is empty; a check that starts to pass must leave the list, so the
@@ -190,27 +174,36 @@ fn failing_rules(report: &serde_json::Value) -> String {
     out.join("; ")
 }
 
-/// Every fabrication check in a repository recipe passes at the recipe's settings: each
+/// Every recipe runs to the end and a second run is entirely cached (one store for all), and
+/// every fabrication check in it passes at the recipe's settings (read from that store): each
 /// `laser-export`'s `checks` reports no violation and each `tactile-check` (and
 /// `woodblock-check`) report passes, so no shipped recipe makes a sheet or block set that
 /// fails its own rules (less the checks listed in KNOWN_FAILING, which must still fail).
 #[test]
-fn every_recipe_passes_its_fabrication_checks() {
+fn every_recipe_runs_is_cached_and_passes_its_fabrication_checks() {
     use stylfab::exec;
     use stylfab::filehash::FileHasher;
     use stylfab::graph;
     use stylfab::store::Store;
     use stylfab_nodes::api::Value;
 
+    // one store for all: recipes extending others share their common nodes, and the checks
+    // below read what the command line stored
     let dir = tempfile::tempdir().unwrap();
-    let store = Store::open(&dir.path().join("cache")).unwrap();
-    let hasher = FileHasher::new(None);
+    let cache = dir.path().join("cache");
     let mut failures = Vec::new();
     let mut checked = 0;
     for r in recipes() {
         if skip(&r) {
             continue;
         }
+        // the recipe runs to the end, and a second run is entirely cached
+        let report = dir.path().join("report.json");
+        run_recipe(common::bin(), &cache, &r, &report, &[]);
+        let rep = run_recipe(common::bin(), &cache, &r, &report, &[]);
+        assert_eq!(rep["ran"], 0, "{}: second run re-ran nodes", r.display());
+        let store = Store::open(&cache).unwrap();
+        let hasher = FileHasher::new(None);
         let g = graph::load(&r, &[], &hasher).unwrap_or_else(|d| panic!("{}: {d}", r.display()));
         let checks: Vec<(usize, &'static str, &'static str)> = g
             .nodes
