@@ -25,7 +25,10 @@
 //!    merge and the group's gray, which sets its edge weights, becomes the brightest gray of
 //!    its members;
 //! 6. a group stops when it has no candidate neighbour left or has reached `stop_size`
-//!    (20 px) pixels.
+//!    pixels (the thesis' 20 px at 800x600; by default `stop_area`, 1.25 mm² on the print,
+//!    which is those 20 px at the thesis' 4 px/mm). Not in the thesis: a merge that would
+//!    carry a group past `max_overshoot` (2) times the stop size is refused, so one large
+//!    superpixel (a region's own tone) is not swallowed whole; 0 lifts the limit.
 //!
 //! With `minima = "whole-image"` (figure 3.28b) the minima are found once over the whole wet
 //! area, like the maxima, and not grown.
@@ -52,7 +55,7 @@ use crate::superpixels::{self, Superpixels, NONE};
 
 pub const KIND: NodeKind = NodeKind {
     name: "shading",
-    version: 1,
+    version: 2,
     doc: "shadow blocks grown from gray local minima per colour region, and highlight holes (appendix B.1)",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photograph"),
@@ -89,9 +92,23 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "stop_size",
             ty: ParamType::Int { min: 0, max: 100_000_000 },
-            default: Default::Int(20),
+            default: Default::Int(0),
             unit: "px",
-            doc: "a shadow stops growing once it has this many pixels (the thesis' 20 px at 800x600)",
+            doc: "a shadow stops growing once it has this many pixels (the thesis: 20 px at 800x600); 0 = `stop_area` at the print scale",
+        },
+        ParamSpec {
+            name: "stop_area",
+            ty: ParamType::Float { min: 0.0, max: 1.0e6 },
+            default: Default::Float(1.25),
+            unit: "mm²",
+            doc: "the stop size as an area on the print when `stop_size` is 0 (1.25 mm² is the thesis' 20 px at its 4 px/mm)",
+        },
+        ParamSpec {
+            name: "max_overshoot",
+            ty: ParamType::Float { min: 0.0, max: 1.0e6 },
+            default: Default::Float(2.0),
+            unit: "x",
+            doc: "a merge that would carry a shadow past this many times the stop size is refused (a large superpixel is the region's own tone, not its shadow); 0 = no limit, as the thesis",
         },
         ParamSpec {
             name: "seed_share",
@@ -172,6 +189,8 @@ struct Settings {
     ratio: f64,
     seed_share: f64,
     stop: u64,
+    /// Refuse merges past this many times `stop` (0: no limit).
+    overshoot: f64,
     level: u8,
     smooth: f64,
     shadow_smooth: f64,
@@ -194,7 +213,13 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         k_detail: params.int("k_detail")? as usize,
         ratio: params.float("growth_ratio")?,
         seed_share: params.float("seed_share")?,
-        stop: params.int("stop_size")? as u64,
+        stop: match params.int("stop_size")? {
+            0 => (params.float("stop_area")? * scale.px_per_mm * scale.px_per_mm)
+                .round()
+                .max(1.0) as u64,
+            n => n as u64,
+        },
+        overshoot: params.float("max_overshoot")?,
         level: params.int("highlight_level")? as u8,
         smooth: px("smooth")?,
         shadow_smooth: px("shadow_smooth")?,
@@ -249,7 +274,12 @@ fn shading(image: &Image, colors: &LabelMap, water: &Array2<bool>, s: &Settings)
     let selected = if s.whole_image {
         seeds.clone()
     } else {
-        grow_shadows(&sp, &seeds, s.ratio, s.stop)
+        let limit = if s.overshoot > 0.0 {
+            (s.overshoot * s.stop as f64).ceil() as u64
+        } else {
+            u64::MAX
+        };
+        grow_shadows(&sp, &seeds, s.ratio, s.stop, limit)
     };
     let shadow = sp.mask(&selected);
     let minima = sp.mask(&seeds);
@@ -302,7 +332,8 @@ fn colour_components(labels: &Array2<u32>, domain: &Array2<bool>) -> Array2<u32>
 }
 
 /// Steps 3-6 of appendix B.1: the shadow superpixels after growing every minimum.
-fn grow_shadows(sp: &Superpixels, seeds: &[bool], ratio: f64, stop: u64) -> Vec<bool> {
+/// A merge that would take a group past `limit` pixels is refused.
+fn grow_shadows(sp: &Superpixels, seeds: &[bool], ratio: f64, stop: u64, limit: u64) -> Vec<bool> {
     let n = sp.len();
     // region brightness: size-weighted mean gray per key
     let mut sums: std::collections::BTreeMap<u32, (f64, f64)> = std::collections::BTreeMap::new();
@@ -349,6 +380,9 @@ fn grow_shadows(sp: &Superpixels, seeds: &[bool], ratio: f64, stop: u64) -> Vec<
         if size[g] >= stop || owner[t] != u32::MAX || wgt != weight(sp.value[t], bright[g]) {
             continue;
         }
+        if size[g].saturating_add(sp.size[t] as u64) > limit {
+            continue;
+        }
         owner[t] = g as u32;
         size[g] += sp.size[t] as u64;
         members[g].push(t as u32);
@@ -377,6 +411,7 @@ mod tests {
             ratio: 1.1,
             seed_share: 1.0,
             stop: 20,
+            overshoot: 0.0,
             level: 220,
             smooth: 0.0,
             shadow_smooth: 0.0,
@@ -401,17 +436,27 @@ mod tests {
         let seeds = sp.local_minima();
         assert_eq!(seeds.iter().filter(|&&b| b).count(), 1);
         // stop at 2 px: the seed takes the 40 plateau (6 px) first and stops
-        let got = sp.mask(&grow_shadows(&sp, &seeds, 1.1, 2));
+        let got = sp.mask(&grow_shadows(&sp, &seeds, 1.1, 2, u64::MAX));
         assert!(got[[2, 2]] && got[[1, 3]] && !got[[1, 1]]);
         // the region's brightness is 2500 / 30 px = 83.3: with 1.1 the 90 plateau (< 91.7) is
         // a candidate and a large stop lets the shadow take it after the 40 one; 100 never
-        let got = sp.mask(&grow_shadows(&sp, &seeds, 1.1, 1000));
+        let got = sp.mask(&grow_shadows(&sp, &seeds, 1.1, 1000, u64::MAX));
         assert!(got[[1, 1]] && got[[1, 4]] && !got[[0, 0]]);
         // with ratio 1.0 (83.3) the 90 plateau is no candidate
-        let got = sp.mask(&grow_shadows(&sp, &seeds, 1.0, 1000));
+        let got = sp.mask(&grow_shadows(&sp, &seeds, 1.0, 1000, u64::MAX));
         assert!(!got[[1, 1]] && got[[1, 4]]);
         // stop 0: seeds only
-        assert_eq!(grow_shadows(&sp, &seeds, 1.1, 0), seeds);
+        assert_eq!(grow_shadows(&sp, &seeds, 1.1, 0, u64::MAX), seeds);
+        // a limit of 4 px: the 6-px 40 plateau would carry the 1-px seed past it, so that
+        // merge is refused, and so is the 8-px 90 plateau's
+        let got = sp.mask(&grow_shadows(&sp, &seeds, 1.1, 2, 4));
+        assert_eq!(got, sp.mask(&seeds));
+        // a limit of 7 px lets the 40 plateau in (1 + 6), then the seed has reached its stop
+        let got = sp.mask(&grow_shadows(&sp, &seeds, 1.1, 2, 7));
+        assert!(got[[1, 3]] && !got[[1, 1]]);
+        // with a large stop and a limit of 7, the 90 plateau (8 px more) is refused
+        let got = sp.mask(&grow_shadows(&sp, &seeds, 1.1, 1000, 7));
+        assert!(got[[1, 4]] && !got[[1, 1]]);
     }
 
     /// One gray colour region over the whole `n` x `n` sheet, all of it in the wet area.
