@@ -98,7 +98,7 @@ fn every_recipe_validates() {
 const KNOWN_FAILING: &[(&str, &str)] = &[
     // issue 15 ("Woodblocks from any photo"): every block set cuts cleanly (its laser-export
     // passes), but the measured print still fails on colour (preview ΔE against the colour
-    // map's floor), shadow share, white loss or a few narrow slits in the dry blocks
+    // map's floor), white loss or a few narrow slits in the dry blocks
     ("ablation-abutting.toml", "check"),
     ("ablation-edges-not-masked.toml", "check"),
     ("ablation-gap.toml", "check"),
