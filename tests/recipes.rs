@@ -191,6 +191,8 @@ fn every_recipe_runs_is_cached_and_passes_its_fabrication_checks() {
     // below read what the command line stored
     let dir = tempfile::tempdir().unwrap();
     let cache = dir.path().join("cache");
+    let store = Store::open(&cache).unwrap();
+    let hasher = FileHasher::new(None);
     let mut failures = Vec::new();
     let mut checked = 0;
     for r in recipes() {
@@ -202,8 +204,6 @@ fn every_recipe_runs_is_cached_and_passes_its_fabrication_checks() {
         run_recipe(common::bin(), &cache, &r, &report, &[]);
         let rep = run_recipe(common::bin(), &cache, &r, &report, &[]);
         assert_eq!(rep["ran"], 0, "{}: second run re-ran nodes", r.display());
-        let store = Store::open(&cache).unwrap();
-        let hasher = FileHasher::new(None);
         let g = graph::load(&r, &[], &hasher).unwrap_or_else(|d| panic!("{}: {d}", r.display()));
         let checks: Vec<(usize, &'static str, &'static str)> = g
             .nodes

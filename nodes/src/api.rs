@@ -121,6 +121,11 @@ impl Layer {
     pub fn part(&self) -> Option<&str> {
         self.meta.get("part").and_then(serde_json::Value::as_str)
     }
+    /// The layer's role (`meta.role`: a woodblock's masking/wet/shadow/dry/detail, a tactile
+    /// layer's outline/texture/...), if it names one.
+    pub fn role(&self) -> Option<&str> {
+        self.meta.get("role").and_then(serde_json::Value::as_str)
+    }
 }
 
 /// A value travelling along an edge of the graph.
@@ -768,6 +773,14 @@ impl NodeKind {
             .iter()
             .filter_map(|p| Some((p.name.to_string(), p.default_value()?)))
             .collect()
+    }
+    /// The defaults with `extra` set on top (for tests and tools that vary a few parameters).
+    pub fn params_with(&self, extra: &[(&str, ParamValue)]) -> Params {
+        let mut m = self.default_params();
+        for (k, v) in extra {
+            m.insert(k.to_string(), v.clone());
+        }
+        Params::new(m)
     }
     /// Whether the node converts millimetres to pixels, and so depends on the print size.
     pub fn uses_print_size(&self) -> bool {

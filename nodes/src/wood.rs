@@ -108,10 +108,22 @@ pub fn open(m: &Array2<bool>, n: usize, outside: bool) -> Array2<bool> {
         n,
         outside,
     ));
-    let opened = transposed(&dilate_rows(&transposed(&dilate_rows(&eroded, n)), n));
+    let opened = thicken(&eroded, n);
     let mut out = opened.slice(ndarray::s![p..p + h, p..p + w]).to_owned();
     out.zip_mut_with(m, |o, &v| *o &= v);
     out
+}
+
+/// `m` set false within `r` px (a (2r+1)-square) of every true pixel of `at`.
+fn clear_around(m: &mut Array2<bool>, at: &Array2<bool>, r: usize) {
+    let (h, w) = m.dim();
+    for ((y, x), _) in at.indexed_iter().filter(|(_, &b)| b) {
+        m.slice_mut(ndarray::s![
+            y.saturating_sub(r)..(y + r + 1).min(h),
+            x.saturating_sub(r)..(x + r + 1).min(w)
+        ])
+        .fill(false);
+    }
 }
 
 /// `m` drawn with an n x n square brush: every true pixel the top-left of a true square.
@@ -218,19 +230,8 @@ pub fn clean_mask_with(m: &Array2<bool>, rule: &WoodRule, slits_become: Slits) -
             }
             Slits::Widen => {
                 // carve a whole square around each narrow slit pixel
-                let around = relief.clone();
-                let (h, w) = m.dim();
-                let mut next = around;
-                let r = rule.slit.saturating_sub(1);
-                for ((y, x), &s) in slits.indexed_iter() {
-                    if s {
-                        for yy in y.saturating_sub(r)..(y + r + 1).min(h) {
-                            for xx in x.saturating_sub(r)..(x + r + 1).min(w) {
-                                next[[yy, xx]] = false;
-                            }
-                        }
-                    }
-                }
+                let mut next = relief;
+                clear_around(&mut next, &slits, rule.slit.saturating_sub(1));
                 next
             }
         };
@@ -251,25 +252,13 @@ pub fn add_strokes(solid: &Array2<bool>, strokes: &Array2<bool>, rule: &WoodRule
         let relief = open_unpinched(&m, rule.relief, true);
         let carved = relief.mapv(|b| !b);
         let wide = open(&carved, rule.slit, false);
-        let slit_px: Vec<(usize, usize)> = carved
-            .indexed_iter()
-            .filter(|&(q, &c)| c && !wide[q])
-            .map(|(q, _)| q)
-            .collect();
+        let slits = Array2::from_shape_fn(solid.dim(), |q| carved[q] && !wide[q]);
         let thin = Array2::from_shape_fn(solid.dim(), |q| m[q] && !relief[q]);
-        if slit_px.is_empty() && !thin.iter().any(|&b| b) {
+        if !slits.iter().any(|&b| b) && !thin.iter().any(|&b| b) {
             break;
         }
         strokes.zip_mut_with(&thin, |s, &t| *s &= !t);
-        let (h, w) = solid.dim();
-        let reach = rule.slit;
-        for (y, x) in slit_px {
-            for yy in y.saturating_sub(reach)..(y + reach + 1).min(h) {
-                for xx in x.saturating_sub(reach)..(x + reach + 1).min(w) {
-                    strokes[[yy, xx]] = false;
-                }
-            }
-        }
+        clear_around(&mut strokes, &slits, rule.slit);
     }
     let m = Array2::from_shape_fn(solid.dim(), |q| solid[q] || strokes[q]);
     clean_mask(&m, rule)

@@ -1093,12 +1093,9 @@ mod tests {
     }
 
     fn params(extra: &[(&str, ParamValue)]) -> Params {
-        let mut m = KIND.default_params();
-        m.insert("resolution".into(), ParamValue::Float(4.0));
-        for (k, v) in extra {
-            m.insert(k.to_string(), v.clone());
-        }
-        Params::new(m)
+        let mut all = vec![("resolution", ParamValue::Float(4.0))];
+        all.extend_from_slice(extra);
+        KIND.params_with(&all)
     }
 
     fn baseline(mesh: Mesh, extra: &[(&str, ParamValue)]) -> Outputs {

@@ -269,34 +269,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         None => parts(
             water, colors, &palette, edges, wet, highlights, &shadows, &details, darken,
         ),
-        Some(rule) => {
-            // the partition into (colour, wet or dry) first: it fixes the water map, the
-            // dry blocks and the masking block's dry part; lines are then drawn with the
-            // rule's square brush so they are wide enough to cut
-            let (water, colors) = cuttable_partition(water, colors, rule);
-            let edges = edges.map(|e| {
-                let mut t = thicken(e, rule.relief);
-                t.zip_mut_with(&water, |b, &w| *b &= w);
-                add_strokes(&water.mapv(|w| !w), &t, rule)
-            });
-            let details: Vec<(usize, Array2<bool>)> = details
-                .iter()
-                .map(|&(c, m)| (c, thicken(m, rule.relief)))
-                .collect();
-            let details: Vec<(usize, &Array2<bool>)> = details.iter().map(|(c, m)| (*c, m)).collect();
-            let ps = parts(
-                &water,
-                &colors,
-                &palette,
-                edges.as_ref(),
-                wet,
-                highlights,
-                &shadows,
-                &details,
-                darken,
-            );
-            cuttable_parts(ps, &water, rule)
-        }
+        Some(rule) => cuttable_set(
+            water, colors, &palette, edges, wet, highlights, &shadows, &details, darken, rule,
+        ),
     };
     let d = params.length("share_distance")?.to_px(scale);
     let groups = share(&parts, d);
@@ -305,6 +280,45 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         ("blocks", Value::Layers(blocks)),
         ("inks", Value::Layers(inks)),
     ]))
+}
+
+/// The parts of [`parts`], cuttable: the partition into (colour, wet or dry) first (it fixes
+/// the water map, the dry blocks and the masking block's dry part), edge and detail lines
+/// drawn with the rule's square brush so they are wide enough to cut, then every part
+/// cleaned ([`cuttable_parts`]).
+#[allow(clippy::too_many_arguments)]
+fn cuttable_set(
+    water: &Array2<bool>,
+    colors: &LabelMap,
+    palette: &[[u8; 3]],
+    edges: Option<&Array2<bool>>,
+    wet: Option<Vec<(usize, &Array2<bool>)>>,
+    highlights: Option<&Array2<bool>>,
+    shadows: &[(usize, &Array2<bool>)],
+    details: &[(usize, &Array2<bool>)],
+    darken: (f64, f64),
+    rule: &WoodRule,
+) -> Vec<Part> {
+    let (water, colors) = cuttable_partition(water, colors, rule);
+    // strokes over the dry area give way to it (it is masked already)
+    let edges = edges.map(|e| add_strokes(&water.mapv(|w| !w), &thicken(e, rule.relief), rule));
+    let details: Vec<(usize, Array2<bool>)> = details
+        .iter()
+        .map(|&(c, m)| (c, thicken(m, rule.relief)))
+        .collect();
+    let details: Vec<(usize, &Array2<bool>)> = details.iter().map(|(c, m)| (*c, m)).collect();
+    let ps = parts(
+        &water,
+        &colors,
+        palette,
+        edges.as_ref(),
+        wet,
+        highlights,
+        shadows,
+        &details,
+        darken,
+    );
+    cuttable_parts(ps, &water, rule)
 }
 
 /// The water map and colour map made cuttable together: their joint partition into
@@ -359,7 +373,7 @@ fn cuttable_parts(mut parts: Vec<Part>, water: &Array2<bool>, rule: &WoodRule) -
             });
         }
         let nearest = raster::nearest_feature(&owner.mapv(|o| o != u32::MAX), Ties::Right);
-        let flat: Vec<u32> = owner.iter().copied().collect();
+        let flat = owner.as_slice().expect("a new array is in standard layout");
         let mut touched = std::collections::BTreeSet::new();
         for (q, &l) in lost.indexed_iter() {
             let f = nearest[q];
@@ -747,20 +761,18 @@ mod tests {
         let detail = Array2::from_shape_fn((h, w), |(y, x)| x == 45 && (2..25).contains(&y));
         let rule = WoodRule::at_scale(2.255, 0.7, 0.7, 0.05, 1.0);
         let (water2, colors2) = cuttable_partition(&water, &colors, &rule);
-        let edges2 = add_strokes(&water2.mapv(|w| !w), &thicken(&edges, rule.relief), &rule);
-        let detail2 = thicken(&detail, rule.relief);
-        let ps = parts(
-            &water2,
-            &colors2,
+        let ps = cuttable_set(
+            &water,
+            &colors,
             &colors.colors,
-            Some(&edges2),
+            Some(&edges),
             None,
             None,
             &[],
-            &[(2, &detail2)],
+            &[(2, &detail)],
             (20.0, 30.0),
+            &rule,
         );
-        let ps = cuttable_parts(ps, &water2, &rule);
         for p in &ps {
             let relief = open(&p.mask, rule.relief, true);
             assert_eq!(relief, p.mask, "{} {:?}: thin relief", p.role, p.color);

@@ -546,7 +546,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     let mut groups: Vec<(String, Vec<usize>)> = Vec::new();
     if params.choice("key")? == "textures" {
         for (i, l) in layers_in.iter().enumerate() {
-            if l.meta.get("role").and_then(Json::as_str) != Some("texture") {
+            if l.role() != Some("texture") {
                 continue;
             }
             let key = match (l.meta.get("texture").and_then(Json::as_str), l.part()) {
@@ -932,12 +932,9 @@ mod tests {
     }
 
     fn params(extra: &[(&str, ParamValue)]) -> Params {
-        let mut m = KIND.default_params();
-        m.insert("title".into(), ParamValue::Names(vec!["chair".into()]));
-        for (k, v) in extra {
-            m.insert(k.to_string(), v.clone());
-        }
-        Params::new(m)
+        let mut all = vec![("title", ParamValue::Names(vec!["chair".into()]))];
+        all.extend_from_slice(extra);
+        KIND.params_with(&all)
     }
 
     fn outputs(o: &Outputs) -> (&Array2<bool>, &[Layer], &Json) {

@@ -623,11 +623,7 @@ fn layer_ids(layers: &[Layer], woodblock: bool) -> Vec<String> {
 }
 
 fn trace_layer(layer: &Layer, id: &str, setup: &Setup, opts: &trace::TraceOptions) -> Traced {
-    let role = layer
-        .meta
-        .get("role")
-        .and_then(|r| r.as_str())
-        .map(str::to_string);
+    let role = layer.role().map(str::to_string);
     // black: carved wood (where the block does not print) or raised paper
     let black = if setup.woodblock {
         layer.mask.mapv(|b| !b)
@@ -1207,11 +1203,7 @@ mod tests {
     use std::sync::Arc;
 
     fn params(extra: &[(&str, ParamValue)]) -> Params {
-        let mut m = KIND.default_params();
-        for (k, v) in extra {
-            m.insert(k.to_string(), v.clone());
-        }
-        Params::new(m)
+        KIND.params_with(extra)
     }
 
     fn ctx(width_mm: f64) -> Context {

@@ -113,7 +113,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
                 l.mask.dim().0
             )));
         }
-        let role = l.meta.get("role").and_then(|r| r.as_str()).unwrap_or("");
+        let role = l.role().unwrap_or("");
         let masking = role == "masking";
         let rgb = if masking {
             [255, 255, 255]

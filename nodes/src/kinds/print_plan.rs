@@ -185,7 +185,7 @@ fn plan(blocks: &[Layer], s: &Settings) -> Result<Json, NodeError> {
     let mut listed = Vec::new();
     let mut by_role: std::collections::BTreeMap<&str, Vec<Json>> = std::collections::BTreeMap::new();
     for b in blocks {
-        let role = b.meta.get("role").and_then(|r| r.as_str()).ok_or_else(|| {
+        let role = b.role().ok_or_else(|| {
             NodeError::new(format!(
                 "input \"blocks\": layer {:?} has no role in its meta",
                 b.name

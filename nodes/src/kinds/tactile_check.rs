@@ -608,7 +608,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let mut texture_bad: Vec<Sample> = Vec::new();
     if let Some(ls) = layers {
         for (li, l) in ls.iter().enumerate() {
-            if l.meta.get("role").and_then(|r| r.as_str()) != Some("texture") {
+            if l.role() != Some("texture") {
                 continue;
             }
             let t = texture(&l.mask, spacing_hi);
@@ -1235,11 +1235,7 @@ mod tests {
     const S: f64 = 10.0;
 
     fn params(extra: &[(&str, ParamValue)]) -> Params {
-        let mut m = KIND.default_params();
-        for (k, v) in extra {
-            m.insert(k.to_string(), v.clone());
-        }
-        Params::new(m)
+        KIND.params_with(extra)
     }
 
     fn check(sheet: Option<Array2<bool>>, layers: Option<Vec<Layer>>) -> (Json, Image) {

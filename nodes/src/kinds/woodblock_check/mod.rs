@@ -193,10 +193,6 @@ fn size_error(port: &str, what: &str, got: (usize, usize), want: (usize, usize))
     ))
 }
 
-fn role(l: &Layer) -> &str {
-    l.meta.get("role").and_then(|r| r.as_str()).unwrap_or("")
-}
-
 fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
     let blocks = inputs.layers("blocks")?;
     let preview = inputs.image("preview")?;
@@ -476,7 +472,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
 
     // ---- shadow share per wet colour block
     let mut shadow = Array2::from_elem((h, w), false);
-    for l in blocks.iter().filter(|l| role(l) == "shadow") {
+    for l in blocks.iter().filter(|l| l.role() == Some("shadow")) {
         shadow.zip_mut_with(&l.mask, |a, &b| *a |= b);
     }
     let margin = params.float("dark_margin")?;
@@ -488,7 +484,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let mut shadow_blocks = Vec::new();
     let mut failing_wet = Vec::new();
     let mut worst_shadow: Option<(f64, String)> = None;
-    for (i, l) in blocks.iter().enumerate().filter(|(_, l)| role(l) == "wet") {
+    for (i, l) in blocks.iter().enumerate().filter(|(_, l)| l.role() == Some("wet")) {
         let (mut n, mut under, mut darkn, mut sx, mut sy) = (0usize, 0usize, 0usize, 0.0, 0.0);
         for ((y, x), &m) in l.mask.indexed_iter() {
             if m {
@@ -543,7 +539,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             let specks = r.pieces.iter().filter(|p| is_speck(p)).count();
             json!({
                 "name": l.name,
-                "role": role(l),
+                "role": l.role().unwrap_or(""),
                 "order": l.meta.get("order").cloned().unwrap_or(Json::Null),
                 "area_mm2": r6(l.mask.iter().filter(|&&b| b).count() as f64 / (s.px_per_mm * s.px_per_mm)),
                 "thin_relief": relief_counts[i],

@@ -8,11 +8,7 @@ use std::sync::Arc;
 const S: f64 = 10.0;
 
 fn params(extra: &[(&str, ParamValue)]) -> Params {
-    let mut m = KIND.default_params();
-    for (k, v) in extra {
-        m.insert(k.to_string(), v.clone());
-    }
-    Params::new(m)
+    KIND.params_with(extra)
 }
 
 fn layer(name: &str, role: &str, mask: Array2<bool>) -> Layer {
