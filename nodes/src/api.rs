@@ -251,6 +251,19 @@ impl Length {
             LengthUnit::Mm => self.value * scale.px_per_mm,
         }
     }
+    /// This length in pixels as the radius of a structuring element (a disk): as
+    /// [`Length::to_px`], except that a radius above 0 but under one pixel is one pixel, the
+    /// 3x3 cross (OpenCV's smallest `2r + 1` ellipse, which is what the thesis' 0.25 mm is at
+    /// its 4 px/mm). A smoothing step given in mm so acts at every print scale instead of
+    /// silently doing nothing below 4 px/mm; 0 still means none.
+    pub fn to_radius_px(self, scale: PixelScale) -> f64 {
+        let r = self.to_px(scale);
+        if r > 0.0 && r < 1.0 {
+            1.0
+        } else {
+            r
+        }
+    }
 }
 
 impl fmt::Display for Length {
@@ -787,5 +800,21 @@ impl NodeKind {
         self.params
             .iter()
             .any(|p| matches!(p.ty, ParamType::Length { .. }))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_radius_under_a_pixel_is_one_pixel_and_zero_stays_none() {
+        let at = |px_per_mm| PixelScale { px_per_mm };
+        assert_eq!(Length::mm(0.25).to_radius_px(at(2.255)), 1.0);
+        assert_eq!(Length::mm(0.25).to_radius_px(at(4.0)), 1.0);
+        assert_eq!(Length::mm(0.5).to_radius_px(at(3.2)), 0.5 * 3.2);
+        assert_eq!(Length::mm(0.0).to_radius_px(at(2.255)), 0.0);
+        assert_eq!(Length::px(0.4).to_radius_px(at(2.255)), 1.0);
+        assert!((Length::mm(0.25).to_px(at(2.255)) - 0.56375).abs() < 1e-9);
     }
 }

@@ -4,7 +4,8 @@
 //! Two kinds of detail, over the whole image:
 //! - small dark regions: the 8-bit gray photo opened then closed with a disk of `smooth`
 //!   (0.25 mm), its gray k-means map with `k` = 50 levels (see [`crate::superpixels`]) closed
-//!   with a disk of `close` (0.25 mm); the superpixels (4-connected pixels of one level) all of
+//!   with a disk of `close` (0.25 mm), both disks at least one pixel (the 3x3 cross) at any
+//!   print scale; the superpixels (4-connected pixels of one level) all of
 //!   whose neighbours are brighter (non-minima suppression), kept when at most `max_area`
 //!   and (not in the thesis; 0 keeps all) at least `min_contrast` gray levels darker than
 //!   their darkest neighbour, so plateaus of JPEG noise in a smooth sky are not details;
@@ -24,7 +25,7 @@ use crate::superpixels;
 
 pub const KIND: NodeKind = NodeKind {
     name: "details",
-    version: 1,
+    version: 2,
     doc: "detail blocks per colour: small dark gray minima and the edges of the dry area",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photograph"),
@@ -105,8 +106,8 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     };
     let scale = ctx.scale_for(w, h);
     let px_per_mm = scale.px_per_mm;
-    let smooth = params.length("smooth")?.to_px(scale);
-    let close = params.length("close")?.to_px(scale);
+    let smooth = params.length("smooth")?.to_radius_px(scale);
+    let close = params.length("close")?.to_radius_px(scale);
     let max_px = params.float("max_area")? * px_per_mm * px_per_mm;
     let k = params.int("k")? as usize;
     let contrast = params.int("min_contrast")? as u8;

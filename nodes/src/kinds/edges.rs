@@ -5,6 +5,8 @@
 //! 1. gray as OpenCV's `cvtColor(RGB2GRAY)` on the 8-bit photo;
 //! 2. optional pre-smoothing, appendix B.1.1's first step: a gray opening then closing with a
 //!    disk of `smooth` (0.25 mm; 0 skips it), which removes specks narrower than the disk;
+//!    this and the closing's disk are at least one pixel (the 3x3 cross, OpenCV's smallest
+//!    ellipse), so the thesis' steps act at every print scale, not only at its 4 px/mm;
 //! 3. Canny with OpenCV's semantics (`cv::Canny(gray, 34, 45)`, see [`crate::canny`]);
 //! 4. a closing (dilate, then erode) with a disk of `close_radius` (0.5 mm) to fill the small
 //!    holes of the edges, by exact Euclidean distance transforms as the `morphology` kind;
@@ -23,7 +25,7 @@ use crate::{canny, superpixels};
 
 pub const KIND: NodeKind = NodeKind {
     name: "edges",
-    version: 1,
+    version: 2,
     doc: "Canny edges (OpenCV semantics), closed with a disk, without those on the wet/dry boundary",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photograph"),
@@ -113,13 +115,14 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     };
     let scale = ctx.scale_for(w, h);
     let px = |name: &str| -> Result<f64, NodeError> { Ok(params.length(name)?.to_px(scale)) };
+    let radius = |name: &str| -> Result<f64, NodeError> { Ok(params.length(name)?.to_radius_px(scale)) };
     let edges = edges(
         image,
         water,
         params.float("canny_low")?,
         params.float("canny_high")?,
-        px("smooth")?,
-        px("close_radius")?,
+        radius("smooth")?,
+        radius("close_radius")?,
         px("boundary_margin")?,
         px("min_length")?,
     );
@@ -273,6 +276,35 @@ mod tests {
         let mut b = m.clone();
         drop_short(&mut b, 2.5);
         assert_eq!(b, m);
+    }
+
+    #[test]
+    fn the_thesis_smoothing_acts_below_its_4_px_per_mm() {
+        // a 90 x 60 px photo printed 40 mm wide: 2.25 px/mm, so the default 0.25 mm smoothing
+        // is 0.56 px; it must still act as the 3x3 cross and erase a one-pixel dark speck
+        // (Canny finds the speck when the smoothing is off)
+        let img = image(|y, x| if (y, x) == (30, 45) { 0.0 } else { 0.8 }, 60, 90);
+        let ctx = Context {
+            print: Some(PrintSize {
+                width_mm: Some(40.0),
+                height_mm: None,
+            }),
+            ..Context::default()
+        };
+        let inputs = Inputs::new(std::collections::BTreeMap::from([(
+            "image",
+            std::sync::Arc::new(Value::Image(img)),
+        )]));
+        let found = |extra: &[(&str, ParamValue)]| {
+            let out = run(&inputs, &KIND.params_with(extra), &ctx).unwrap();
+            match &out["edges"] {
+                Value::Mask(m) => m.iter().filter(|&&b| b).count(),
+                _ => unreachable!(),
+            }
+        };
+        let none = || ParamValue::Length(Length::mm(0.0));
+        assert!(found(&[("smooth", none()), ("close_radius", none())]) > 0);
+        assert_eq!(found(&[("close_radius", none())]), 0);
     }
 
     #[test]

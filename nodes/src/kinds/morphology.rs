@@ -1,7 +1,8 @@
 //! `morphology`: binary dilation, erosion, opening and closing of a mask with a disk.
 //!
 //! The disk of radius `r` px is every integer offset with `dx² + dy² <= r²` (so fractional
-//! radii matter: 1.5 px includes the diagonals, 1 px does not). Both operations use the exact
+//! radii matter: 1.5 px includes the diagonals, 1 px does not); a radius above 0 but under one
+//! pixel is one pixel, the 3x3 cross, so a radius in mm acts at every print scale. Both operations use the exact
 //! Euclidean distance transform ([`crate::raster::squared_edt`]), so any radius costs the
 //! same: dilation keeps the pixels within `r` of a true pixel, erosion keeps the true pixels
 //! farther than `r` from every false one.
@@ -20,7 +21,7 @@ use crate::raster::{squared_edt, NO_FEATURE};
 
 pub const KIND: NodeKind = NodeKind {
     name: "morphology",
-    version: 1,
+    version: 2,
     doc: "dilate, erode, open or close a mask with a disk",
     inputs: &[PortSpec::new("mask", PortType::Mask, "the mask to transform")],
     outputs: &[PortSpec::new("mask", PortType::Mask, "the transformed mask, same size")],
@@ -48,7 +49,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let operation = params.choice("operation")?;
     let radius = params.length("radius")?;
     let (h, w) = mask.dim();
-    let r = radius.to_px(ctx.scale_for(w, h));
+    let r = radius.to_radius_px(ctx.scale_for(w, h));
     if !r.is_finite() || r < 0.0 {
         return Err(NodeError::new(format!(
             "parameter \"radius\" ({radius}) is {r} px, not a finite length of at least 0"

@@ -9,9 +9,12 @@
 //! - every wet ink (wet colour and shadow blocks) is deposited at full strength on its part
 //!   and then diffuses within the wet, unmasked area: its concentration is the normalised
 //!   convolution `G * (ink · D) / G * D` over the wet domain `D` (no pigment crosses into a
-//!   masked or dry pixel), `G` a Gaussian of σ = `diffusion` x the number of sprays after the
-//!   wet blocks (the plan's `sprays_after`, or `sprays` when no plan is wired), approximated
-//!   by three box filters (Kovesi's widths);
+//!   masked or dry pixel), `G` a Gaussian of σ = `diffusion` x √n for the n sprays after the
+//!   wet blocks (the plan's `sprays_after`, or `sprays` when no plan is wired): each spray
+//!   lets the pigment spread once more by a Gaussian of σ = `diffusion`, and successive
+//!   spreads add their variances (a random walk), so n of them are one Gaussian of σ√n
+//!   (version 1 took σ x n, which at the plan's 4 sprays blurred the print twice as far);
+//!   approximated by three box filters (Kovesi's widths);
 //! - the wet paper holds one load of paint: where wet colour blocks overlap, their
 //!   concentrations are scaled down so they sum to at most 1, so an overlap gets an
 //!   intermediate colour rather than a double layer (shadow inks add on top, darkening);
@@ -31,7 +34,7 @@ use crate::color;
 
 pub const KIND: NodeKind = NodeKind {
     name: "preview",
-    version: 1,
+    version: 2,
     doc: "a simulation of the finished watercolor print: masking, diffusing wet pigments, Kubelka-Munk mixing, dry colours",
     inputs: &[
         PortSpec::new("inks", PortType::Layers, "the `blocks` kind's inks output, in printing order"),
@@ -44,7 +47,7 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Length { min: 0.0, max: 100.0 },
             default: Default::Length(Length::mm(0.5)),
             unit: "mm",
-            doc: "how far the wet pigments spread per spray after printing (Gaussian σ per spray)",
+            doc: "how far the wet pigments spread in one spray after printing (Gaussian σ; n sprays spread σ√n)",
         },
         ParamSpec {
             name: "sprays",
@@ -142,7 +145,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             .ok_or_else(|| NodeError::new("input \"plan\" has no \"sprays_after\""))?,
         None => params.int("sprays")?,
     };
-    let sigma = params.length("diffusion")?.to_px(ctx.scale_for(w, h)) * sprays.max(0) as f64;
+    let sigma = spread(params.length("diffusion")?.to_px(ctx.scale_for(w, h)), sprays);
     let texture = params
         .bool("paper_texture")?
         .then(|| params.float("texture_strength"))
@@ -162,6 +165,11 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
 
 /// Reflectance and transmittance of a Kubelka-Munk layer of absorption `k`, scattering `s`
 /// and thickness `x`.
+/// The Gaussian σ of `sprays` successive spreads of σ `per_spray` each: variances add.
+fn spread(per_spray: f64, sprays: i64) -> f64 {
+    per_spray * (sprays.max(0) as f64).sqrt()
+}
+
 fn km_layer(k: f64, s: f64, x: f64) -> (f64, f64) {
     if x <= 0.0 {
         return (0.0, 1.0);
@@ -559,6 +567,39 @@ mod tests {
                 var.sqrt()
             );
         }
+    }
+
+    #[test]
+    fn sprays_add_variances_as_successive_spreads_do() {
+        assert_eq!(spread(3.0, 4), 6.0);
+        assert_eq!(spread(3.0, 0), 0.0);
+        // a dot spread twice by σ = 4 px is one spread by spread(4, 2), not by 8 px (within
+        // the three-box approximation's rounding of each σ)
+        let (h, w) = (1, 201);
+        let mut dot = vec![0f32; w];
+        dot[100] = 1.0;
+        let variance = |m: &[f32]| -> f64 {
+            let total: f64 = m.iter().map(|&v| v as f64).sum();
+            m.iter()
+                .enumerate()
+                .map(|(x, &v)| v as f64 * (x as f64 - 100.0).powi(2))
+                .sum::<f64>()
+                / total
+        };
+        let twice = blur(&blur(&dot, h, w, 4.0), h, w, 4.0);
+        let once = blur(&dot, h, w, spread(4.0, 2));
+        let (a, b) = (variance(&twice), variance(&once));
+        assert!(
+            (a.sqrt() - b.sqrt()).abs() < 0.6,
+            "σ {} vs {}",
+            a.sqrt(),
+            b.sqrt()
+        );
+        assert!(
+            (a.sqrt() - 8.0).abs() > 1.5,
+            "two spreads are not one of 2σ: {}",
+            a.sqrt()
+        );
     }
 
     #[test]

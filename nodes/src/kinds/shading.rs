@@ -3,7 +3,9 @@
 //!
 //! Pre-smoothing (B.1.1): the 8-bit gray photo (OpenCV's RGB2GRAY) is opened then closed
 //! with a disk of `smooth` (0.25 mm). Disks are `dx² + dy² <= r²` in pixels, as everywhere in
-//! stylfab (at 4 px/mm the thesis' 0.25 mm, OpenCV's 3x3 ellipse, is the same cross).
+//! stylfab (at 4 px/mm the thesis' 0.25 mm, OpenCV's 3x3 ellipse, is the same cross). A
+//! radius above 0 but under one pixel is one pixel (issue 15: at the recipes' 2.3-3.4 px/mm
+//! the thesis' 0.25 mm steps were silently skipped), see [`Length::to_radius_px`].
 //!
 //! Shadows, per colour region (B.1):
 //! 1. the gray k-means map with `k_shadow` = 30 levels (see [`crate::superpixels`]), opened
@@ -55,7 +57,7 @@ use crate::superpixels::{self, Superpixels, NONE};
 
 pub const KIND: NodeKind = NodeKind {
     name: "shading",
-    version: 2,
+    version: 3,
     doc: "shadow blocks grown from gray local minima per colour region, and highlight holes (appendix B.1)",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photograph"),
@@ -207,7 +209,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     check_size("photo", (image.height(), image.width()), (h, w))?;
     check_size("water map", water.dim(), (h, w))?;
     let scale = ctx.scale_for(w, h);
-    let px = |name: &str| -> Result<f64, NodeError> { Ok(params.length(name)?.to_px(scale)) };
+    let radius = |name: &str| -> Result<f64, NodeError> { Ok(params.length(name)?.to_radius_px(scale)) };
     let s = Settings {
         k_shadow: params.int("k_shadow")? as usize,
         k_detail: params.int("k_detail")? as usize,
@@ -221,10 +223,10 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         },
         overshoot: params.float("max_overshoot")?,
         level: params.int("highlight_level")? as u8,
-        smooth: px("smooth")?,
-        shadow_smooth: px("shadow_smooth")?,
-        highlight_smooth: px("highlight_smooth")?,
-        water_erode: px("water_erode")?,
+        smooth: radius("smooth")?,
+        shadow_smooth: radius("shadow_smooth")?,
+        highlight_smooth: radius("highlight_smooth")?,
+        water_erode: radius("water_erode")?,
         whole_image: params.choice("minima")? == "whole-image",
     };
     let (shadows, minima, highlights) = shading(image, colors, water, &s);
