@@ -1,6 +1,8 @@
 //! `preview`: a digital simulation of the finished print from its inks and its plan, so a
 //! design can be judged in watch mode before any wood is cut. It is a simulation, and the
-//! image says so in its corner (`label`).
+//! image says so in its corner (`label`). The `unlabelled` output is the same simulation
+//! without the label, for `woodblock-check`: the label's white box is not on the print, and
+//! measured as print it was 190 mm² of white loss in the astronaut's corner.
 //!
 //! The model, in the order of the print (thesis 3.3):
 //! - the paper is white (optionally with a paper texture: a fixed value noise that varies
@@ -40,7 +42,14 @@ pub const KIND: NodeKind = NodeKind {
         PortSpec::new("inks", PortType::Layers, "the `blocks` kind's inks output, in printing order"),
         PortSpec::optional("plan", PortType::Data, "the print plan; its sprays_after sets the diffusion"),
     ],
-    outputs: &[PortSpec::new("preview", PortType::Image, "the simulated print (labelled SIMULATION)")],
+    outputs: &[
+        PortSpec::new("preview", PortType::Image, "the simulated print (labelled SIMULATION)"),
+        PortSpec::new(
+            "unlabelled",
+            PortType::Image,
+            "the same simulation without the label, what `woodblock-check` measures (the label is not on the print)",
+        ),
+    ],
     params: &[
         ParamSpec {
             name: "diffusion",
@@ -150,25 +159,25 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         .bool("paper_texture")?
         .then(|| params.float("texture_strength"))
         .transpose()?;
-    let mut img = simulate(&inks, (h, w), sigma, params.float("scattering")?, texture);
+    let print = simulate(&inks, (h, w), sigma, params.float("scattering")?, texture);
+    let mut shown = print.clone();
     if params.bool("label")? {
-        label(&mut img);
+        label(&mut shown);
     }
-    Ok(Outputs::from([(
-        "preview",
-        Value::Image(Image {
-            rgb: img,
-            alpha: None,
-        }),
-    )]))
+    let image = |rgb| Value::Image(Image { rgb, alpha: None });
+    Ok(Outputs::from([
+        ("preview", image(shown)),
+        ("unlabelled", image(print)),
+    ]))
 }
 
-/// Reflectance and transmittance of a Kubelka-Munk layer of absorption `k`, scattering `s`
-/// and thickness `x`.
 /// The Gaussian σ of `sprays` successive spreads of σ `per_spray` each: variances add.
 fn spread(per_spray: f64, sprays: i64) -> f64 {
     per_spray * (sprays.max(0) as f64).sqrt()
 }
+
+/// Reflectance and transmittance of a Kubelka-Munk layer of absorption `k`, scattering `s`
+/// and thickness `x`.
 
 fn km_layer(k: f64, s: f64, x: f64) -> (f64, f64) {
     if x <= 0.0 {

@@ -61,7 +61,11 @@ pub const KIND: NodeKind = NodeKind {
     doc: "measures a woodblock set and its preview: thin relief and slits after spot compensation, specks, shadow share, ΔE against the photo and its floor, white loss",
     inputs: &[
         PortSpec::new("blocks", PortType::Layers, "the `blocks` kind's wood blocks (meta role masking/wet/shadow/dry/detail)"),
-        PortSpec::new("preview", PortType::Image, "the `preview` kind's simulated print"),
+        PortSpec::new(
+            "preview",
+            PortType::Image,
+            "the `preview` kind's simulated print, its `unlabelled` output (the label is not on the print)",
+        ),
         PortSpec::new("photo", PortType::Image, "the photograph the print reproduces"),
         PortSpec::new("color_map", PortType::Labels, "the colour map (palette index per pixel, with its colours)"),
     ],
