@@ -178,7 +178,6 @@ fn spread(per_spray: f64, sprays: i64) -> f64 {
 
 /// Reflectance and transmittance of a Kubelka-Munk layer of absorption `k`, scattering `s`
 /// and thickness `x`.
-
 fn km_layer(k: f64, s: f64, x: f64) -> (f64, f64) {
     if x <= 0.0 {
         return (0.0, 1.0);
