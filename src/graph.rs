@@ -336,6 +336,14 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
                 // the target's index is resolved after sorting
                 inputs.push((port.name, target.to_string(), out.name));
             } else if let Some(spec) = kind.param(key) {
+                // a parameter the node chooses when unset takes the word "auto" for unset,
+                // so a recipe can give the choice back to the node over an extended value
+                if matches!(spec.default, stylfab_nodes::api::Default::Auto)
+                    && matches!(&item.value, Raw::Str(s) if s == "auto")
+                {
+                    explicit.insert(key.clone());
+                    continue;
+                }
                 match convert_param(&spec.ty, item) {
                     Ok(ParamValue::File(f)) => {
                         let path = base_dir(&item.loc).join(&f.path);

@@ -114,12 +114,19 @@ fn param_schema(p: &ParamSpec) -> Value {
     } else {
         format!(" [{}]", p.unit)
     };
+    if matches!(p.default, ParamDefault::Auto) {
+        // the word "auto" gives the choice back to the node (over an extended value)
+        let typed = Value::Object(std::mem::take(&mut s));
+        s.insert("anyOf".into(), json!([typed, {"const": "auto"}]));
+    }
     let default = match default_json(&p.default) {
         Some(d) => {
             s.insert("default".into(), d.clone());
             format!("default {d}")
         }
-        None if matches!(p.default, ParamDefault::Auto) => "default auto: chosen by the node".to_string(),
+        None if matches!(p.default, ParamDefault::Auto) => {
+            "default auto: chosen by the node (or write \"auto\")".to_string()
+        }
         None => "required".to_string(),
     };
     s.insert(
