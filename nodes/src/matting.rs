@@ -22,7 +22,9 @@
 //! reference's VLFeat kd-tree stops after `2 x neighbours` comparisons) and excludes the pixel
 //! itself (the reference's search returns it as its own first neighbour, a self-link the
 //! Laplacian cancels, so its 10 neighbours are 9 and its weak neighbour is the pixel itself).
-//! Here `neighbors` and `weak_neighbors` are all other pixels. The reference also jitters the
+//! Here `neighbors` and `weak_neighbors` are all other pixels (the `smoothness` kind's
+//! `knn_counts = "with-self"`, its default, subtracts the self-link from the reference's
+//! counts first, so 10 + 1 there is 9 + 0 here, as the reference computes). The reference also jitters the
 //! positions by 10⁻⁶ random noise to break ties; here ties in (single precision) distance go
 //! to the lower pixel index, so the neighbours are unique and the result reproducible. A pixel
 //! whose graph component holds no known value gets 0.

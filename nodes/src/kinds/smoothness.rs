@@ -19,7 +19,11 @@
 //!    other pixels at 0: it removes outliers along the edges.
 //! 6. KNN matting (Chen et al. 2012, see [`crate::matting`]) spreads the filtered values `ŝ`
 //!    to every pixel: features `[R, G, B, x l/√(w²+h²), y l/√(w²+h²)]`, level l = 5, 10
-//!    neighbours plus 1 neighbour with weak spatial coherence (spatial part x 0.01), solve
+//!    neighbours plus 1 neighbour with weak spatial coherence (spatial part x 0.01), counted
+//!    as the reference code counts them (`knn_counts = "with-self"`, the default): its search
+//!    returns each pixel as its own first neighbour, so 10 links the pixel to 9 others and the
+//!    1 weak neighbour is the pixel itself (no link); `"others"` (ours) links 10 other pixels
+//!    plus 1 weak other, which on a landscape photo moves the map by a mean 0.23. Then solve
 //!    `(L + λ D) x = λ D ŝ`, λ = 0.2, D = diag(ŝ > t), t = 1e-5, by conjugate gradient with a
 //!    two-level preconditioner (block incomplete Cholesky plus an exact solve on blocks of
 //!    pixels, see [`crate::sparse::pcg`]) to a relative residual of 1e-4. Zhang et al. ask
@@ -45,7 +49,7 @@ use crate::sparse::Preconditioner;
 
 pub const KIND: NodeKind = NodeKind {
     name: "smoothness",
-    version: 1,
+    version: 2,
     doc: "local smoothness from defocus blur (Zhang et al. 2016): brighter = smoother",
     inputs: &[PortSpec::new("image", PortType::Image, "the photograph")],
     outputs: &[
@@ -144,6 +148,13 @@ pub const KIND: NodeKind = NodeKind {
             doc: "extra neighbours per pixel with weak spatial coherence",
         },
         ParamSpec {
+            name: "knn_counts",
+            ty: ParamType::Choice(&["with-self", "others"]),
+            default: Default::Choice("with-self"),
+            unit: "",
+            doc: "how the neighbour counts read: with-self, as the reference KNN-matting code (each pixel is its own first neighbour: 10 + 1 links 9 others); others: every neighbour is another pixel (10 + 1 links 11)",
+        },
+        ParamSpec {
             name: "knn_weak_scale",
             ty: ParamType::Float { min: 0.0, max: 1.0 },
             default: Default::Float(0.01),
@@ -223,10 +234,12 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     if lambda <= 0.0 {
         return Err(NodeError::new("parameter \"lambda\" must be more than 0"));
     }
+    // the reference counts the pixel itself among its neighbours, in both searches
+    let self_link = usize::from(params.choice("knn_counts")? == "with-self");
     let matting = KnnMatting {
         level: params.float("knn_level")?,
-        neighbors: params.int("knn_neighbors")? as usize,
-        weak_neighbors: params.int("knn_weak_neighbors")? as usize,
+        neighbors: (params.int("knn_neighbors")? as usize).saturating_sub(self_link),
+        weak_neighbors: (params.int("knn_weak_neighbors")? as usize).saturating_sub(self_link),
         weak_scale: params.float("knn_weak_scale")?,
         lambda,
         threshold: params.float("known_threshold")?,
@@ -620,6 +633,28 @@ mod tests {
         let one = on(1);
         assert_eq!(one, on(2));
         assert_eq!(one, on(5));
+    }
+
+    #[test]
+    fn reference_counts_include_the_pixel_itself() {
+        // with-self (the default) 10 + 1 links 9 others and no weak one: the same bits as
+        // others with 9 + 0; others with 10 + 1 is another map
+        let rgb = half_blurred(48, 72, 2.0);
+        let reference = run_on(rgb.clone(), &defaults());
+        let others = with(&defaults(), "knn_counts", ParamValue::Choice("others".into()));
+        let nine = with(
+            &with(&others, "knn_neighbors", ParamValue::Int(9)),
+            "knn_weak_neighbors",
+            ParamValue::Int(0),
+        );
+        assert_eq!(reference, run_on(rgb.clone(), &nine));
+        let eleven = run_on(rgb, &others);
+        let diff = map(&reference, "smoothness")
+            .iter()
+            .zip(map(&eleven, "smoothness").iter())
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f32, f32::max);
+        assert!(diff > 1e-3, "10 + 1 others moved the map by only {diff}");
     }
 
     #[test]
