@@ -22,6 +22,14 @@
 //!   does. With the symmetric, positive semi-definite kernel the update is a concave-convex
 //!   step, so the mean-field free energy never rises (Krähenbühl and Koltun 2013).
 //!
+//! `hard` (default, ours): the scribbled pixels are pinned to their region, their beliefs
+//! one-hot at the start and after every iteration, so every scribbled pixel keeps the region
+//! it was painted with (confidence 1) and speaks for it at full strength in the messages.
+//! pydensecrf has no such constraint (`hard = false`, the thesis): its unary only favours the
+//! scribbled region (p = 0.7), and with the thesis' kernel weights the pairwise terms outvote
+//! it on many scribbled pixels (74% of a gull photo's scribbled pixels keep their label), so a
+//! small region can vanish altogether.
+//!
 //! `labels` is the region of largest belief per pixel (ties: the lower region), with the
 //! scribbles' colours and names; `confidence` is that belief. The image's alpha is ignored.
 //! Every step is per pixel or per lattice vertex in a fixed order (see the lattice), so the
@@ -36,7 +44,7 @@ use crate::permutohedral::Lattice;
 
 pub const KIND: NodeKind = NodeKind {
     name: "crf",
-    version: 1,
+    version: 2,
     doc: "the semantic map: every pixel assigned to a scribble region by a fully connected CRF (Krähenbühl & Koltun 2011), mean-field on a permutohedral lattice",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photo"),
@@ -115,6 +123,13 @@ pub const KIND: NodeKind = NodeKind {
             unit: "",
             doc: "kernel normalisation: symmetric D^-1/2 K D^-1/2 (pydensecrf's default) or after, D^-1 K",
         },
+        ParamSpec {
+            name: "hard",
+            ty: ParamType::Bool,
+            default: Default::Bool(true),
+            unit: "",
+            doc: "scribbled pixels keep the region they were painted with (pinned through the mean field); false: pydensecrf's soft unary only (the thesis)",
+        },
     ],
     run,
 };
@@ -171,6 +186,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         iterations: params.int("iterations")?.max(0) as usize,
         gt_prob,
         symmetric: params.choice("normalization")? == "symmetric",
+        hard: params.bool("hard")?,
     };
     let q = segment(image, &scribbles.labels, m, &settings);
     let (labels, confidence) = decide(&q, m, w, h);
@@ -198,6 +214,7 @@ struct Settings {
     iterations: usize,
     gt_prob: f64,
     symmetric: bool,
+    hard: bool,
 }
 
 /// Pixels per parallel task for the per-pixel steps.
@@ -301,8 +318,19 @@ fn features(image: &Image, s: &Settings) -> (Vec<f32>, Vec<f32>) {
 /// The mean-field beliefs Q, pixel-major, `m` per pixel.
 fn segment(image: &Image, scribbles: &Array2<u32>, m: usize, s: &Settings) -> Vec<f32> {
     let u = unary(scribbles, m, s.gt_prob);
+    // the scribbled pixels and their regions, in raster order, when they are pinned
+    let pinned: Vec<(usize, usize)> = if s.hard {
+        scribbles
+            .iter()
+            .enumerate()
+            .filter(|(_, &l)| l != UNLABELED)
+            .map(|(i, &l)| (i, l as usize))
+            .collect()
+    } else {
+        Vec::new()
+    };
     if s.iterations == 0 {
-        return mean_field(&u, m, 0, |_, _| {}, |_, _| {});
+        return mean_field(&u, m, 0, &pinned, |_, _| {}, |_, _| {});
     }
     let (fs, fa) = features(image, s);
     let build =
@@ -313,6 +341,7 @@ fn segment(image: &Image, scribbles: &Array2<u32>, m: usize, s: &Settings) -> Ve
         &u,
         m,
         s.iterations,
+        &pinned,
         |q, acc| {
             for k in &kernels {
                 k.add_message(q, m, acc);
@@ -324,21 +353,32 @@ fn segment(image: &Image, scribbles: &Array2<u32>, m: usize, s: &Settings) -> Ve
 
 /// Mean-field inference: `Q = softmax(-U)`, then `iterations` times
 /// `Q = softmax(-U + message(Q))`, where `message(q, acc)` adds the pairwise messages to
-/// `acc`. `observe(iteration, Q)` sees every Q (iteration 0 is the start).
+/// `acc`; each `(pixel, region)` of `pinned` has its belief one-hot on that region from the
+/// start and after every step. `observe(iteration, Q)` sees every Q (iteration 0 is the start).
 fn mean_field(
     u: &[f32],
     m: usize,
     iterations: usize,
+    pinned: &[(usize, usize)],
     message: impl Fn(&[f32], &mut [f32]),
     mut observe: impl FnMut(usize, &[f32]),
 ) -> Vec<f32> {
+    let pin = |q: &mut [f32]| {
+        for &(i, l) in pinned {
+            let px = &mut q[i * m..(i + 1) * m];
+            px.iter_mut().for_each(|v| *v = 0.0);
+            px[l] = 1.0;
+        }
+    };
     let mut q: Vec<f32> = u.iter().map(|&v| -v).collect();
     softmax(&mut q, m);
+    pin(&mut q);
     observe(0, &q);
     for it in 1..=iterations {
         let mut acc: Vec<f32> = u.iter().map(|&v| -v).collect();
         message(&q, &mut acc);
         softmax(&mut acc, m);
+        pin(&mut acc);
         q = acc;
         observe(it, &q);
     }
@@ -406,6 +446,7 @@ mod tests {
             iterations: 10,
             gt_prob: 0.7,
             symmetric: true,
+            hard: false,
         }
     }
 
@@ -550,7 +591,7 @@ mod tests {
             }
         };
         let mut energies = Vec::new();
-        mean_field(&u, m, 10, exact_message, |_, q| {
+        mean_field(&u, m, 10, &[], exact_message, |_, q| {
             energies.push(free_energy(&u, q, m, &exact_message))
         });
         for k in 1..energies.len() {
@@ -569,7 +610,7 @@ mod tests {
             }
         };
         let mut energies = Vec::new();
-        mean_field(&u, m, 10, lattice_message, |_, q| {
+        mean_field(&u, m, 10, &[], lattice_message, |_, q| {
             energies.push(free_energy(&u, q, m, &lattice_message))
         });
         for k in 1..energies.len() {
@@ -640,6 +681,42 @@ mod tests {
         };
         let (labels, _) = decide(&segment(&img, &l, 2, &s), 2, w, h);
         assert_eq!(labels.iter().filter(|&&v| v == 1).count(), 4);
+    }
+
+    #[test]
+    fn hard_scribbles_keep_their_region() {
+        // a red field with a blue scribble inside it: the soft unary (the thesis) loses the
+        // scribble to the red around it, the hard one keeps every scribbled pixel, and the
+        // unscribbled red field stays red
+        let (w, h) = (40, 24);
+        let img = image(w, h, 8.0, |_, _| [150.0, 40.0, 30.0]);
+        let l = scribbled(w, h, &[(4, 4, 36, 8, 0), (4, 16, 36, 20, 0), (18, 11, 22, 13, 1)]);
+        let soft = decide(&segment(&img, &l, 2, &defaults()), 2, w, h).0;
+        let lost = l.iter().zip(&soft).filter(|&(&s, &v)| s == 1 && v != 1).count();
+        assert_eq!(lost, 8, "the soft CRF keeps the blue scribble");
+        let s = Settings {
+            hard: true,
+            ..defaults()
+        };
+        let (labels, confidence) = decide(&segment(&img, &l, 2, &s), 2, w, h);
+        for ((y, x), &v) in labels.indexed_iter() {
+            if l[[y, x]] != UNLABELED {
+                assert_eq!(v, l[[y, x]], "scribbled ({x}, {y})");
+                assert_eq!(confidence[[y, x]], 1.0);
+            } else if (x as i64 - 20).abs() > 6 || (y as i64 - 12).abs() > 6 {
+                assert_eq!(v, 0, "({x}, {y}) far from the blue scribble");
+            }
+        }
+        // the node's default is hard; hard = false is the soft CRF
+        let map = LabelMap {
+            labels: l,
+            colors: vec![[200, 0, 0], [0, 0, 200]],
+            names: vec!["red".into(), "blue".into()],
+        };
+        let out = run_node(img.clone(), map.clone(), &[]).unwrap();
+        assert_eq!(labels_of(&out).labels, labels);
+        let out = run_node(img, map, &[("hard", ParamValue::Bool(false))]).unwrap();
+        assert_eq!(labels_of(&out).labels, soft);
     }
 
     #[test]
