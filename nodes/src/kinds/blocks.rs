@@ -13,6 +13,12 @@
 //! 5. `detail`: one per colour, the `details` input, brightest first, printed dry with a darker
 //!    paint once everything has dried.
 //!
+//! Unprinted regions (the `unprinted` input, from `water-map`'s list of regions that stay
+//! paper): they are dry whatever the water map says, under the masking block, and no colour,
+//! shadow or detail block prints there, so the paper stays white (the thesis' flower and
+//! bird prints, figures 3.16-3.17). With `cuttable` they are one more label of the joint
+//! partition, made cuttable with the rest, so the blocks around them still meet the rule.
+//!
 //! Paints: a colour block prints its palette colour; shadow and detail blocks print it
 //! darkened, Lab L* lowered by `shadow_darken` (20) and `detail_darken` (30), a and b kept
 //! (CIE Lab D65, [`crate::color`]), clamped to the sRGB gamut.
@@ -44,7 +50,7 @@ use crate::wood::{
 
 pub const KIND: NodeKind = NodeKind {
     name: "blocks",
-    version: 2,
+    version: 3,
     doc: "the woodblock set: masking, wet colour, shadow, dry colour and detail blocks with paints and order",
     inputs: &[
         PortSpec::new("water", PortType::Mask, "the water map, true where wet"),
@@ -78,6 +84,11 @@ pub const KIND: NodeKind = NodeKind {
             "details",
             PortType::Layers,
             "the detail blocks of `details` (meta color)",
+        ),
+        PortSpec::optional(
+            "unprinted",
+            PortType::Mask,
+            "where the paper stays white (water-map's unprinted regions): no block prints there",
         ),
     ],
     outputs: &[
@@ -201,6 +212,17 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let colors = inputs.labels("colors")?;
     let (h, w) = colors.labels.dim();
     check_size("water map", water.dim(), (h, w))?;
+    let unprinted = optional_mask(inputs, "unprinted", "unprinted", (h, w))?
+        .filter(|u| u.iter().any(|&b| b));
+    // unprinted paper is dry (masked) whatever the water map says
+    let dried;
+    let water = match unprinted {
+        Some(u) => {
+            dried = Array2::from_shape_fn((h, w), |q| water[q] && !u[q]);
+            &dried
+        }
+        None => water,
+    };
     let palette = match inputs.get("palette") {
         Some(_) => palette_colors(inputs.data("palette")?, colors.regions())?,
         None => colors.colors.clone(),
@@ -267,10 +289,11 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     };
     let parts = match &rule {
         None => parts(
-            water, colors, &palette, edges, wet, highlights, &shadows, &details, darken,
+            water, colors, &palette, edges, wet, highlights, &shadows, &details, darken, unprinted,
         ),
         Some(rule) => cuttable_set(
-            water, colors, &palette, edges, wet, highlights, &shadows, &details, darken, rule,
+            water, colors, &palette, edges, wet, highlights, &shadows, &details, darken, unprinted,
+            rule,
         ),
     };
     let d = params.length("share_distance")?.to_px(scale);
@@ -282,8 +305,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     ]))
 }
 
-/// The parts of [`parts`], cuttable: the partition into (colour, wet or dry) first (it fixes
-/// the water map, the dry blocks and the masking block's dry part), edge and detail lines
+/// The parts of [`parts`], cuttable: the partition into (colour, wet or dry) and unprinted
+/// first (it fixes the water map, the dry blocks, the unprinted paper and the masking
+/// block's dry part), edge and detail lines
 /// drawn with the rule's square brush so they are wide enough to cut, then every part
 /// cleaned ([`cuttable_parts`]).
 #[allow(clippy::too_many_arguments)]
@@ -297,9 +321,10 @@ fn cuttable_set(
     shadows: &[(usize, &Array2<bool>)],
     details: &[(usize, &Array2<bool>)],
     darken: (f64, f64),
+    unprinted: Option<&Array2<bool>>,
     rule: &WoodRule,
 ) -> Vec<Part> {
-    let (water, colors) = cuttable_partition(water, colors, rule);
+    let (water, colors, unprinted) = cuttable_partition(water, colors, unprinted, rule);
     // strokes over the dry area give way to it (it is masked already)
     let edges = edges.map(|e| add_strokes(&water.mapv(|w| !w), &thicken(e, rule.relief), rule));
     let details: Vec<(usize, Array2<bool>)> = details
@@ -317,23 +342,47 @@ fn cuttable_set(
         shadows,
         &details,
         darken,
+        unprinted.as_ref(),
     );
     cuttable_parts(ps, &water, rule)
 }
 
-/// The water map and colour map made cuttable together: their joint partition into
-/// (colour, wet or dry) labels, every label at least the rule's square wide and no speck,
-/// each removed pixel given to the label around it.
-fn cuttable_partition(water: &Array2<bool>, colors: &LabelMap, rule: &WoodRule) -> (Array2<bool>, LabelMap) {
-    let k = colors.regions().max(1);
-    let mut joint = Array2::from_shape_fn(water.dim(), |p| colors.labels[p] * 2 + u32::from(water[p]));
-    clean_partition(&mut joint, 2 * k, rule);
-    let water = joint.mapv(|j| j % 2 == 1);
+/// The water map, colour map and unprinted paper made cuttable together: their joint
+/// partition into (colour, wet or dry) labels plus one unprinted label (`2k`, dry), every
+/// label at least the rule's square wide and no speck, each removed pixel given to the label
+/// around it. A pixel that ends up unprinted keeps its colour (nothing prints it).
+fn cuttable_partition(
+    water: &Array2<bool>,
+    colors: &LabelMap,
+    unprinted: Option<&Array2<bool>>,
+    rule: &WoodRule,
+) -> (Array2<bool>, LabelMap, Option<Array2<bool>>) {
+    let k = colors.regions().max(1) as u32;
+    let paper = 2 * k;
+    let mut joint = Array2::from_shape_fn(water.dim(), |p| {
+        if unprinted.is_some_and(|u| u[p]) {
+            paper
+        } else {
+            colors.labels[p] * 2 + u32::from(water[p])
+        }
+    });
+    let count = 2 * k as usize + usize::from(unprinted.is_some());
+    clean_partition(&mut joint, count, rule);
+    let water = joint.mapv(|j| j != paper && j % 2 == 1);
+    let labels = Array2::from_shape_fn(water.dim(), |p| {
+        let j = joint[p];
+        if j == paper {
+            colors.labels[p]
+        } else {
+            j / 2
+        }
+    });
+    let unprinted = unprinted.map(|_| joint.mapv(|j| j == paper));
     let colors = LabelMap {
-        labels: joint.mapv(|j| j / 2),
+        labels,
         ..colors.clone()
     };
-    (water, colors)
+    (water, colors, unprinted)
 }
 
 /// The parts made cuttable one by one. Wet pixels a wet part loses and no other wet part prints go to the
@@ -442,8 +491,10 @@ fn parts(
     shadows: &[(usize, &Array2<bool>)],
     details: &[(usize, &Array2<bool>)],
     (shadow_darken, detail_darken): (f64, f64),
+    unprinted: Option<&Array2<bool>>,
 ) -> Vec<Part> {
     let dim = water.dim();
+    let paper = |p: (usize, usize)| unprinted.is_some_and(|u| u[p]);
     let mut out = Vec::new();
     let masking = Array2::from_shape_fn(dim, |p| !water[p] || edges.is_some_and(|e| e[p]));
     if masking.iter().any(|&b| b) {
@@ -487,12 +538,13 @@ fn parts(
     }
     push_sorted(&mut out, &mut group);
     for c in 0..palette.len() {
-        let m = Array2::from_shape_fn(dim, |p| colors.labels[p] == c as u32 && !water[p]);
+        let m = Array2::from_shape_fn(dim, |p| colors.labels[p] == c as u32 && !water[p] && !paper(p));
         group.push(colour_part("dry", c, m, 0.0));
     }
     push_sorted(&mut out, &mut group);
     for &(c, m) in details {
-        group.push(colour_part("detail", c, m.clone(), detail_darken));
+        let m = Array2::from_shape_fn(dim, |p| m[p] && !paper(p));
+        group.push(colour_part("detail", c, m, detail_darken));
     }
     push_sorted(&mut out, &mut group);
     out
@@ -672,6 +724,7 @@ mod tests {
             &[(0, &shadow)],
             &[],
             (20.0, 30.0),
+            None,
         );
         let roles: Vec<&str> = ps.iter().map(|p| p.role).collect();
         assert_eq!(roles, ["masking", "wet", "wet", "shadow", "dry"]);
@@ -732,6 +785,7 @@ mod tests {
             &[],
             &[],
             (20.0, 30.0),
+            None,
         );
         let wet0 = ps.iter().find(|p| p.role == "wet" && p.color == Some(0)).unwrap();
         assert!(!wet0.mask[[5, 5]] && wet0.mask[[4, 5]]);
@@ -760,7 +814,7 @@ mod tests {
         let edges = Array2::from_shape_fn((h, w), |(y, x)| y == 35 && (10..50).contains(&x));
         let detail = Array2::from_shape_fn((h, w), |(y, x)| x == 45 && (2..25).contains(&y));
         let rule = WoodRule::at_scale(2.255, 0.7, 0.7, 0.05, 1.0);
-        let (water2, colors2) = cuttable_partition(&water, &colors, &rule);
+        let (water2, colors2, _) = cuttable_partition(&water, &colors, None, &rule);
         let ps = cuttable_set(
             &water,
             &colors,
@@ -771,6 +825,7 @@ mod tests {
             &[],
             &[(2, &detail)],
             (20.0, 30.0),
+            None,
             &rule,
         );
         for p in &ps {
@@ -800,6 +855,112 @@ mod tests {
         assert!(masking.mask[[35, 20]] && masking.mask[[36, 20]]);
         let det = ps.iter().find(|p| p.role == "detail").unwrap();
         assert!(det.mask[[10, 45]] && det.mask[[10, 46]]);
+    }
+
+    #[test]
+    fn unprinted_paper_gets_no_paint() {
+        // the top 8 rows stay paper, across the wet and the dry area; a detail line and a
+        // shadow cross them
+        let (water, colors) = scene();
+        let paper = Array2::from_shape_fn(water.dim(), |(y, _)| y < 8);
+        let dried = Array2::from_shape_fn(water.dim(), |q| water[q] && !paper[q]);
+        let shadow = Array2::from_shape_fn(water.dim(), |(y, x)| y < 12 && x < 5);
+        let detail = Array2::from_shape_fn(water.dim(), |(_, x)| x == 50);
+        let ps = parts(
+            &dried,
+            &colors,
+            &colors.colors,
+            None,
+            None,
+            None,
+            &[(0, &shadow)],
+            &[(2, &detail)],
+            (20.0, 30.0),
+            Some(&paper),
+        );
+        for p in &ps {
+            for (q, &b) in p.mask.indexed_iter() {
+                if p.role == "masking" {
+                    assert_eq!(b, paper[q] || !water[q], "masking at {q:?}");
+                } else {
+                    assert!(!(b && paper[q]), "{} {:?} prints unprinted {q:?}", p.role, p.color);
+                }
+            }
+        }
+        // below the paper everything is painted as without it: one colour block per pixel
+        for (q, &p) in paper.indexed_iter() {
+            let n = ps
+                .iter()
+                .filter(|part| matches!(part.role, "wet" | "dry") && part.mask[q])
+                .count();
+            assert_eq!(n, usize::from(!p), "colour blocks at {q:?}");
+        }
+        let det = ps.iter().find(|p| p.role == "detail").unwrap();
+        assert!(det.mask[[10, 50]] && !det.mask[[5, 50]]);
+        let sh = ps.iter().find(|p| p.role == "shadow").unwrap();
+        assert!(sh.mask[[10, 2]] && !sh.mask[[5, 2]]);
+    }
+
+    #[test]
+    fn unprinted_paper_keeps_the_blocks_cuttable() {
+        use crate::wood::open;
+        // the cuttable case's scene with a ragged band of paper at the top (one-pixel teeth
+        // and a one-pixel hole, both below the rule) that reaches into the wet stripe
+        let (h, w) = (40, 60);
+        let water = Array2::from_shape_fn((h, w), |(y, x)| y >= 30 || x >= 50);
+        let colors = LabelMap {
+            labels: Array2::from_shape_fn((h, w), |(_, x)| u32::from(x >= 30)),
+            colors: vec![[200, 180, 120], [90, 120, 160]],
+            names: vec![],
+        };
+        let paper = Array2::from_shape_fn((h, w), |(y, x)| (y < 10 || (y == 10 && x % 4 == 0)) && (y, x) != (4, 20));
+        let detail = Array2::from_shape_fn((h, w), |(y, x)| x == 20 && (2..25).contains(&y));
+        let rule = WoodRule::at_scale(2.255, 0.7, 0.7, 0.05, 1.0);
+        let (water2, _, cleaned) = cuttable_partition(&water, &colors, Some(&paper), &rule);
+        let cleaned = cleaned.unwrap();
+        // the teeth and the hole went to the labels around them, the band stays
+        assert!(!cleaned[[10, 0]] && !cleaned[[10, 4]] && cleaned[[4, 20]] && cleaned[[5, 55]]);
+        assert!(cleaned.iter().filter(|&&b| b).count() >= 9 * w);
+        let dried = Array2::from_shape_fn((h, w), |q| water[q] && !paper[q]);
+        let ps = cuttable_set(
+            &dried,
+            &colors,
+            &colors.colors,
+            None,
+            None,
+            None,
+            &[],
+            &[(0, &detail)],
+            (20.0, 30.0),
+            Some(&paper),
+            &rule,
+        );
+        for p in &ps {
+            let relief = open(&p.mask, rule.relief, true);
+            assert_eq!(relief, p.mask, "{} {:?}: thin relief", p.role, p.color);
+            let carved = p.mask.mapv(|b| !b);
+            assert_eq!(open(&carved, rule.slit, false), carved, "{} {:?}: narrow slit", p.role, p.color);
+            if p.role != "masking" {
+                assert!(
+                    p.mask.iter().zip(&cleaned).all(|(&b, &u)| !(b && u)),
+                    "{} {:?} prints on the paper",
+                    p.role,
+                    p.color
+                );
+            }
+        }
+        // off the paper every dry pixel has one dry paint and every wet pixel a wet one; the
+        // paper is masked and dry
+        let masking = ps.iter().find(|p| p.role == "masking").unwrap();
+        let count = |role: &str, q| ps.iter().filter(|p| p.role == role && p.mask[q]).count();
+        for (q, &u) in cleaned.indexed_iter() {
+            assert!(!(u && water2[q]), "wet paper at {q:?}");
+            assert_eq!(count("dry", q), usize::from(!u && !water2[q]), "dry paints at {q:?}");
+            assert!(!water2[q] || count("wet", q) >= 1, "unpainted wet pixel {q:?}");
+            assert!(!u || masking.mask[q]);
+        }
+        let det = ps.iter().find(|p| p.role == "detail").unwrap();
+        assert!(det.mask[[20, 20]] && !det.mask[[5, 20]]);
     }
 
     #[test]

@@ -1,5 +1,24 @@
 //! `water-map`: where water goes, decided per semantic region so that wet/dry edges fall
 //! only on region boundaries (thesis 3.2.3, "Water Map").
+//!
+//! Each region's mean smoothness (summed in f64 in raster order) is compared with a
+//! threshold: a region is wet when its mean is at least the threshold. The thesis leaves the
+//! threshold to the user; `threshold` set to a number is that. Unset (or `"auto"`, the
+//! default, ours) the node chooses it: the means of the free regions (not forced wet, dry or
+//! unprinted, with at least one pixel) are sorted and the threshold is the middle of the
+//! widest gap between two consecutive means, so the regions split where the photo's smooth
+//! and sharp parts are furthest apart (a fixed 0.5 left some photos with no wet region).
+//! Ties between equally wide gaps go to the lower gap (more water). With one free region, or
+//! all free means equal (no gap), the threshold is the lowest mean: every free region is wet.
+//! With no free region the threshold decides nothing and is reported as `null`.
+//!
+//! `unprinted` regions stay paper: they are dry (under the masking fluid) and the `unprinted`
+//! output marks them, for `blocks` to print no paint there (the thesis' flower and bird prints
+//! leave the background unprinted, figures 3.16-3.17).
+//!
+//! The `summary` output records the threshold used and how it was chosen (`"threshold_from"`:
+//! `"auto"` or `"set"`), and per region its mean, share, and whether it is wet, forced or
+//! unprinted.
 
 use ndarray::Array2;
 use serde_json::json;
@@ -8,8 +27,8 @@ use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "water-map",
-    version: 1,
-    doc: "mark whole semantic regions wet where their mean smoothness reaches a threshold",
+    version: 2,
+    doc: "mark whole semantic regions wet where their mean smoothness reaches a threshold (auto: the widest gap between the regions' means)",
     inputs: &[
         PortSpec::new(
             "smoothness",
@@ -29,18 +48,23 @@ pub const KIND: NodeKind = NodeKind {
             "the water map: true where the paper is wet",
         ),
         PortSpec::new(
+            "unprinted",
+            PortType::Mask,
+            "the regions that stay paper: true where no block prints",
+        ),
+        PortSpec::new(
             "summary",
             PortType::Data,
-            "per region: name, mean smoothness, share, wet, forced",
+            "the threshold used and how it was chosen; per region: name, mean smoothness, share, wet, forced, unprinted",
         ),
     ],
     params: &[
         ParamSpec {
             name: "threshold",
             ty: ParamType::Float { min: 0.0, max: 1.0 },
-            default: Default::Float(0.5),
+            default: Default::Auto,
             unit: "0-1",
-            doc: "a region is wet when its mean smoothness is at least this; lower = more watercolor",
+            doc: "a region is wet when its mean smoothness is at least this; lower = more watercolor; auto (default): the middle of the widest gap between the free regions' sorted means",
         },
         ParamSpec {
             name: "wet",
@@ -55,6 +79,13 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Empty,
             unit: "",
             doc: "regions forced dry whatever their smoothness",
+        },
+        ParamSpec {
+            name: "unprinted",
+            ty: ParamType::Names,
+            default: Default::Empty,
+            unit: "",
+            doc: "regions that stay paper: dry, and no block prints there (wire the unprinted output to blocks)",
         },
     ],
     run,
@@ -79,7 +110,6 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             "the smoothness map is {sw}x{sh} px but the semantic map is {rw}x{rh} px"
         )));
     }
-    let threshold = params.float("threshold")?;
     let n = regions.regions();
     let mut forced: Vec<Option<bool>> = vec![None; n];
     for (list, wet) in [(params.names("wet")?, true), (params.names("dry")?, false)] {
@@ -93,6 +123,17 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             forced[i] = Some(wet);
         }
     }
+    let mut unprinted = vec![false; n];
+    for name in params.names("unprinted")? {
+        let i = region_index(regions, name)?;
+        if forced[i] == Some(true) {
+            return Err(NodeError::new(format!(
+                "region {name:?} is forced wet but also unprinted (unprinted regions stay dry paper)"
+            )));
+        }
+        unprinted[i] = true;
+        forced[i] = Some(false);
+    }
     // mean smoothness per region, summed in f64 in raster order (deterministic)
     let mut sum = vec![0f64; n];
     let mut count = vec![0u64; n];
@@ -102,21 +143,38 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             count[l as usize] += 1;
         }
     }
-    let total = regions.labels.len().max(1) as f64;
-    let wet: Vec<bool> = (0..n)
+    let mean: Vec<f64> = (0..n)
         .map(|i| {
-            let mean = if count[i] > 0 {
+            if count[i] > 0 {
                 sum[i] / count[i] as f64
             } else {
                 0.0
-            };
-            forced[i].unwrap_or(count[i] > 0 && mean >= threshold)
+            }
         })
+        .collect();
+    let (threshold, from) = match params.get("threshold") {
+        Some(_) => (Some(params.float("threshold")?), "set"),
+        None => {
+            let free: Vec<f64> = (0..n)
+                .filter(|&i| forced[i].is_none() && count[i] > 0)
+                .map(|i| mean[i])
+                .collect();
+            (widest_gap(&free), "auto")
+        }
+    };
+    let wet: Vec<bool> = (0..n)
+        .map(|i| forced[i].unwrap_or(count[i] > 0 && threshold.is_some_and(|t| mean[i] >= t)))
         .collect();
     let water = Array2::from_shape_fn(regions.labels.dim(), |p| {
         let l = regions.labels[p] as usize;
         l < n && wet[l]
     });
+    let paper = Array2::from_shape_fn(regions.labels.dim(), |p| {
+        let l = regions.labels[p] as usize;
+        l < n && unprinted[l]
+    });
+    let total = regions.labels.len().max(1) as f64;
+    let round = |v: f64| (v * 1e6).round() / 1e6;
     let summary: Vec<_> = (0..n)
         .map(|i| {
             let name = regions
@@ -124,27 +182,45 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                 .get(i)
                 .cloned()
                 .unwrap_or_else(|| format!("region {i}"));
-            let mean = if count[i] > 0 {
-                sum[i] / count[i] as f64
-            } else {
-                0.0
-            };
             json!({
                 "name": name,
-                "mean_smoothness": (mean * 1e6).round() / 1e6,
-                "share": (count[i] as f64 / total * 1e6).round() / 1e6,
+                "mean_smoothness": round(mean[i]),
+                "share": round(count[i] as f64 / total),
                 "wet": wet[i],
                 "forced": forced[i].is_some(),
+                "unprinted": unprinted[i],
             })
         })
         .collect();
     Ok(Outputs::from([
         ("water", Value::Mask(water)),
+        ("unprinted", Value::Mask(paper)),
         (
             "summary",
-            Value::Data(json!({ "threshold": threshold, "regions": summary })),
+            Value::Data(json!({
+                "threshold": threshold.map(round),
+                "threshold_from": from,
+                "regions": summary,
+            })),
         ),
     ]))
+}
+
+/// The automatic threshold over the free regions' means: the middle of the widest gap
+/// between consecutive sorted means (ties: the lower gap); the lowest mean when there is no
+/// gap (one region, or all means equal), so every region is wet; `None` without a region.
+fn widest_gap(means: &[f64]) -> Option<f64> {
+    let mut sorted = means.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let lowest = *sorted.first()?;
+    let mut best: Option<(f64, f64)> = None;
+    for pair in sorted.windows(2) {
+        let gap = pair[1] - pair[0];
+        if gap > 0.0 && best.is_none_or(|(g, _)| gap > g) {
+            best = Some((gap, 0.5 * (pair[0] + pair[1])));
+        }
+    }
+    Some(best.map_or(lowest, |(_, t)| t))
 }
 
 #[cfg(test)]
@@ -176,25 +252,100 @@ mod tests {
         wet: &[&str],
         dry: &[&str],
     ) -> Result<(Array2<bool>, serde_json::Value), NodeError> {
+        let (water, _, summary) = run_full(smoothness(), Some(threshold), wet, dry, &[])?;
+        Ok((water, summary))
+    }
+
+    /// The node on the test regions; `threshold` `None` is auto.
+    fn run_full(
+        smooth: Array2<f32>,
+        threshold: Option<f64>,
+        wet: &[&str],
+        dry: &[&str],
+        unprinted: &[&str],
+    ) -> Result<(Array2<bool>, Array2<bool>, serde_json::Value), NodeError> {
         let inputs = Inputs::new(BTreeMap::from([
-            ("smoothness", Arc::new(Value::Map(smoothness()))),
+            ("smoothness", Arc::new(Value::Map(smooth))),
             ("regions", Arc::new(Value::Labels(labels()))),
         ]));
         let names = |v: &[&str]| ParamValue::Names(v.iter().map(|s| s.to_string()).collect());
-        let params = Params::new(BTreeMap::from([
-            ("threshold".to_string(), ParamValue::Float(threshold)),
+        let mut values = BTreeMap::from([
             ("wet".to_string(), names(wet)),
             ("dry".to_string(), names(dry)),
-        ]));
+            ("unprinted".to_string(), names(unprinted)),
+        ]);
+        if let Some(t) = threshold {
+            values.insert("threshold".to_string(), ParamValue::Float(t));
+        }
         let ctx = Context::default();
-        let mut out = run(&inputs, &params, &ctx)?;
-        let Some(Value::Mask(m)) = out.remove("water") else {
-            panic!("no water")
+        let mut out = run(&inputs, &Params::new(values), &ctx)?;
+        let mask = |out: &mut Outputs, port: &str| match out.remove(port) {
+            Some(Value::Mask(m)) => m,
+            other => panic!("{port}: {other:?}"),
         };
+        let water = mask(&mut out, "water");
+        let paper = mask(&mut out, "unprinted");
         let Some(Value::Data(d)) = out.remove("summary") else {
             panic!("no summary")
         };
-        Ok((m, d))
+        Ok((water, paper, d))
+    }
+
+    #[test]
+    fn the_auto_threshold_splits_at_the_widest_gap() {
+        assert_eq!(widest_gap(&[]), None);
+        assert_eq!(widest_gap(&[0.3]), Some(0.3));
+        assert_eq!(widest_gap(&[0.4, 0.4, 0.4]), Some(0.4));
+        // gaps 0.1 and 0.5: the middle of 0.3..0.8
+        let near = |v: Option<f64>, t: f64| v.is_some_and(|v| (v - t).abs() < 1e-12);
+        assert!(near(widest_gap(&[0.8, 0.2, 0.3]), 0.55));
+        // two gaps of 0.25: the lower one
+        assert_eq!(widest_gap(&[0.25, 0.5, 0.75]), Some(0.375));
+        // equal means around a gap still split at the gap
+        assert!(near(widest_gap(&[0.2, 0.2, 0.6, 0.6]), 0.4));
+    }
+
+    #[test]
+    fn auto_is_the_default_and_is_reported() {
+        // sky 0.85, skin 0.2, eye 0.2: the gap 0.2..0.85, skin and eye dry
+        let (water, _, summary) = run_full(smoothness(), None, &[], &[], &[]).unwrap();
+        assert!(water[[0, 0]] && !water[[0, 3]] && !water[[3, 5]]);
+        assert_eq!(summary["threshold_from"], "auto");
+        let t = summary["threshold"].as_f64().unwrap();
+        assert!((t - (0.2 + (0.9 * 11.0 + 0.3) / 12.0) / 2.0).abs() < 1e-6, "{t}");
+        // a set number is the override, and is reported as set
+        let (water, _, summary) = run_full(smoothness(), Some(0.1), &[], &[], &[]).unwrap();
+        assert!(water.iter().all(|&w| w));
+        assert_eq!(summary["threshold_from"], "set");
+        assert_eq!(summary["threshold"], 0.1);
+    }
+
+    #[test]
+    fn forced_regions_do_not_move_the_auto_threshold() {
+        // the sky forced dry: skin and eye (both 0.2) are the free regions, no gap: both wet
+        let (water, _, summary) = run_full(smoothness(), None, &[], &["sky"], &[]).unwrap();
+        assert!(!water[[0, 0]] && water[[0, 3]] && water[[3, 5]]);
+        assert!((summary["threshold"].as_f64().unwrap() - 0.2).abs() < 1e-6);
+        // everything forced: no threshold
+        let (water, _, summary) = run_full(smoothness(), None, &["skin", "eye"], &["sky"], &[]).unwrap();
+        assert!(!water[[0, 0]] && water[[0, 3]]);
+        assert!(summary["threshold"].is_null());
+    }
+
+    #[test]
+    fn unprinted_regions_are_dry_paper() {
+        // the sky would be wet; unprinted it is dry and marked, the rest as before
+        let (water, paper, summary) = run_full(smoothness(), Some(0.5), &[], &[], &["sky"]).unwrap();
+        assert!(!water[[0, 0]] && !water[[3, 2]]);
+        assert!(paper[[0, 0]] && paper[[3, 2]] && !paper[[0, 3]] && !paper[[3, 5]]);
+        assert_eq!(paper.iter().filter(|&&p| p).count(), 12);
+        assert_eq!(summary["regions"][0]["unprinted"], true);
+        assert_eq!(summary["regions"][1]["unprinted"], false);
+        // unprinted and wet contradict; unknown names are named
+        let e = run_full(smoothness(), None, &["sky"], &[], &["sky"]).unwrap_err();
+        assert!(e.message.contains("forced wet but also unprinted"), "{}", e.message);
+        let e = run_full(smoothness(), None, &[], &[], &["sea"]).unwrap_err();
+        assert!(e.message.contains("no region named \"sea\""), "{}", e.message);
     }
 
     #[test]
