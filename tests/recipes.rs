@@ -106,6 +106,11 @@ const KNOWN_FAILING: &[(&str, &str)] = &[
     ("ablation-no-details.toml", "check"),
     ("ablation-no-semantic.toml", "check"),
     ("ablation-no-shading.toml", "check"),
+    // the thesis as published (issue 15 item 6): its blocks are the analysed ones
+    // (cuttable = false), which the thesis thickened by hand, so neither the measured print
+    // nor the cut files pass the wood rule
+    ("thesis.toml", "check"),
+    ("thesis.toml", "cut"),
     ("woodblocks-cat.toml", "check"),
     ("woodblocks-flower.toml", "check"),
     ("woodblocks-pagoda.toml", "check"),
