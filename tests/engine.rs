@@ -335,3 +335,30 @@ fn nodes_and_graph_describe_the_recipe() {
     let out = stylfab(&cache, &["nodes", "gausian-blur"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("did you mean \"gaussian-blur\""));
 }
+
+#[test]
+fn the_word_auto_gives_a_parameter_back_to_its_node() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let recipe = repo().join("recipes/watercolor-cat.toml");
+    let check = |set: &str| {
+        let out = stylfab(&cache, &["check", recipe.to_str().unwrap(), "--set", set]);
+        (
+            out.status.success(),
+            String::from_utf8_lossy(&out.stderr).to_string(),
+        )
+    };
+    // water-map chooses its threshold when unset: "auto" is that, a number the override
+    for set in ["water.threshold=auto", "water.threshold=0.6"] {
+        let (ok, err) = check(set);
+        assert!(ok, "{set}: {err}");
+    }
+    // elsewhere "auto" is no value: palette.k has a default of its own
+    let (ok, err) = check("palette.k=auto");
+    assert!(
+        !ok && err.contains("k: expected an integer, found a string"),
+        "{err}"
+    );
+    let (ok, err) = check("water.threshold=oops");
+    assert!(!ok && err.contains("threshold: expected a number"), "{err}");
+}

@@ -212,8 +212,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let colors = inputs.labels("colors")?;
     let (h, w) = colors.labels.dim();
     check_size("water map", water.dim(), (h, w))?;
-    let unprinted = optional_mask(inputs, "unprinted", "unprinted", (h, w))?
-        .filter(|u| u.iter().any(|&b| b));
+    let unprinted = optional_mask(inputs, "unprinted", "unprinted", (h, w))?.filter(|u| u.iter().any(|&b| b));
     // unprinted paper is dry (masked) whatever the water map says
     let dried;
     let water = match unprinted {
@@ -292,8 +291,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             water, colors, &palette, edges, wet, highlights, &shadows, &details, darken, unprinted,
         ),
         Some(rule) => cuttable_set(
-            water, colors, &palette, edges, wet, highlights, &shadows, &details, darken, unprinted,
-            rule,
+            water, colors, &palette, edges, wet, highlights, &shadows, &details, darken, unprinted, rule,
         ),
     };
     let d = params.length("share_distance")?.to_px(scale);
@@ -883,7 +881,12 @@ mod tests {
                 if p.role == "masking" {
                     assert_eq!(b, paper[q] || !water[q], "masking at {q:?}");
                 } else {
-                    assert!(!(b && paper[q]), "{} {:?} prints unprinted {q:?}", p.role, p.color);
+                    assert!(
+                        !(b && paper[q]),
+                        "{} {:?} prints unprinted {q:?}",
+                        p.role,
+                        p.color
+                    );
                 }
             }
         }
@@ -913,7 +916,9 @@ mod tests {
             colors: vec![[200, 180, 120], [90, 120, 160]],
             names: vec![],
         };
-        let paper = Array2::from_shape_fn((h, w), |(y, x)| (y < 10 || (y == 10 && x % 4 == 0)) && (y, x) != (4, 20));
+        let paper = Array2::from_shape_fn((h, w), |(y, x)| {
+            (y < 10 || (y == 10 && x % 4 == 0)) && (y, x) != (4, 20)
+        });
         let detail = Array2::from_shape_fn((h, w), |(y, x)| x == 20 && (2..25).contains(&y));
         let rule = WoodRule::at_scale(2.255, 0.7, 0.7, 0.05, 1.0);
         let (water2, _, cleaned) = cuttable_partition(&water, &colors, Some(&paper), &rule);
@@ -939,7 +944,13 @@ mod tests {
             let relief = open(&p.mask, rule.relief, true);
             assert_eq!(relief, p.mask, "{} {:?}: thin relief", p.role, p.color);
             let carved = p.mask.mapv(|b| !b);
-            assert_eq!(open(&carved, rule.slit, false), carved, "{} {:?}: narrow slit", p.role, p.color);
+            assert_eq!(
+                open(&carved, rule.slit, false),
+                carved,
+                "{} {:?}: narrow slit",
+                p.role,
+                p.color
+            );
             if p.role != "masking" {
                 assert!(
                     p.mask.iter().zip(&cleaned).all(|(&b, &u)| !(b && u)),
@@ -955,7 +966,11 @@ mod tests {
         let count = |role: &str, q| ps.iter().filter(|p| p.role == role && p.mask[q]).count();
         for (q, &u) in cleaned.indexed_iter() {
             assert!(!(u && water2[q]), "wet paper at {q:?}");
-            assert_eq!(count("dry", q), usize::from(!u && !water2[q]), "dry paints at {q:?}");
+            assert_eq!(
+                count("dry", q),
+                usize::from(!u && !water2[q]),
+                "dry paints at {q:?}"
+            );
             assert!(!water2[q] || count("wet", q) >= 1, "unpainted wet pixel {q:?}");
             assert!(!u || masking.mask[q]);
         }

@@ -323,7 +323,7 @@ fn segment(image: &Image, scribbles: &Array2<u32>, m: usize, s: &Settings) -> Ve
         scribbles
             .iter()
             .enumerate()
-            .filter(|(_, &l)| l != UNLABELED)
+            .filter(|&(_, &l)| l != UNLABELED)
             .map(|(i, &l)| (i, l as usize))
             .collect()
     } else {
@@ -366,7 +366,7 @@ fn mean_field(
     let pin = |q: &mut [f32]| {
         for &(i, l) in pinned {
             let px = &mut q[i * m..(i + 1) * m];
-            px.iter_mut().for_each(|v| *v = 0.0);
+            px.fill(0.0);
             px[l] = 1.0;
         }
     };

@@ -343,7 +343,11 @@ mod tests {
         assert_eq!(summary["regions"][1]["unprinted"], false);
         // unprinted and wet contradict; unknown names are named
         let e = run_full(smoothness(), None, &["sky"], &[], &["sky"]).unwrap_err();
-        assert!(e.message.contains("forced wet but also unprinted"), "{}", e.message);
+        assert!(
+            e.message.contains("forced wet but also unprinted"),
+            "{}",
+            e.message
+        );
         let e = run_full(smoothness(), None, &[], &[], &["sea"]).unwrap_err();
         assert!(e.message.contains("no region named \"sea\""), "{}", e.message);
     }
