@@ -294,6 +294,48 @@ fn fitting_label(labels: &Array2<u32>, q: (usize, usize), n: usize, own: u32) ->
     None
 }
 
+/// The n x n windows of the raster that contain `q`, as their top-left corners.
+fn windows_around(dim: (usize, usize), q: (usize, usize), n: usize) -> impl Iterator<Item = (usize, usize)> {
+    let (h, w) = dim;
+    let fits = n <= h && n <= w;
+    let (y0, x0) = (q.0.saturating_sub(n - 1), q.1.saturating_sub(n - 1));
+    let (y1, x1) = if fits {
+        (q.0.min(h - n), q.1.min(w - n))
+    } else {
+        (0, 0)
+    };
+    (y0..=y1)
+        .flat_map(move |y| (x0..=x1).map(move |x| (y, x)))
+        .filter(move |_| fits)
+}
+
+/// Whether `q` lies in an n x n window all of its own label.
+fn in_square(labels: &Array2<u32>, q: (usize, usize), n: usize) -> bool {
+    let own = labels[q];
+    windows_around(labels.dim(), q, n)
+        .any(|(wy, wx)| (wy..wy + n).all(|y| (wx..wx + n).all(|x| labels[[y, x]] == own)))
+}
+
+/// The n x n window around `q` that one label holds most of, with that label (ties: the
+/// first window in raster order, then the smaller label).
+fn majority_window(labels: &Array2<u32>, q: (usize, usize), n: usize) -> Option<((usize, usize), u32)> {
+    let mut best: Option<(usize, (usize, usize), u32)> = None;
+    for (wy, wx) in windows_around(labels.dim(), q, n) {
+        let mut counts = std::collections::BTreeMap::new();
+        for y in wy..wy + n {
+            for x in wx..wx + n {
+                *counts.entry(labels[[y, x]]).or_insert(0usize) += 1;
+            }
+        }
+        for (&l, &c) in &counts {
+            if best.is_none_or(|(bc, _, _)| c > bc) {
+                best = Some((c, (wy, wx), l));
+            }
+        }
+    }
+    best.map(|(_, at, l)| (at, l))
+}
+
 /// A partition made cuttable in place: every label's pixels that are thinner than the rule or
 /// in specks go to the label of the nearest pixel that keeps its own, repeated until every
 /// label keeps all its pixels (at most [`MAX_ROUNDS`] times). Labels are `0..count`; since
@@ -302,7 +344,7 @@ fn fitting_label(labels: &Array2<u32>, q: (usize, usize), n: usize, own: u32) ->
 pub fn clean_partition(labels: &mut Array2<u32>, count: usize, rule: &WoodRule) -> usize {
     let n = rule.partition_side();
     let mut moved = 0;
-    for _ in 0..4 * MAX_ROUNDS {
+    for round in 0..4 * MAX_ROUNDS {
         let kept_by: Vec<Array2<bool>> = (0..count as u32)
             .into_par_iter()
             .map(|c| {
@@ -348,6 +390,34 @@ pub fn clean_partition(labels: &mut Array2<u32>, count: usize, rule: &WoodRule) 
         }
         if lost == kept.len() {
             break;
+        }
+        if round >= 2 * MAX_ROUNDS {
+            // the single moves have not settled (a few hundred pixels where three or more
+            // labels meet in narrow places hand each other the same pixels back and forth):
+            // a lost pixel takes the n x n window around it that one label holds most of,
+            // and the whole window becomes that label, so the pixel lies in a square of it
+            let lost_at: Vec<(usize, usize)> = kept
+                .indexed_iter()
+                .filter(|&(_, &k)| !k)
+                .map(|(q, _)| q)
+                .collect();
+            // (pixels of specks already lie in squares: they take the single moves below)
+            for q in lost_at {
+                if in_square(labels, q, n) {
+                    continue;
+                }
+                kept[q] = true;
+                if let Some(((wy, wx), to)) = majority_window(labels, q, n) {
+                    for y in wy..wy + n {
+                        for x in wx..wx + n {
+                            if labels[[y, x]] != to {
+                                labels[[y, x]] = to;
+                                moved += 1;
+                            }
+                        }
+                    }
+                }
+            }
         }
         // each lost pixel goes to the nearest kept pixel of another label (its own label's
         // nearest kept pixel would hand it straight back)

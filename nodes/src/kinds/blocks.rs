@@ -50,7 +50,7 @@ use crate::wood::{
 
 pub const KIND: NodeKind = NodeKind {
     name: "blocks",
-    version: 3,
+    version: 4,
     doc: "the woodblock set: masking, wet colour, shadow, dry colour and detail blocks with paints and order",
     inputs: &[
         PortSpec::new("water", PortType::Mask, "the water map, true where wet"),
