@@ -5,7 +5,7 @@
 //! (SVG width/height in mm, PDF MediaBox in points, PNG pHYs in pixels per metre).
 //!
 //! The masks are real ones: Chelsea the cat (451 x 300 px) printed 150 mm wide on a
-//! 200 x 150 mm block, (a) thresholded and cleaned through the engine at the photo's 3 px/mm
+//! 200 x 150 mm block (the thesis' size, set: by default a block follows the print), (a) thresholded and cleaned through the engine at the photo's 3 px/mm
 //! and (b) thresholded after a smooth 4x upsampling (12 px/mm). At 3 px/mm a smooth outline
 //! and the mask's pixel staircase differ by 2-3% of the area (real potrace 1.16 scores the
 //! same IoU as this tracer there, 0.973 and 0.979), so the 0.99 bound is checked on (b).
@@ -82,6 +82,8 @@ radius = "2 px"
 kind = "laser-export"
 mask = "carve"
 registration = "none"
+block_width_mm = 200.0
+block_height_mm = 150.0
 {extra}
 "#
     );
@@ -144,6 +146,9 @@ fn export_fine(extra: &[(&str, ParamValue)]) -> Export {
     params.insert("spot_compensation".into(), ParamValue::Length(Length::mm(0.0)));
     params.insert("registration".into(), ParamValue::Choice("none".into()));
     params.insert("speckle_area".into(), ParamValue::Float(0.0));
+    // the thesis' block (auto would be the print plus its margin)
+    params.insert("block_width_mm".into(), ParamValue::Float(BLOCK[0]));
+    params.insert("block_height_mm".into(), ParamValue::Float(BLOCK[1]));
     for (k, v) in extra {
         params.insert(k.to_string(), v.clone());
     }
@@ -357,4 +362,83 @@ fn spot_compensation_shrinks_the_carving_by_its_width() {
     // every pixel still carved was carved before (up to the renderer's edge pixels)
     let extra = b.iter().zip(a.iter()).filter(|(q, p)| **q && !**p).count();
     assert!(extra * 1000 < nb, "{extra} new carved pixels");
+}
+
+/// The printing plan of the golden cat chain, connected to the blocks' export, names files
+/// that `--out` writes: every block's page of the PDF and layer of the SVG, and the jig.
+#[test]
+fn the_plan_names_the_files_the_export_writes() {
+    let dir = tempfile::tempdir().unwrap();
+    let chain = repo().join("tests/golden/blocks/chain.toml");
+    let recipe = format!(
+        r#"
+extends = {chain:?}
+
+[nodes.cut]
+kind = "laser-export"
+layers = "blocks"
+
+[nodes.plan]
+kind = "print-plan"
+blocks = "blocks"
+cut = "cut.checks"
+"#
+    );
+    let path = dir.path().join("recipe.toml");
+    std::fs::write(&path, recipe).unwrap();
+    let g = graph::load(&path, &[], &FileHasher::new(None)).unwrap_or_else(|d| panic!("{d}"));
+    let store = Store::open(&dir.path().join("cache")).unwrap();
+    let opts = exec::Options {
+        keep_values: true,
+        ..Default::default()
+    };
+    let result = exec::run(&g, &store, &opts, None).unwrap();
+    for (i, n) in result.nodes.iter().enumerate() {
+        assert!(n.error.is_none(), "{}: {:?}", g.nodes[i].name, n.error);
+    }
+    let out = dir.path().join("out");
+    stylfab::export::write_all(&out, &g, &result.values).unwrap();
+    let plan: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("plan.json")).unwrap()).unwrap();
+    let checks: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("cut.checks.json")).unwrap()).unwrap();
+    // 24 mm wide print, 5 mm margin: a 34 x 26 mm block, framed for the jig
+    assert_eq!(checks["block_mm"], serde_json::json!([34.0, 26.0]));
+    assert_eq!(checks["registration"], "marks-and-frame");
+    assert_eq!(plan["cut_files"]["block_mm"], checks["block_mm"]);
+    let pdf = std::fs::read(out.join(plan["cut_files"]["pdf"].as_str().unwrap())).unwrap();
+    let pages = String::from_utf8_lossy(&pdf).matches("/Type /Page\n").count()
+        + String::from_utf8_lossy(&pdf).matches("/Type /Page ").count();
+    let svg = std::fs::read_to_string(out.join(plan["cut_files"]["svg"].as_str().unwrap())).unwrap();
+    let blocks = plan["blocks"].as_array().unwrap();
+    assert_eq!(pages, blocks.len());
+    let mut named = 0;
+    for step in plan["steps"].as_array().unwrap() {
+        let Some(f) = step.get("cut_file") else { continue };
+        named += 1;
+        let page = f["pdf_page"].as_u64().unwrap() as usize;
+        let at = blocks.iter().position(|b| b["block"] == step["block"]).unwrap();
+        assert_eq!(page, at + 1, "{step}");
+        assert!(
+            svg.contains(&format!("<g id=\"{}\"", f["svg_layer"].as_str().unwrap())),
+            "{f}"
+        );
+        assert!(
+            out.join("blocks").join(step["file"].as_str().unwrap()).exists(),
+            "{step}"
+        );
+        assert!(step["instruction"]
+            .as_str()
+            .unwrap()
+            .contains(&format!("page {page} of cut.pdf.pdf")));
+    }
+    assert_eq!(named, blocks.len());
+    let jig = std::fs::read_to_string(out.join(plan["cut_files"]["jig"].as_str().unwrap())).unwrap();
+    assert!(jig.contains("width=\"59.000mm\" height=\"51.000mm\""), "{jig}");
+    assert!(plan["steps"][0]["instruction"]
+        .as_str()
+        .unwrap()
+        .contains("cut.jig.svg twice"));
+    let md = std::fs::read_to_string(out.join("plan.markdown.md")).unwrap();
+    assert!(md.contains("white is relief") && md.contains("| page 1 of cut.pdf.pdf |"));
 }

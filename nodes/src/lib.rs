@@ -9,6 +9,7 @@ pub mod braille;
 pub mod canny;
 pub mod codec;
 pub mod color;
+pub mod cut_files;
 mod geom;
 pub mod matting;
 pub mod ortho;

@@ -8,7 +8,11 @@
 //! A mask's true pixels are where the block prints (raised wood, the paint's region) or what
 //! is raised on the tactile sheet. Its physical size comes from the recipe's `[print]`; the
 //! print is centred on the block (or sheet) of `block_width_mm` x `block_height_mm`, the
-//! same origin for every block, so blocks pushed into one corner jig print in register.
+//! same origin for every block, so blocks pushed into one corner jig print in register. By
+//! default a woodblock is the print plus `margin_mm` (5 mm) on each side, rounded up to whole
+//! millimetres: a square print 200 mm wide is a 210 x 210 mm block (the thesis' fixed
+//! 200 x 150 mm blocks, 240 x 160 for Marilyn, 3.4.2, are values to set); a tactile sheet is
+//! the print.
 //!
 //! **Conventions.** In woodblock files black is carved (removed) wood, as in the thesis'
 //! cut patterns: the inside of the print where the mask is false. The margin outside the
@@ -32,7 +36,8 @@
 //!   a tactile sheet one page with every element.
 //! - `png`: 1 bit per pixel at `dpcm` dots per cm with that resolution in its pHYs chunk:
 //!   the first (or only) block for woodblocks, the whole sheet for tactile; `rasters`
-//!   holds every layer's raster at the same resolution (true = black).
+//!   holds every layer's raster at the same resolution as masks true = white, so the PNGs
+//!   `--out` writes (`<node>.rasters/<layer>.png`) are black where the PNG is.
 //! - `checks`: the fabrication-rule report, JSON. Every violation has its position in mm:
 //!   `at_mm` in the design (from the print's top-left corner, as in the mask, unmirrored)
 //!   and `on_block_mm` in the file (from the block's top-left, mirrored as the file is).
@@ -51,14 +56,20 @@
 //!   tactile sheet down to about 30°, as `tactile-check` spares tips), the limit less `check_tolerance`
 //!   (on tactile sheets one step, in the design's favour: a 0.5 mm line slanted across the
 //!   grid measures up to a step thinner than it is); widths and gaps are measured
-//!   between pixel centres, to within a step.
+//!   between pixel centres, to within a step. Woodblock layers give their `pdf_page`; the
+//!   jig's geometry is under `jig`.
+//! - `jig`: the registration corner as a cut file (`jig.rs`: an L-shaped fence whose inner
+//!   edges are the block's sides, 25 mm wide arms, cut twice from the 13 mm plywood); for a
+//!   tactile sheet an empty sheet. The names `--out` gives these files are in
+//!   [`crate::cut_files`], which `print-plan` uses to name them.
 //!
 //! **Registration.** `corner-marks`: engraved L marks (5 mm arms, 0.5 mm wide, 1 mm outside
 //! each corner of the print; they need 1.5 mm of margin, on woodblocks plus
 //! `min_wood_feature` so the wood outside them holds). `frame`: the block's outline as a
 //! red hairline (the vector-cut convention of laser drivers) so every block is cut to the
-//! same size for the alignment corner; vector files only. `auto`: corner marks on woodblocks
-//! when they fit, the frame otherwise; nothing on tactile sheets.
+//! same size for the alignment corner; vector files only. `marks-and-frame`: both. `auto`:
+//! on woodblocks marks and frame (the jig registers the blocks by their cut edges), the
+//! frame alone when the marks do not fit; nothing on tactile sheets.
 
 use ndarray::Array2;
 use rayon::prelude::*;
@@ -69,6 +80,7 @@ use crate::raster::{self, components, thin_parts, Thin, Ties};
 use crate::sheet::xml_escape;
 
 mod checks;
+mod jig;
 mod pixels;
 mod vector;
 
@@ -79,7 +91,7 @@ use vector::{write_pdf, write_svg};
 
 pub const KIND: NodeKind = NodeKind {
     name: "laser-export",
-    version: 4,
+    version: 5,
     doc: "cut, engrave and print files (SVG, PDF, PNG) of woodblocks or a tactile sheet, with the fabrication rules checked",
     inputs: &[
         PortSpec::optional("layers", PortType::Layers, "the woodblocks of a print, or the elements of a tactile sheet"),
@@ -89,8 +101,9 @@ pub const KIND: NodeKind = NodeKind {
         PortSpec::new("svg", PortType::Vector, "the outlines in mm, one group per layer"),
         PortSpec::new("pdf", PortType::Document, "vector PDF at 1:1, a page per block (one page for a sheet)"),
         PortSpec::new("png", PortType::Document, "raster at the device resolution: the first block, or the sheet"),
-        PortSpec::new("rasters", PortType::Layers, "every layer at the device resolution, true = black"),
+        PortSpec::new("rasters", PortType::Layers, "every layer at the device resolution, true = white (written black = carved or raised, as the png)"),
         PortSpec::new("checks", PortType::Data, "the fabrication-rule report: violations with positions in mm, fixes"),
+        PortSpec::new("jig", PortType::Vector, "woodblocks: the registration corner (an L-shaped fence) as a cut file; tactile: an empty sheet"),
     ],
     params: &[
         ParamSpec {
@@ -112,7 +125,7 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Float { min: 1.0, max: 5000.0 },
             default: Default::Auto,
             unit: "mm",
-            doc: "the width of the block (or sheet), the print centred on it; auto: a tactile sheet is the print (1:1 on the paper), a woodblock the print plus the margin its corner marks need",
+            doc: "the width of the block (or sheet), the print centred on it; auto: a woodblock is the print plus margin_mm on each side, rounded up to whole mm (the thesis' blocks: 200 x 150 mm, Marilyn 240 x 160), a tactile sheet the print (1:1 on the paper)",
         },
         ParamSpec {
             name: "block_height_mm",
@@ -120,6 +133,13 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Auto,
             unit: "mm",
             doc: "the height of the block (or sheet); auto as block_width_mm",
+        },
+        ParamSpec {
+            name: "margin_mm",
+            ty: ParamType::Length { min: 0.0, max: 500.0 },
+            default: Default::Length(Length::mm(5.0)),
+            unit: "mm",
+            doc: "uncut wood around the print on an auto-sized woodblock: the corner marks need 1 + 0.5 + min_wood_feature (2.2) mm, the rest keeps the edges that bear against the jig and the press solid",
         },
         ParamSpec {
             name: "dpcm",
@@ -221,10 +241,10 @@ pub const KIND: NodeKind = NodeKind {
         },
         ParamSpec {
             name: "registration",
-            ty: ParamType::Choice(&["auto", "corner-marks", "frame", "none"]),
+            ty: ParamType::Choice(&["auto", "corner-marks", "frame", "marks-and-frame", "none"]),
             default: Default::Choice("auto"),
             unit: "",
-            doc: "engraved corner marks, the block outline as a cut line, or nothing; auto: marks if they fit, else the frame (woodblocks), nothing (tactile)",
+            doc: "engraved corner marks, the block outline as a cut line, both, or nothing; auto: woodblocks marks and frame (the frame cuts every block to the size the jig holds), the frame alone when the marks do not fit; tactile sheets nothing",
         },
         ParamSpec {
             name: "check_step",
@@ -241,9 +261,7 @@ pub const KIND: NodeKind = NodeKind {
 const MARK_ARM: f64 = 5.0;
 const MARK_WIDTH: f64 = 0.5;
 const MARK_OFFSET: f64 = 1.0;
-/// The thesis' woodblock: 20 x 15 cm (3.6, l.674), the Laser Pro Spirit GLS' 170 dots/cm
-/// and its 0.05 mm spot radius (l.634, 679).
-const THESIS_BLOCK_MM: [f64; 2] = [200.0, 150.0];
+/// The Laser Pro Spirit GLS' 170 dots/cm and its 0.05 mm spot radius (thesis 3.3, 3.4.3).
 const GLS_DPCM: f64 = 170.0;
 const THESIS_SPOT_MM: f64 = 0.05;
 /// Tactile sheets at 300 dpi, a usual engraving resolution (the thesis gives none): 0.085 mm
@@ -251,6 +269,10 @@ const THESIS_SPOT_MM: f64 = 0.05;
 const TACTILE_DPCM: f64 = 300.0 / 2.54;
 /// The frame's stroke width in mm: a hairline, cut rather than engraved.
 const FRAME_STROKE: f64 = 0.01;
+/// The registration jig: the width of the fence's two arms, in mm.
+const JIG_ARM: f64 = 25.0;
+/// The thickness of the plywood (blocks, board and jig), thesis 3.6.4.
+const PLYWOOD_MM: f64 = 13.0;
 /// How far flattened curves may stray from the true ones, in mm.
 const FLATNESS: f64 = 0.002;
 
@@ -379,7 +401,15 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let svg = write_svg(&setup, &traced);
     let pdf = write_pdf(&setup, &traced);
     let (png, rasters) = write_rasters(&setup, &traced);
-    let checks = check(&setup, &traced, &layers);
+    let mut checks = check(&setup, &traced, &layers);
+    let (jig_svg, jig) = jig::write_jig(&setup);
+    checks["jig"] = jig;
+    if setup.woodblock {
+        // the page of the PDF each block is on, as `print-plan` names it
+        for (i, l) in checks["layers"].as_array_mut().into_iter().flatten().enumerate() {
+            l["pdf_page"] = json!(i + 1);
+        }
+    }
     Ok(Outputs::from([
         ("svg", Value::Vector(svg)),
         (
@@ -398,6 +428,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         ),
         ("rasters", Value::Layers(rasters)),
         ("checks", Value::Data(checks)),
+        ("jig", Value::Vector(jig_svg)),
     ]))
 }
 
@@ -416,11 +447,11 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
     // on a woodblock the wood left between the marks and the block's edge must hold too
     let min_wood = if woodblock { mm("min_wood_feature")? } else { 0.0 };
     let needed = MARK_OFFSET + MARK_WIDTH + min_wood;
-    let block = block_size(params, woodblock, print, needed)?;
+    let block = block_size(params, woodblock, print, mm("margin_mm")?)?;
     let what = if woodblock { "block" } else { "sheet" };
     if print[0] > block[0] + 1e-6 || print[1] > block[1] + 1e-6 {
         return Err(NodeError::new(format!(
-            "the print ({:.3} x {:.3} mm) does not fit on the {what} ({} x {} mm): set block_width_mm and block_height_mm or the recipe's [print] size",
+            "the print ({:.3} x {:.3} mm) does not fit on the {what} ({} x {} mm, block_width_mm x block_height_mm as set): make the {what} larger, leave both unset (the {what} then follows the print), or print smaller (the recipe's [print] size)",
             print[0], print[1], block[0], block[1]
         )));
     }
@@ -448,12 +479,13 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
         "corner-marks" => "corner-marks",
         "frame" => "frame",
         "none" => "none",
+        "marks-and-frame" => "marks-and-frame",
         _ if !woodblock => "none",
-        _ if fits => "corner-marks",
+        _ if fits => "marks-and-frame",
         _ => "frame",
     };
     let mut marks = Vec::new();
-    if registration == "corner-marks" {
+    if registration == "corner-marks" || registration == "marks-and-frame" {
         if fits {
             marks = corner_marks(origin, print);
         } else {
@@ -494,16 +526,16 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
         },
         frozen,
         marks,
-        frame: registration == "frame",
+        frame: registration == "frame" || registration == "marks-and-frame",
         registration,
         notes,
     })
 }
 
 /// The block (or sheet) size in mm: as set, or for `auto` a tactile sheet is the print
-/// itself (the paper, 1:1) and a woodblock the thesis' 200 x 150 mm block when the print and
-/// the `margin` its registration needs fit on it, else the print grown by that margin on each
-/// side, rounded up to whole millimetres.
+/// itself (the paper, 1:1) and a woodblock the print grown by `margin` on each side, rounded
+/// up to whole millimetres (a square print 200 mm wide is a 210 x 210 mm block at the
+/// default 5 mm; the thesis' 200 x 150 mm is a value to set).
 fn block_size(params: &Params, woodblock: bool, print: [f64; 2], margin: f64) -> Result<[f64; 2], NodeError> {
     let set = |name: &str| -> Result<Option<f64>, NodeError> {
         Ok(match params.get(name) {
@@ -514,14 +546,10 @@ fn block_size(params: &Params, woodblock: bool, print: [f64; 2], margin: f64) ->
     let (bw, bh) = (set("block_width_mm")?, set("block_height_mm")?);
     let auto = |given: Option<f64>, side: usize| -> f64 {
         given.unwrap_or_else(|| {
-            if !woodblock {
-                return print[side];
-            }
-            let fits = (0..2).all(|i| print[i] + 2.0 * margin <= THESIS_BLOCK_MM[i] + 1e-9);
-            if fits {
-                THESIS_BLOCK_MM[side]
-            } else {
+            if woodblock {
                 (print[side] + 2.0 * margin - 1e-9).ceil()
+            } else {
+                print[side]
             }
         })
     };
@@ -593,41 +621,11 @@ fn corner_marks(origin: [f64; 2], print: [f64; 2]) -> Vec<[f64; 4]> {
     out
 }
 
-/// Readable, unique SVG ids: the layer names as slugs.
+/// Readable, unique SVG ids: the layer names as slugs ([`crate::cut_files::layer_ids`],
+/// which `print-plan` uses to name the files).
 fn layer_ids(layers: &[Layer], woodblock: bool) -> Vec<String> {
-    let mut ids: Vec<String> = Vec::new();
-    for (i, l) in layers.iter().enumerate() {
-        let mut slug: String = l
-            .name
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() {
-                    c.to_ascii_lowercase()
-                } else {
-                    '-'
-                }
-            })
-            .collect();
-        slug = slug
-            .split('-')
-            .filter(|s| !s.is_empty())
-            .collect::<Vec<_>>()
-            .join("-");
-        if slug.is_empty() {
-            slug = format!("{}-{}", if woodblock { "block" } else { "element" }, i + 1);
-        }
-        if !slug.starts_with(|c: char| c.is_ascii_alphabetic()) {
-            slug = format!("{}-{slug}", if woodblock { "block" } else { "element" });
-        }
-        let mut id = slug.clone();
-        let mut k = 2;
-        while ids.contains(&id) || id == "registration" {
-            id = format!("{slug}-{k}");
-            k += 1;
-        }
-        ids.push(id);
-    }
-    ids
+    let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
+    crate::cut_files::layer_ids(&names, woodblock)
 }
 
 fn trace_layer(layer: &Layer, id: &str, setup: &Setup, opts: &trace::TraceOptions) -> Traced {
@@ -757,6 +755,79 @@ mod tests {
     }
 
     #[test]
+    fn a_square_print_200_mm_wide_gets_a_block_with_its_margin() {
+        // 200 x 200 mm at 0.5 px/mm: the thesis' 200 x 150 mm block would not hold it
+        let mask = Array2::from_shape_fn((100, 100), |(y, x)| (x + y) % 40 < 20);
+        let out = export(Value::Mask(mask.clone()), &[], &ctx(200.0)).unwrap();
+        let Some(Value::Data(checks)) = out.get("checks") else {
+            panic!()
+        };
+        assert_eq!(checks["block_mm"], json!([210.0, 210.0]));
+        assert_eq!(checks["origin_mm"], json!([5.0, 5.0]));
+        assert_eq!(checks["registration"], "marks-and-frame");
+        // an odd size rounds up to whole mm, the print centred
+        let out = export(Value::Mask(mask.clone()), &[], &ctx(150.3)).unwrap();
+        let Some(Value::Data(checks)) = out.get("checks") else {
+            panic!()
+        };
+        assert_eq!(checks["block_mm"], json!([161.0, 161.0]));
+        assert_eq!(checks["origin_mm"], json!([5.35, 5.35]));
+        // the thesis' block stays a value to set, and a print too large for it says so
+        let thesis = [
+            ("block_width_mm", ParamValue::Float(200.0)),
+            ("block_height_mm", ParamValue::Float(150.0)),
+        ];
+        let e = export(Value::Mask(mask.clone()), &thesis, &ctx(200.0)).unwrap_err();
+        assert!(
+            e.message.contains("does not fit on the block (200 x 150 mm")
+                && e.message.contains("leave both unset"),
+            "{e}"
+        );
+        let out = export(Value::Mask(mask), &thesis, &ctx(140.0)).unwrap();
+        let Some(Value::Data(checks)) = out.get("checks") else {
+            panic!()
+        };
+        assert_eq!(checks["block_mm"], json!([200.0, 150.0]));
+        assert_eq!(checks["origin_mm"], json!([30.0, 5.0]));
+    }
+
+    #[test]
+    fn the_jig_is_an_l_fence_as_long_as_the_block_sides() {
+        let mask = Array2::from_shape_fn((60, 80), |(y, x)| x > 10 && y > 10);
+        let out = export(Value::Mask(mask.clone()), &[], &ctx(40.0)).unwrap();
+        let (Some(Value::Vector(svg)), Some(Value::Data(checks))) = (out.get("jig"), out.get("checks"))
+        else {
+            panic!()
+        };
+        // print 40 x 30 mm, block 50 x 40 mm, arms 25 mm
+        assert_eq!(checks["block_mm"], json!([50.0, 40.0]));
+        let jig = &checks["jig"];
+        assert_eq!(jig["outer_mm"], json!([75.0, 65.0]));
+        assert_eq!(jig["inner_edges_mm"], json!([50.0, 40.0]));
+        assert_eq!(jig["corner_mm"], json!([25.0, 25.0]));
+        assert_eq!(jig["print_from_corner_mm"], json!([5.0, 5.0]));
+        assert_eq!(jig["height_mm"], 26.0);
+        assert!(
+            svg.contains("width=\"75.000mm\" height=\"65.000mm\" viewBox=\"0 0 75.000 65.000\""),
+            "{svg}"
+        );
+        assert!(
+            svg.contains(
+                "d=\"M0.000 0.000L75.000 0.000L75.000 25.000L25.000 25.000L25.000 65.000L0.000 65.000Z\""
+            ),
+            "{svg}"
+        );
+        assert!(svg.contains("stroke=\"#ff0000\""));
+        // tactile sheets have none
+        let out = export(Value::Mask(mask), &[("purpose", choice("tactile"))], &ctx(40.0)).unwrap();
+        let (Some(Value::Vector(svg)), Some(Value::Data(checks))) = (out.get("jig"), out.get("checks"))
+        else {
+            panic!()
+        };
+        assert!(checks["jig"].is_null() && svg.contains("no registration jig"));
+    }
+
+    #[test]
     fn woodblocks_are_mirrored_and_black_is_carved() {
         // 40 x 20 mm at 1 px/mm... at 2 px/mm: raised wood is the left quarter
         let mask = Array2::from_shape_fn((40, 80), |(_, x)| x < 20);
@@ -851,8 +922,9 @@ mod tests {
         assert!(svg.contains("width=\"240.000mm\" height=\"160.000mm\" viewBox=\"0 0 240.000 160.000\""));
         assert!(svg.contains("<g id=\"wet-blue\"") && svg.contains("inkscape:label=\"Wet blue (wet)\""));
         assert!(svg.contains("<g id=\"details\""));
-        // 20 mm margin, so corner marks
-        assert_eq!(svg.matches("<rect").count(), 8);
+        // 20 mm margin, so corner marks (8 bars) and the frame
+        assert_eq!(svg.matches("<rect").count(), 9);
+        assert_eq!(svg.matches("stroke=\"#ff0000\"").count(), 1);
         let Some(Value::Document(pdf)) = out.get("pdf") else {
             panic!()
         };
@@ -869,7 +941,9 @@ mod tests {
         let Some(Value::Data(checks)) = out.get("checks") else {
             panic!()
         };
-        assert_eq!(checks["registration"], "corner-marks");
+        assert_eq!(checks["registration"], "marks-and-frame");
+        assert_eq!(checks["layers"][1]["pdf_page"], 2);
+        assert_eq!(checks["layers"][1]["id"], "details");
         assert_eq!(checks["origin_mm"], json!([20.0, 5.0]));
     }
 

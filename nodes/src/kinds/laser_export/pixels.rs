@@ -143,7 +143,8 @@ pub(super) fn write_rasters(setup: &Setup, traced: &[Traced]) -> (Vec<u8>, Vec<L
                 } else {
                     t.name.clone()
                 },
-                mask,
+                // true = white, so the file --out writes is black where the png is
+                mask: mask.mapv(|b| !b),
                 meta: Json::Object(meta),
             }
         })
