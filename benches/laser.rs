@@ -1,7 +1,8 @@
 //! Laser-export benchmarks (`cargo bench --bench laser`): (a) tracing a full-size woodblock
 //! mask, 200 x 150 mm at 170 dots/cm (3400 x 2550 px), made by thresholding a real photo;
-//! (b) exporting a whole print's block set (8 blocks of 800 x 600 px, the thesis' scale, on
-//! 200 x 150 mm blocks): SVG, PDF, 170 dots/cm rasters and the rule checks.
+//! (b) exporting a whole print's block set (8 blocks of 800 x 600 px, the thesis' scale, a
+//! 200 x 150 mm print on the default 210 x 160 mm blocks): SVG, PDF, 170 dots/cm rasters,
+//! the jig and the rule checks.
 
 use std::collections::BTreeMap;
 use std::path::Path;
