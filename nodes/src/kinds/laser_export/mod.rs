@@ -8,7 +8,11 @@
 //! A mask's true pixels are where the block prints (raised wood, the paint's region) or what
 //! is raised on the tactile sheet. Its physical size comes from the recipe's `[print]`; the
 //! print is centred on the block (or sheet) of `block_width_mm` x `block_height_mm`, the
-//! same origin for every block, so blocks pushed into one corner jig print in register.
+//! same origin for every block, so blocks pushed into one corner jig print in register. By
+//! default a woodblock is the print plus `margin_mm` (5 mm) on each side, rounded up to whole
+//! millimetres: a square print 200 mm wide is a 210 x 210 mm block (the thesis' fixed
+//! 200 x 150 mm blocks, 240 x 160 for Marilyn, 3.4.2, are values to set); a tactile sheet is
+//! the print.
 //!
 //! **Conventions.** In woodblock files black is carved (removed) wood, as in the thesis'
 //! cut patterns: the inside of the print where the mask is false. The margin outside the
@@ -32,7 +36,8 @@
 //!   a tactile sheet one page with every element.
 //! - `png`: 1 bit per pixel at `dpcm` dots per cm with that resolution in its pHYs chunk:
 //!   the first (or only) block for woodblocks, the whole sheet for tactile; `rasters`
-//!   holds every layer's raster at the same resolution (true = black).
+//!   holds every layer's raster at the same resolution as masks true = white, so the PNGs
+//!   `--out` writes (`<node>.rasters/<layer>.png`) are black where the PNG is.
 //! - `checks`: the fabrication-rule report, JSON. Every violation has its position in mm:
 //!   `at_mm` in the design (from the print's top-left corner, as in the mask, unmirrored)
 //!   and `on_block_mm` in the file (from the block's top-left, mirrored as the file is).
@@ -51,14 +56,20 @@
 //!   tactile sheet down to about 30°, as `tactile-check` spares tips), the limit less `check_tolerance`
 //!   (on tactile sheets one step, in the design's favour: a 0.5 mm line slanted across the
 //!   grid measures up to a step thinner than it is); widths and gaps are measured
-//!   between pixel centres, to within a step.
+//!   between pixel centres, to within a step. Woodblock layers give their `pdf_page`; the
+//!   jig's geometry is under `jig`.
+//! - `jig`: the registration corner as a cut file (`jig.rs`: an L-shaped fence whose inner
+//!   edges are the block's sides, 25 mm wide arms, cut twice from the 13 mm plywood); for a
+//!   tactile sheet an empty sheet. The names `--out` gives these files are in
+//!   [`crate::cut_files`], which `print-plan` uses to name them.
 //!
 //! **Registration.** `corner-marks`: engraved L marks (5 mm arms, 0.5 mm wide, 1 mm outside
 //! each corner of the print; they need 1.5 mm of margin, on woodblocks plus
 //! `min_wood_feature` so the wood outside them holds). `frame`: the block's outline as a
 //! red hairline (the vector-cut convention of laser drivers) so every block is cut to the
-//! same size for the alignment corner; vector files only. `auto`: corner marks on woodblocks
-//! when they fit, the frame otherwise; nothing on tactile sheets.
+//! same size for the alignment corner; vector files only. `marks-and-frame`: both. `auto`:
+//! on woodblocks marks and frame (the jig registers the blocks by their cut edges), the
+//! frame alone when the marks do not fit; nothing on tactile sheets.
 
 use ndarray::Array2;
 use rayon::prelude::*;
@@ -67,11 +78,20 @@ use serde_json::{json, Value as Json};
 use crate::api::*;
 use crate::raster::{self, components, thin_parts, Thin, Ties};
 use crate::sheet::xml_escape;
+
+mod checks;
+mod jig;
+mod pixels;
+mod vector;
+
 use crate::trace::{self, Frozen, Outline, Point, Segment, TurnPolicy};
+use checks::check;
+use pixels::write_rasters;
+use vector::{write_pdf, write_svg};
 
 pub const KIND: NodeKind = NodeKind {
     name: "laser-export",
-    version: 4,
+    version: 5,
     doc: "cut, engrave and print files (SVG, PDF, PNG) of woodblocks or a tactile sheet, with the fabrication rules checked",
     inputs: &[
         PortSpec::optional("layers", PortType::Layers, "the woodblocks of a print, or the elements of a tactile sheet"),
@@ -81,8 +101,9 @@ pub const KIND: NodeKind = NodeKind {
         PortSpec::new("svg", PortType::Vector, "the outlines in mm, one group per layer"),
         PortSpec::new("pdf", PortType::Document, "vector PDF at 1:1, a page per block (one page for a sheet)"),
         PortSpec::new("png", PortType::Document, "raster at the device resolution: the first block, or the sheet"),
-        PortSpec::new("rasters", PortType::Layers, "every layer at the device resolution, true = black"),
+        PortSpec::new("rasters", PortType::Layers, "every layer at the device resolution, true = white (written black = carved or raised, as the png)"),
         PortSpec::new("checks", PortType::Data, "the fabrication-rule report: violations with positions in mm, fixes"),
+        PortSpec::new("jig", PortType::Vector, "woodblocks: the registration corner (an L-shaped fence) as a cut file; tactile: an empty sheet"),
     ],
     params: &[
         ParamSpec {
@@ -104,7 +125,7 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Float { min: 1.0, max: 5000.0 },
             default: Default::Auto,
             unit: "mm",
-            doc: "the width of the block (or sheet), the print centred on it; auto: a tactile sheet is the print (1:1 on the paper), a woodblock the print plus the margin its corner marks need",
+            doc: "the width of the block (or sheet), the print centred on it; auto: a woodblock is the print plus margin_mm on each side, rounded up to whole mm (the thesis' blocks: 200 x 150 mm, Marilyn 240 x 160), a tactile sheet the print (1:1 on the paper)",
         },
         ParamSpec {
             name: "block_height_mm",
@@ -112,6 +133,13 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Auto,
             unit: "mm",
             doc: "the height of the block (or sheet); auto as block_width_mm",
+        },
+        ParamSpec {
+            name: "margin_mm",
+            ty: ParamType::Length { min: 0.0, max: 500.0 },
+            default: Default::Length(Length::mm(5.0)),
+            unit: "mm",
+            doc: "uncut wood around the print on an auto-sized woodblock: the corner marks need 1 + 0.5 + min_wood_feature (2.2) mm, the rest keeps the edges that bear against the jig and the press solid",
         },
         ParamSpec {
             name: "dpcm",
@@ -213,10 +241,10 @@ pub const KIND: NodeKind = NodeKind {
         },
         ParamSpec {
             name: "registration",
-            ty: ParamType::Choice(&["auto", "corner-marks", "frame", "none"]),
+            ty: ParamType::Choice(&["auto", "corner-marks", "frame", "marks-and-frame", "none"]),
             default: Default::Choice("auto"),
             unit: "",
-            doc: "engraved corner marks, the block outline as a cut line, or nothing; auto: marks if they fit, else the frame (woodblocks), nothing (tactile)",
+            doc: "engraved corner marks, the block outline as a cut line, both, or nothing; auto: woodblocks marks and frame (the frame cuts every block to the size the jig holds), the frame alone when the marks do not fit; tactile sheets nothing",
         },
         ParamSpec {
             name: "check_step",
@@ -233,9 +261,7 @@ pub const KIND: NodeKind = NodeKind {
 const MARK_ARM: f64 = 5.0;
 const MARK_WIDTH: f64 = 0.5;
 const MARK_OFFSET: f64 = 1.0;
-/// The thesis' woodblock: 20 x 15 cm (3.6, l.674), the Laser Pro Spirit GLS' 170 dots/cm
-/// and its 0.05 mm spot radius (l.634, 679).
-const THESIS_BLOCK_MM: [f64; 2] = [200.0, 150.0];
+/// The Laser Pro Spirit GLS' 170 dots/cm and its 0.05 mm spot radius (thesis 3.3, 3.4.3).
 const GLS_DPCM: f64 = 170.0;
 const THESIS_SPOT_MM: f64 = 0.05;
 /// Tactile sheets at 300 dpi, a usual engraving resolution (the thesis gives none): 0.085 mm
@@ -243,6 +269,10 @@ const THESIS_SPOT_MM: f64 = 0.05;
 const TACTILE_DPCM: f64 = 300.0 / 2.54;
 /// The frame's stroke width in mm: a hairline, cut rather than engraved.
 const FRAME_STROKE: f64 = 0.01;
+/// The registration jig: the width of the fence's two arms, in mm.
+const JIG_ARM: f64 = 25.0;
+/// The thickness of the plywood (blocks, board and jig), thesis 3.6.4.
+const PLYWOOD_MM: f64 = 13.0;
 /// How far flattened curves may stray from the true ones, in mm.
 const FLATNESS: f64 = 0.002;
 
@@ -371,7 +401,15 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let svg = write_svg(&setup, &traced);
     let pdf = write_pdf(&setup, &traced);
     let (png, rasters) = write_rasters(&setup, &traced);
-    let checks = check(&setup, &traced, &layers);
+    let mut checks = check(&setup, &traced, &layers);
+    let (jig_svg, jig) = jig::write_jig(&setup);
+    checks["jig"] = jig;
+    if setup.woodblock {
+        // the page of the PDF each block is on, as `print-plan` names it
+        for (i, l) in checks["layers"].as_array_mut().into_iter().flatten().enumerate() {
+            l["pdf_page"] = json!(i + 1);
+        }
+    }
     Ok(Outputs::from([
         ("svg", Value::Vector(svg)),
         (
@@ -390,6 +428,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         ),
         ("rasters", Value::Layers(rasters)),
         ("checks", Value::Data(checks)),
+        ("jig", Value::Vector(jig_svg)),
     ]))
 }
 
@@ -408,11 +447,11 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
     // on a woodblock the wood left between the marks and the block's edge must hold too
     let min_wood = if woodblock { mm("min_wood_feature")? } else { 0.0 };
     let needed = MARK_OFFSET + MARK_WIDTH + min_wood;
-    let block = block_size(params, woodblock, print, needed)?;
+    let block = block_size(params, woodblock, print, mm("margin_mm")?)?;
     let what = if woodblock { "block" } else { "sheet" };
     if print[0] > block[0] + 1e-6 || print[1] > block[1] + 1e-6 {
         return Err(NodeError::new(format!(
-            "the print ({:.3} x {:.3} mm) does not fit on the {what} ({} x {} mm): set block_width_mm and block_height_mm or the recipe's [print] size",
+            "the print ({:.3} x {:.3} mm) does not fit on the {what} ({} x {} mm, block_width_mm x block_height_mm as set): make the {what} larger, leave both unset (the {what} then follows the print), or print smaller (the recipe's [print] size)",
             print[0], print[1], block[0], block[1]
         )));
     }
@@ -440,12 +479,13 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
         "corner-marks" => "corner-marks",
         "frame" => "frame",
         "none" => "none",
+        "marks-and-frame" => "marks-and-frame",
         _ if !woodblock => "none",
-        _ if fits => "corner-marks",
+        _ if fits => "marks-and-frame",
         _ => "frame",
     };
     let mut marks = Vec::new();
-    if registration == "corner-marks" {
+    if registration == "corner-marks" || registration == "marks-and-frame" {
         if fits {
             marks = corner_marks(origin, print);
         } else {
@@ -486,16 +526,16 @@ fn setup(params: &Params, ctx: &Context, w: usize, h: usize, lone_mask: bool) ->
         },
         frozen,
         marks,
-        frame: registration == "frame",
+        frame: registration == "frame" || registration == "marks-and-frame",
         registration,
         notes,
     })
 }
 
 /// The block (or sheet) size in mm: as set, or for `auto` a tactile sheet is the print
-/// itself (the paper, 1:1) and a woodblock the thesis' 200 x 150 mm block when the print and
-/// the `margin` its registration needs fit on it, else the print grown by that margin on each
-/// side, rounded up to whole millimetres.
+/// itself (the paper, 1:1) and a woodblock the print grown by `margin` on each side, rounded
+/// up to whole millimetres (a square print 200 mm wide is a 210 x 210 mm block at the
+/// default 5 mm; the thesis' 200 x 150 mm is a value to set).
 fn block_size(params: &Params, woodblock: bool, print: [f64; 2], margin: f64) -> Result<[f64; 2], NodeError> {
     let set = |name: &str| -> Result<Option<f64>, NodeError> {
         Ok(match params.get(name) {
@@ -506,14 +546,10 @@ fn block_size(params: &Params, woodblock: bool, print: [f64; 2], margin: f64) ->
     let (bw, bh) = (set("block_width_mm")?, set("block_height_mm")?);
     let auto = |given: Option<f64>, side: usize| -> f64 {
         given.unwrap_or_else(|| {
-            if !woodblock {
-                return print[side];
-            }
-            let fits = (0..2).all(|i| print[i] + 2.0 * margin <= THESIS_BLOCK_MM[i] + 1e-9);
-            if fits {
-                THESIS_BLOCK_MM[side]
-            } else {
+            if woodblock {
                 (print[side] + 2.0 * margin - 1e-9).ceil()
+            } else {
+                print[side]
             }
         })
     };
@@ -585,41 +621,11 @@ fn corner_marks(origin: [f64; 2], print: [f64; 2]) -> Vec<[f64; 4]> {
     out
 }
 
-/// Readable, unique SVG ids: the layer names as slugs.
+/// Readable, unique SVG ids: the layer names as slugs ([`crate::cut_files::layer_ids`],
+/// which `print-plan` uses to name the files).
 fn layer_ids(layers: &[Layer], woodblock: bool) -> Vec<String> {
-    let mut ids: Vec<String> = Vec::new();
-    for (i, l) in layers.iter().enumerate() {
-        let mut slug: String = l
-            .name
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() {
-                    c.to_ascii_lowercase()
-                } else {
-                    '-'
-                }
-            })
-            .collect();
-        slug = slug
-            .split('-')
-            .filter(|s| !s.is_empty())
-            .collect::<Vec<_>>()
-            .join("-");
-        if slug.is_empty() {
-            slug = format!("{}-{}", if woodblock { "block" } else { "element" }, i + 1);
-        }
-        if !slug.starts_with(|c: char| c.is_ascii_alphabetic()) {
-            slug = format!("{}-{slug}", if woodblock { "block" } else { "element" });
-        }
-        let mut id = slug.clone();
-        let mut k = 2;
-        while ids.contains(&id) || id == "registration" {
-            id = format!("{slug}-{k}");
-            k += 1;
-        }
-        ids.push(id);
-    }
-    ids
+    let names: Vec<&str> = layers.iter().map(|l| l.name.as_str()).collect();
+    crate::cut_files::layer_ids(&names, woodblock)
 }
 
 fn trace_layer(layer: &Layer, id: &str, setup: &Setup, opts: &trace::TraceOptions) -> Traced {
@@ -665,535 +671,6 @@ fn trace_layer(layer: &Layer, id: &str, setup: &Setup, opts: &trace::TraceOption
         unfixed: thickens.then(|| outlines(0.0)),
         thickened,
     }
-}
-
-// ---------------------------------------------------------------------------------------
-// Vector files
-
-/// A number of millimetres in files: 3 decimals (1 µm), never "-0".
-fn num(v: f64) -> String {
-    let s = format!("{v:.3}");
-    if s == "-0.000" {
-        "0.000".into()
-    } else {
-        s
-    }
-}
-
-fn svg_path(outlines: &[Outline]) -> String {
-    let mut d = String::new();
-    for o in outlines {
-        let p = |q: Point| format!("{} {}", num(q[0]), num(q[1]));
-        d += &format!("M{}", p(o.start));
-        for s in &o.segments {
-            match *s {
-                Segment::Corner { vertex, end } => d += &format!("L{}L{}", p(vertex), p(end)),
-                Segment::Curve { c1, c2, end } => d += &format!("C{} {} {}", p(c1), p(c2), p(end)),
-            }
-        }
-        d += "Z";
-    }
-    d
-}
-
-fn write_svg(setup: &Setup, traced: &[Traced]) -> String {
-    let (bw, bh) = (setup.block[0], setup.block[1]);
-    let mut out = String::new();
-    out += "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-    out += &format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" xmlns:inkscape=\"http://www.inkscape.org/namespaces/inkscape\" width=\"{}mm\" height=\"{}mm\" viewBox=\"0 0 {} {}\">\n",
-        num(bw),
-        num(bh),
-        num(bw),
-        num(bh)
-    );
-    out += &format!(
-        "<desc>stylfab laser-export: {}, 1 unit = 1 mm, black = {}{}</desc>\n",
-        if setup.woodblock {
-            "woodblocks"
-        } else {
-            "tactile sheet"
-        },
-        if setup.woodblock { "carved wood" } else { "raised" },
-        if setup.mirror { ", mirrored" } else { "" }
-    );
-    for t in traced {
-        let label = match &t.role {
-            Some(r) if !t.name.is_empty() => format!("{} ({r})", t.name),
-            _ if !t.name.is_empty() => t.name.clone(),
-            _ => t.id.clone(),
-        };
-        out += &format!(
-            "<g id=\"{}\" inkscape:groupmode=\"layer\" inkscape:label=\"{}\" fill=\"#000000\" fill-rule=\"nonzero\" stroke=\"none\">\n",
-            xml_escape(&t.id),
-            xml_escape(&label)
-        );
-        if !t.fabricate.is_empty() {
-            out += &format!("<path d=\"{}\"/>\n", svg_path(&t.fabricate));
-        }
-        out += "</g>\n";
-    }
-    if !setup.marks.is_empty() || setup.frame {
-        out += "<g id=\"registration\" inkscape:groupmode=\"layer\" inkscape:label=\"registration\">\n";
-        for r in &setup.marks {
-            let r = setup.rect_to_file(*r);
-            out += &format!(
-                "<rect x=\"{}\" y=\"{}\" width=\"{}\" height=\"{}\" fill=\"#000000\"/>\n",
-                num(r[0]),
-                num(r[1]),
-                num(r[2] - r[0]),
-                num(r[3] - r[1])
-            );
-        }
-        if setup.frame {
-            out += &format!(
-                "<rect x=\"0\" y=\"0\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"#ff0000\" stroke-width=\"{}\"/>\n",
-                num(bw),
-                num(bh),
-                num(FRAME_STROKE)
-            );
-        }
-        out += "</g>\n";
-    }
-    out += "</svg>\n";
-    out
-}
-
-fn write_pdf(setup: &Setup, traced: &[Traced]) -> Vec<u8> {
-    use pdf_writer::{Content, Finish, Pdf, Rect, Ref};
-    let pt = 72.0 / 25.4;
-    let (bw, bh) = (setup.block[0], setup.block[1]);
-    // woodblocks: a page per block; a tactile sheet: one page
-    let pages: Vec<Vec<&Traced>> = if setup.woodblock {
-        traced.iter().map(|t| vec![t]).collect()
-    } else {
-        vec![traced.iter().collect()]
-    };
-    let mut pdf = Pdf::new();
-    let catalog = Ref::new(1);
-    let tree = Ref::new(2);
-    let page_ids: Vec<Ref> = (0..pages.len()).map(|i| Ref::new(3 + 2 * i as i32)).collect();
-    pdf.catalog(catalog).pages(tree);
-    pdf.pages(tree)
-        .kids(page_ids.iter().copied())
-        .count(pages.len() as i32);
-    for (i, content_layers) in pages.iter().enumerate() {
-        let content_id = Ref::new(4 + 2 * i as i32);
-        let mut page = pdf.page(page_ids[i]);
-        page.media_box(Rect::new(0.0, 0.0, (bw * pt) as f32, (bh * pt) as f32));
-        page.parent(tree);
-        page.contents(content_id);
-        page.finish();
-        let mut c = Content::new();
-        // millimetres, y down, origin at the top-left corner
-        c.transform([pt as f32, 0.0, 0.0, -pt as f32, 0.0, (bh * pt) as f32]);
-        c.set_fill_gray(0.0);
-        for t in content_layers {
-            if t.fabricate.is_empty() {
-                continue;
-            }
-            for o in &t.fabricate {
-                c.move_to(o.start[0] as f32, o.start[1] as f32);
-                for s in &o.segments {
-                    match *s {
-                        Segment::Corner { vertex, end } => {
-                            c.line_to(vertex[0] as f32, vertex[1] as f32);
-                            c.line_to(end[0] as f32, end[1] as f32);
-                        }
-                        Segment::Curve { c1, c2, end } => {
-                            c.cubic_to(
-                                c1[0] as f32,
-                                c1[1] as f32,
-                                c2[0] as f32,
-                                c2[1] as f32,
-                                end[0] as f32,
-                                end[1] as f32,
-                            );
-                        }
-                    }
-                }
-                c.close_path();
-            }
-            c.fill_nonzero();
-        }
-        for r in &setup.marks {
-            let r = setup.rect_to_file(*r);
-            c.rect(
-                r[0] as f32,
-                r[1] as f32,
-                (r[2] - r[0]) as f32,
-                (r[3] - r[1]) as f32,
-            );
-            c.fill_nonzero();
-        }
-        if setup.frame {
-            c.set_stroke_rgb(1.0, 0.0, 0.0);
-            c.set_line_width(FRAME_STROKE as f32);
-            c.rect(0.0, 0.0, bw as f32, bh as f32);
-            c.stroke();
-        }
-        pdf.stream(content_id, &c.finish());
-    }
-    pdf.finish()
-}
-
-// ---------------------------------------------------------------------------------------
-// Rasters
-
-/// A raster grid over the block: `nx` x `ny` pixels of `step` mm from the top-left corner.
-#[derive(Clone, Copy)]
-struct Grid {
-    nx: usize,
-    ny: usize,
-    step: f64,
-}
-
-impl Grid {
-    fn over_block(block: [f64; 2], step: f64) -> Grid {
-        Grid {
-            nx: ((block[0] / step).round() as usize).max(1),
-            ny: ((block[1] / step).round() as usize).max(1),
-            step,
-        }
-    }
-}
-
-/// The pixels whose centres the outlines (block mm) and rectangles cover, non-zero rule.
-fn rasterise(outlines: &[Outline], rects: &[[f64; 4]], grid: Grid) -> Array2<bool> {
-    let mut rings: Vec<Vec<Point>> = outlines
-        .iter()
-        .map(|o| {
-            o.flatten(FLATNESS)
-                .into_iter()
-                .map(|p| [p[0] / grid.step, p[1] / grid.step])
-                .collect()
-        })
-        .collect();
-    for r in rects {
-        let [x0, y0, x1, y1] = r.map(|v| v / grid.step);
-        rings.push(vec![[x0, y0], [x1, y0], [x1, y1], [x0, y1]]);
-    }
-    fill_nonzero(&rings, grid.nx, grid.ny)
-}
-
-/// Scan conversion of closed polylines (pixel units) with the non-zero winding rule,
-/// sampled at pixel centres.
-fn fill_nonzero(rings: &[Vec<Point>], w: usize, h: usize) -> Array2<bool> {
-    let mut rows: Vec<Vec<(f64, i32)>> = vec![Vec::new(); h];
-    for ring in rings {
-        let n = ring.len();
-        for k in 0..n {
-            let (a, b) = (ring[k], ring[(k + 1) % n]);
-            if a[1] == b[1] {
-                continue;
-            }
-            let (lo, hi, wind) = if a[1] < b[1] { (a, b, 1) } else { (b, a, -1) };
-            // rows whose centre y + 0.5 lies in [lo.y, hi.y)
-            let r0 = ((lo[1] - 0.5).ceil().max(0.0)) as usize;
-            let r1 = ((hi[1] - 0.5).ceil().min(h as f64)).max(0.0) as usize;
-            for (r, row) in rows.iter_mut().enumerate().take(r1).skip(r0) {
-                let yc = r as f64 + 0.5;
-                let x = lo[0] + (yc - lo[1]) * (hi[0] - lo[0]) / (hi[1] - lo[1]);
-                row.push((x, wind));
-            }
-        }
-    }
-    let mut out = vec![false; w * h];
-    out.par_chunks_mut(w)
-        .zip(rows.par_iter_mut())
-        .for_each(|(line, xs)| {
-            xs.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-            let mut winding = 0;
-            for k in 0..xs.len() {
-                winding += xs[k].1;
-                if winding != 0 && k + 1 < xs.len() {
-                    let c0 = ((xs[k].0 - 0.5).ceil().max(0.0)) as usize;
-                    let c1 = ((xs[k + 1].0 - 0.5).ceil().min(w as f64)).max(0.0) as usize;
-                    for v in line.iter_mut().take(c1).skip(c0) {
-                        *v = true;
-                    }
-                }
-            }
-        });
-    Array2::from_shape_vec((h, w), out).expect("shape matches")
-}
-
-/// A 1-bit PNG (true = black) with its resolution in pixels per metre.
-fn encode_png(mask: &Array2<bool>, px_per_metre: u32) -> Vec<u8> {
-    let (h, w) = mask.dim();
-    let stride = w.div_ceil(8);
-    let mut data = vec![0u8; stride * h];
-    for ((y, x), &b) in mask.indexed_iter() {
-        if !b {
-            data[y * stride + x / 8] |= 0x80 >> (x % 8);
-        }
-    }
-    let mut bytes = Vec::new();
-    {
-        let mut enc = png::Encoder::new(&mut bytes, w as u32, h as u32);
-        enc.set_color(png::ColorType::Grayscale);
-        enc.set_depth(png::BitDepth::One);
-        enc.set_pixel_dims(Some(png::PixelDimensions {
-            xppu: px_per_metre,
-            yppu: px_per_metre,
-            unit: png::Unit::Meter,
-        }));
-        let mut writer = enc.write_header().expect("png header in memory");
-        writer.write_image_data(&data).expect("png data in memory");
-        writer.finish().expect("png in memory");
-    }
-    bytes
-}
-
-fn write_rasters(setup: &Setup, traced: &[Traced]) -> (Vec<u8>, Vec<Layer>) {
-    let grid = Grid::over_block(setup.block, 10.0 / setup.dpcm);
-    let marks: Vec<[f64; 4]> = setup.marks.iter().map(|r| setup.rect_to_file(*r)).collect();
-    let rasters: Vec<Array2<bool>> = traced
-        .par_iter()
-        .map(|t| rasterise(&t.fabricate, if setup.woodblock { &marks } else { &[] }, grid))
-        .collect();
-    let px_per_metre = (setup.dpcm * 100.0).round() as u32;
-    let png = if setup.woodblock {
-        encode_png(&rasters[0], px_per_metre)
-    } else {
-        let mut sheet = rasterise(&[], &marks, grid);
-        for r in &rasters {
-            sheet.zip_mut_with(r, |a, &b| *a |= b);
-        }
-        encode_png(&sheet, px_per_metre)
-    };
-    let layers = traced
-        .iter()
-        .zip(rasters)
-        .map(|(t, mask)| {
-            let mut meta = match &t.meta {
-                Json::Object(m) => m.clone(),
-                _ => serde_json::Map::new(),
-            };
-            meta.insert("dpcm".into(), json!(setup.dpcm));
-            meta.insert(
-                "black".into(),
-                json!(if setup.woodblock { "carved" } else { "raised" }),
-            );
-            Layer {
-                name: if t.name.is_empty() {
-                    t.id.clone()
-                } else {
-                    t.name.clone()
-                },
-                mask,
-                meta: Json::Object(meta),
-            }
-        })
-        .collect();
-    (png, layers)
-}
-
-// ---------------------------------------------------------------------------------------
-// Fabrication rules
-
-fn r3(v: f64) -> f64 {
-    let r = (v * 1000.0).round() / 1000.0;
-    if r == 0.0 {
-        0.0
-    } else {
-        r
-    }
-}
-
-/// For every pixel, the flat index of the nearest `true` pixel (`u32::MAX` if none; of two
-/// equally near columns the right one, of two rows the upper).
-fn nearest_feature(features: &Array2<bool>) -> Array2<u32> {
-    raster::nearest_feature(features, Ties::Right)
-}
-
-/// The closest approach of every pair of differently labelled regions, when closer than
-/// `limit` px (gap measured between pixel centres, minus one pixel): (a, b, gap, midpoint).
-fn close_pairs(labels: &Array2<u32>, limit: f64) -> Vec<(u32, u32, f64, Point)> {
-    let h = labels.nrows();
-    let near = nearest_feature(&labels.mapv(|l| l != u32::MAX));
-    let mut best: std::collections::BTreeMap<(u32, u32), (f64, Point)> = std::collections::BTreeMap::new();
-    for y in 0..h {
-        raster::for_each_touching(labels, &near, y, |pa, pb, la, lb| {
-            let d = ((pa.0 as f64 - pb.0 as f64).powi(2) + (pa.1 as f64 - pb.1 as f64).powi(2)).sqrt();
-            let gap = (d - 1.0).max(0.0);
-            if gap >= limit {
-                return;
-            }
-            let key = (la.min(lb), la.max(lb));
-            let mid = [(pa.1 + pb.1) as f64 / 2.0 + 0.5, (pa.0 + pb.0) as f64 / 2.0 + 0.5];
-            let e = best.entry(key).or_insert((f64::INFINITY, mid));
-            if gap < e.0 {
-                *e = (gap, mid);
-            }
-        });
-    }
-    best.into_iter().map(|((a, b), (g, m))| (a, b, g, m)).collect()
-}
-
-fn check(setup: &Setup, traced: &[Traced], layers: &[Layer]) -> Json {
-    let grid = Grid::over_block(setup.block, setup.step);
-    let step = setup.step;
-    let position = |p: Point| -> (Json, Json) {
-        let block = [p[0] * step, p[1] * step];
-        let design = [block[0] - setup.origin[0], block[1] - setup.origin[1]];
-        let file = setup.to_file(block);
-        (
-            json!([r3(design[0]), r3(design[1])]),
-            json!([r3(file[0]), r3(file[1])]),
-        )
-    };
-    let (rule, limit) = if setup.woodblock {
-        ("min_wood_feature", setup.min_wood)
-    } else {
-        ("min_line", setup.min_line)
-    };
-    // raised material on the check grid: uncut wood (margin included), or raised paper
-    let solid = |outlines: &[Outline]| -> Array2<bool> {
-        if setup.woodblock {
-            rasterise(outlines, &setup.marks, grid).mapv(|b| !b)
-        } else {
-            rasterise(outlines, &[], grid)
-        }
-    };
-    let report = |thin: Vec<Thin>| -> Vec<Json> {
-        thin.into_iter()
-            .map(|t| {
-                let (at, on_block) = position(t.centre);
-                let (b0, _) = position([t.bbox[0], t.bbox[1]]);
-                let (b1, _) = position([t.bbox[2], t.bbox[3]]);
-                json!({
-                    "rule": rule,
-                    "at_mm": at,
-                    "on_block_mm": on_block,
-                    "bbox_mm": [b0[0], b0[1], b1[0], b1[1]],
-                    "width_mm": r3(t.width * step),
-                    "limit_mm": r3(limit),
-                })
-            })
-            .collect()
-    };
-    let r = ((limit - setup.tolerance) / 2.0 / step).max(0.0);
-    // a wedge of angle θ narrows below 2 r within r / sin(θ/2) of its tip: 4 r spares the
-    // tips of corners down to about 30° (tactile-check's reading of tips)
-    let reach = if setup.woodblock { r } else { 4.0 * r };
-    let per_layer: Vec<(Json, usize, Option<Array2<bool>>)> = traced
-        .par_iter()
-        .map(|t| {
-            let now = solid(&t.design);
-            let thin = if limit > 0.0 {
-                report(thin_parts(&now, r, reach))
-            } else {
-                Vec::new()
-            };
-            let fixed = match &t.unfixed {
-                Some(before) if limit > 0.0 => report(thin_parts(&solid(before), r, reach)),
-                _ => Vec::new(),
-            };
-            let beziers = t
-                .design
-                .iter()
-                .flat_map(|o| &o.segments)
-                .filter(|s| matches!(s, Segment::Curve { .. }))
-                .count();
-            let corners = t.design.iter().map(|o| o.segments.len()).sum::<usize>() - beziers;
-            let n = thin.len();
-            let mut entry = json!({
-                "name": t.name,
-                "id": t.id,
-                "role": t.role,
-                "outlines": t.design.len(),
-                "holes": t.design.iter().filter(|o| o.hole).count(),
-                "curves": beziers,
-                "corners": corners,
-                "spot_compensation_mm": r3(setup.spot),
-                "thickened_mm": r3(t.thickened),
-                "violations": thin,
-            });
-            if t.unfixed.is_some() {
-                entry["fixed"] = Json::Array(fixed);
-            }
-            (entry, n, (!setup.woodblock).then_some(now))
-        })
-        .collect();
-    let mut violations: usize = per_layer.iter().map(|(_, n, _)| n).sum();
-    let mut gaps = Vec::new();
-    if !setup.woodblock && setup.min_gap > 0.0 {
-        // elements: the parts (layers sharing `meta.part`, as tactile-check groups them: a
-        // part's outline and its texture are one element), else the layers, or the connected
-        // parts of a lone mask
-        let (h, w) = (grid.ny, grid.nx);
-        let mut names: Vec<String> = Vec::new();
-        let element: Vec<u32> = layers
-            .iter()
-            .zip(traced)
-            .map(|(l, t)| {
-                let name = l.part().unwrap_or(&t.id).to_string();
-                let at = names.iter().position(|n| *n == name).unwrap_or_else(|| {
-                    names.push(name);
-                    names.len() - 1
-                });
-                at as u32
-            })
-            .collect();
-        let mut labels = Array2::from_elem((h, w), u32::MAX);
-        for (i, (_, _, raised)) in per_layer.iter().enumerate().rev() {
-            let raised = raised.as_ref().expect("tactile keeps its rasters");
-            labels.zip_mut_with(raised, |l, &b| {
-                if b {
-                    *l = element[i];
-                }
-            });
-        }
-        let lone = layers.len() == 1 && layers[0].name.is_empty();
-        if lone {
-            let (parts, n) = components(&labels.mapv(|l| l != u32::MAX));
-            labels = parts;
-            names = (0..n).map(|k| format!("part {}", k + 1)).collect();
-        }
-        for (a, b, g, m) in close_pairs(&labels, setup.min_gap / step) {
-            let (at, on_block) = position([m[0] / 1.0, m[1] / 1.0]);
-            gaps.push(json!({
-                "rule": "min_gap",
-                "between": [names[a as usize], names[b as usize]],
-                "gap_mm": r3(g * step),
-                "at_mm": at,
-                "on_block_mm": on_block,
-                "limit_mm": r3(setup.min_gap),
-            }));
-        }
-        violations += gaps.len();
-    }
-    let mut limits = serde_json::Map::new();
-    if setup.woodblock {
-        limits.insert("min_wood_feature_mm".into(), json!(r3(setup.min_wood)));
-    } else {
-        limits.insert("min_line_mm".into(), json!(r3(setup.min_line)));
-        limits.insert("min_gap_mm".into(), json!(r3(setup.min_gap)));
-    }
-    limits.insert("spot_compensation_mm".into(), json!(r3(setup.spot)));
-    limits.insert("thicken_details_mm".into(), json!(r3(setup.thicken)));
-    limits.insert("check_tolerance_mm".into(), json!(r3(setup.tolerance)));
-    json!({
-        "purpose": if setup.woodblock { "woodblock" } else { "tactile" },
-        "black": if setup.woodblock { "carved wood" } else { "raised" },
-        "mirrored": setup.mirror,
-        "block_mm": [r3(setup.block[0]), r3(setup.block[1])],
-        "print_mm": [r3(setup.print[0]), r3(setup.print[1])],
-        "origin_mm": [r3(setup.origin[0]), r3(setup.origin[1])],
-        "mask_px_per_mm": r3(setup.px_per_mm),
-        "dpcm": setup.dpcm,
-        "device": setup.device.to_json(setup.dpcm),
-        "check_step_mm": r3(setup.step),
-        "registration": setup.registration,
-        "fix": setup.fix,
-        "limits": Json::Object(limits),
-        "notes": setup.notes,
-        "layers": per_layer.into_iter().map(|(j, _, _)| j).collect::<Vec<_>>(),
-        "gaps": gaps,
-        "violations": violations,
-        "ok": violations == 0,
-    })
 }
 
 #[cfg(test)]
@@ -1275,6 +752,79 @@ mod tests {
         )
         .unwrap_err();
         assert!(big.message.contains("does not fit"), "{big}");
+    }
+
+    #[test]
+    fn a_square_print_200_mm_wide_gets_a_block_with_its_margin() {
+        // 200 x 200 mm at 0.5 px/mm: the thesis' 200 x 150 mm block would not hold it
+        let mask = Array2::from_shape_fn((100, 100), |(y, x)| (x + y) % 40 < 20);
+        let out = export(Value::Mask(mask.clone()), &[], &ctx(200.0)).unwrap();
+        let Some(Value::Data(checks)) = out.get("checks") else {
+            panic!()
+        };
+        assert_eq!(checks["block_mm"], json!([210.0, 210.0]));
+        assert_eq!(checks["origin_mm"], json!([5.0, 5.0]));
+        assert_eq!(checks["registration"], "marks-and-frame");
+        // an odd size rounds up to whole mm, the print centred
+        let out = export(Value::Mask(mask.clone()), &[], &ctx(150.3)).unwrap();
+        let Some(Value::Data(checks)) = out.get("checks") else {
+            panic!()
+        };
+        assert_eq!(checks["block_mm"], json!([161.0, 161.0]));
+        assert_eq!(checks["origin_mm"], json!([5.35, 5.35]));
+        // the thesis' block stays a value to set, and a print too large for it says so
+        let thesis = [
+            ("block_width_mm", ParamValue::Float(200.0)),
+            ("block_height_mm", ParamValue::Float(150.0)),
+        ];
+        let e = export(Value::Mask(mask.clone()), &thesis, &ctx(200.0)).unwrap_err();
+        assert!(
+            e.message.contains("does not fit on the block (200 x 150 mm")
+                && e.message.contains("leave both unset"),
+            "{e}"
+        );
+        let out = export(Value::Mask(mask), &thesis, &ctx(140.0)).unwrap();
+        let Some(Value::Data(checks)) = out.get("checks") else {
+            panic!()
+        };
+        assert_eq!(checks["block_mm"], json!([200.0, 150.0]));
+        assert_eq!(checks["origin_mm"], json!([30.0, 5.0]));
+    }
+
+    #[test]
+    fn the_jig_is_an_l_fence_as_long_as_the_block_sides() {
+        let mask = Array2::from_shape_fn((60, 80), |(y, x)| x > 10 && y > 10);
+        let out = export(Value::Mask(mask.clone()), &[], &ctx(40.0)).unwrap();
+        let (Some(Value::Vector(svg)), Some(Value::Data(checks))) = (out.get("jig"), out.get("checks"))
+        else {
+            panic!()
+        };
+        // print 40 x 30 mm, block 50 x 40 mm, arms 25 mm
+        assert_eq!(checks["block_mm"], json!([50.0, 40.0]));
+        let jig = &checks["jig"];
+        assert_eq!(jig["outer_mm"], json!([75.0, 65.0]));
+        assert_eq!(jig["inner_edges_mm"], json!([50.0, 40.0]));
+        assert_eq!(jig["corner_mm"], json!([25.0, 25.0]));
+        assert_eq!(jig["print_from_corner_mm"], json!([5.0, 5.0]));
+        assert_eq!(jig["height_mm"], 26.0);
+        assert!(
+            svg.contains("width=\"75.000mm\" height=\"65.000mm\" viewBox=\"0 0 75.000 65.000\""),
+            "{svg}"
+        );
+        assert!(
+            svg.contains(
+                "d=\"M0.000 0.000L75.000 0.000L75.000 25.000L25.000 25.000L25.000 65.000L0.000 65.000Z\""
+            ),
+            "{svg}"
+        );
+        assert!(svg.contains("stroke=\"#ff0000\""));
+        // tactile sheets have none
+        let out = export(Value::Mask(mask), &[("purpose", choice("tactile"))], &ctx(40.0)).unwrap();
+        let (Some(Value::Vector(svg)), Some(Value::Data(checks))) = (out.get("jig"), out.get("checks"))
+        else {
+            panic!()
+        };
+        assert!(checks["jig"].is_null() && svg.contains("no registration jig"));
     }
 
     #[test]
@@ -1372,8 +922,9 @@ mod tests {
         assert!(svg.contains("width=\"240.000mm\" height=\"160.000mm\" viewBox=\"0 0 240.000 160.000\""));
         assert!(svg.contains("<g id=\"wet-blue\"") && svg.contains("inkscape:label=\"Wet blue (wet)\""));
         assert!(svg.contains("<g id=\"details\""));
-        // 20 mm margin, so corner marks
-        assert_eq!(svg.matches("<rect").count(), 8);
+        // 20 mm margin, so corner marks (8 bars) and the frame
+        assert_eq!(svg.matches("<rect").count(), 9);
+        assert_eq!(svg.matches("stroke=\"#ff0000\"").count(), 1);
         let Some(Value::Document(pdf)) = out.get("pdf") else {
             panic!()
         };
@@ -1390,7 +941,9 @@ mod tests {
         let Some(Value::Data(checks)) = out.get("checks") else {
             panic!()
         };
-        assert_eq!(checks["registration"], "corner-marks");
+        assert_eq!(checks["registration"], "marks-and-frame");
+        assert_eq!(checks["layers"][1]["pdf_page"], 2);
+        assert_eq!(checks["layers"][1]["id"], "details");
         assert_eq!(checks["origin_mm"], json!([20.0, 5.0]));
     }
 
