@@ -110,8 +110,10 @@ mod tests {
         }
     }
 
-    /// The disk offsets of radius `r`, straight from the definition.
+    /// The disk offsets of radius `r`, straight from the definition; a radius under one
+    /// pixel (but above 0) acts as one pixel, the 3x3 cross.
     fn disk(r: f64) -> Vec<(isize, isize)> {
+        let r = if r > 0.0 && r < 1.0 { 1.0 } else { r };
         let n = r.ceil() as isize;
         let mut offsets = Vec::new();
         for dy in -n..=n {
@@ -163,11 +165,13 @@ mod tests {
     }
 
     #[test]
-    fn radius_zero_is_the_identity() {
+    fn radius_zero_is_the_identity_and_under_a_pixel_is_one_pixel() {
         let m = random_mask(20, 17, 3, 5);
         for op in ["dilate", "erode", "open", "close"] {
             assert_eq!(morph(&m, op, Length::mm(0.0)), m, "{op}");
-            assert_eq!(morph(&m, op, Length::px(0.9)), m, "{op} below one pixel");
+            let below = morph(&m, op, Length::px(0.9));
+            assert_ne!(below, m, "{op} below one pixel acts");
+            assert_eq!(below, morph(&m, op, Length::px(1.0)), "{op} below one pixel");
         }
     }
 
