@@ -4,13 +4,21 @@
 //! Each region's mean smoothness (summed in f64 in raster order) is compared with a
 //! threshold: a region is wet when its mean is at least the threshold. The thesis leaves the
 //! threshold to the user; `threshold` set to a number is that. Unset (or `"auto"`, the
-//! default, ours) the node chooses it: the means of the free regions (not forced wet, dry or
-//! unprinted, with at least one pixel) are sorted and the threshold is the middle of the
-//! widest gap between two consecutive means, so the regions split where the photo's smooth
-//! and sharp parts are furthest apart (a fixed 0.5 left some photos with no wet region).
-//! Ties between equally wide gaps go to the lower gap (more water). With one free region, or
-//! all free means equal (no gap), the threshold is the lowest mean: every free region is wet.
-//! With no free region the threshold decides nothing and is reported as `null`.
+//! default, ours) the node chooses it (a fixed 0.5 left some photos with no wet region): the
+//! means of the free regions (not forced wet, dry or unprinted, with at least one pixel) are
+//! sorted and split in two where `auto_split` says, the threshold the middle of the gap
+//! between the two means either side of the split:
+//! - `balanced` (default): Otsu's rule over the regions, each weighted by its share of the
+//!   photo, so the split maximises the between-class variance
+//!   `w_dry * w_wet * (mean_wet - mean_dry)^2`. A small region far from the rest (the cup's
+//!   dark corner, a bird's shoulder patch) does not take the split alone.
+//! - `widest-gap`: the widest gap between two consecutive means, however small the regions
+//!   either side; on a blackbird photo it wets only the 0.7% shoulder patch and leaves the
+//!   out-of-focus background dry.
+//!
+//! Ties go to the lower split (more water). With one free region, or all free means equal
+//! (no gap), the threshold is the lowest mean: every free region is wet. With no free region
+//! the threshold decides nothing and is reported as `null`.
 //!
 //! `unprinted` regions stay paper: they are dry (under the masking fluid) and the `unprinted`
 //! output marks them, for `blocks` to print no paint there (the thesis' flower and bird prints
@@ -27,7 +35,7 @@ use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "water-map",
-    version: 2,
+    version: 3,
     doc: "mark whole semantic regions wet where their mean smoothness reaches a threshold (auto: the widest gap between the regions' means)",
     inputs: &[
         PortSpec::new(
@@ -64,7 +72,14 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Float { min: 0.0, max: 1.0 },
             default: Default::Auto,
             unit: "0-1",
-            doc: "a region is wet when its mean smoothness is at least this; lower = more watercolor; auto (default): the middle of the widest gap between the free regions' sorted means",
+            doc: "a region is wet when its mean smoothness is at least this; lower = more watercolor; auto (default): the free regions' sorted means split as auto_split says, the threshold the middle of that gap",
+        },
+        ParamSpec {
+            name: "auto_split",
+            ty: ParamType::Choice(&["balanced", "widest-gap"]),
+            default: Default::Choice("balanced"),
+            unit: "",
+            doc: "how an auto threshold splits the regions' means: balanced (Otsu's rule, regions weighted by their share of the photo) or widest-gap (the widest gap between consecutive means, however small the regions)",
         },
         ParamSpec {
             name: "wet",
@@ -155,11 +170,15 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     let (threshold, from) = match params.get("threshold") {
         Some(_) => (Some(params.float("threshold")?), "set"),
         None => {
-            let free: Vec<f64> = (0..n)
+            let free: Vec<(f64, f64)> = (0..n)
                 .filter(|&i| forced[i].is_none() && count[i] > 0)
-                .map(|i| mean[i])
+                .map(|i| (mean[i], count[i] as f64))
                 .collect();
-            (widest_gap(&free), "auto")
+            let split = match params.choice("auto_split")? {
+                "widest-gap" => widest_gap(&free),
+                _ => balanced_split(&free),
+            };
+            (split, "auto")
         }
     };
     let wet: Vec<bool> = (0..n)
@@ -200,27 +219,50 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             Value::Data(json!({
                 "threshold": threshold.map(round),
                 "threshold_from": from,
+                "auto_split": (from == "auto").then(|| params.choice("auto_split")).transpose()?,
                 "regions": summary,
             })),
         ),
     ]))
 }
 
-/// The automatic threshold over the free regions' means: the middle of the widest gap
-/// between consecutive sorted means (ties: the lower gap); the lowest mean when there is no
-/// gap (one region, or all means equal), so every region is wet; `None` without a region.
-fn widest_gap(means: &[f64]) -> Option<f64> {
-    let mut sorted = means.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let lowest = *sorted.first()?;
+/// The free regions' (mean, weight) sorted by mean; the split after index `i` is scored by
+/// `score(i)`, the highest score wins (ties: the lower split) and the threshold is the middle
+/// of the gap there; the lowest mean when no split separates different means (one region, or
+/// all means equal), so every region is wet; `None` without a region.
+fn best_split(regions: &[(f64, f64)], score: impl Fn(&[(f64, f64)], usize) -> f64) -> Option<f64> {
+    let mut sorted = regions.to_vec();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let lowest = sorted.first()?.0;
     let mut best: Option<(f64, f64)> = None;
-    for pair in sorted.windows(2) {
-        let gap = pair[1] - pair[0];
-        if gap > 0.0 && best.is_none_or(|(g, _)| gap > g) {
-            best = Some((gap, 0.5 * (pair[0] + pair[1])));
+    for i in 0..sorted.len() - 1 {
+        if sorted[i + 1].0 > sorted[i].0 {
+            let s = score(&sorted, i);
+            if best.is_none_or(|(b, _)| s > b) {
+                best = Some((s, 0.5 * (sorted[i].0 + sorted[i + 1].0)));
+            }
         }
     }
     Some(best.map_or(lowest, |(_, t)| t))
+}
+
+/// The middle of the widest gap between consecutive sorted means.
+fn widest_gap(regions: &[(f64, f64)]) -> Option<f64> {
+    best_split(regions, |s, i| s[i + 1].0 - s[i].0)
+}
+
+/// Otsu's rule over the regions: the split of the sorted means with the largest
+/// between-class variance `w0 * w1 * (m1 - m0)^2`, the classes weighted by their pixels.
+fn balanced_split(regions: &[(f64, f64)]) -> Option<f64> {
+    best_split(regions, |s, i| {
+        let class = |part: &[(f64, f64)]| {
+            let w: f64 = part.iter().map(|r| r.1).sum();
+            let m = part.iter().map(|r| r.0 * r.1).sum::<f64>() / w.max(f64::MIN_POSITIVE);
+            (w, m)
+        };
+        let ((w0, m0), (w1, m1)) = (class(&s[..=i]), class(&s[i + 1..]));
+        w0 * w1 * (m1 - m0) * (m1 - m0)
+    })
 }
 
 #[cfg(test)]
@@ -277,6 +319,7 @@ mod tests {
         if let Some(t) = threshold {
             values.insert("threshold".to_string(), ParamValue::Float(t));
         }
+        values.insert("auto_split".to_string(), ParamValue::Choice("balanced".into()));
         let ctx = Context::default();
         let mut out = run(&inputs, &Params::new(values), &ctx)?;
         let mask = |out: &mut Outputs, port: &str| match out.remove(port) {
@@ -291,18 +334,41 @@ mod tests {
         Ok((water, paper, d))
     }
 
+    /// Regions of equal weight.
+    fn even(means: &[f64]) -> Vec<(f64, f64)> {
+        means.iter().map(|&m| (m, 1.0)).collect()
+    }
+
     #[test]
-    fn the_auto_threshold_splits_at_the_widest_gap() {
+    fn the_widest_gap_split() {
         assert_eq!(widest_gap(&[]), None);
-        assert_eq!(widest_gap(&[0.3]), Some(0.3));
-        assert_eq!(widest_gap(&[0.4, 0.4, 0.4]), Some(0.4));
+        assert_eq!(widest_gap(&even(&[0.3])), Some(0.3));
+        assert_eq!(widest_gap(&even(&[0.4, 0.4, 0.4])), Some(0.4));
         // gaps 0.1 and 0.5: the middle of 0.3..0.8
         let near = |v: Option<f64>, t: f64| v.is_some_and(|v| (v - t).abs() < 1e-12);
-        assert!(near(widest_gap(&[0.8, 0.2, 0.3]), 0.55));
+        assert!(near(widest_gap(&even(&[0.8, 0.2, 0.3])), 0.55));
         // two gaps of 0.25: the lower one
-        assert_eq!(widest_gap(&[0.25, 0.5, 0.75]), Some(0.375));
+        assert_eq!(widest_gap(&even(&[0.25, 0.5, 0.75])), Some(0.375));
         // equal means around a gap still split at the gap
-        assert!(near(widest_gap(&[0.2, 0.2, 0.6, 0.6]), 0.4));
+        assert!(near(widest_gap(&even(&[0.2, 0.2, 0.6, 0.6])), 0.4));
+    }
+
+    #[test]
+    fn the_balanced_split_is_not_taken_by_a_small_outlier() {
+        assert_eq!(balanced_split(&[]), None);
+        assert_eq!(balanced_split(&even(&[0.3])), Some(0.3));
+        assert_eq!(balanced_split(&even(&[0.4, 0.4])), Some(0.4));
+        let near = |v: Option<f64>, t: f64| v.is_some_and(|v| (v - t).abs() < 1e-12);
+        // the blackbird: bird, branch | background, leaves, with a 0.7% shoulder patch far
+        // above; the widest gap wets the patch alone, the balanced split the background too
+        let bird = [(0.41, 9.3), (0.412, 29.6), (0.508, 48.2), (0.573, 12.2), (0.786, 0.7)];
+        assert!(near(widest_gap(&bird), 0.5 * (0.573 + 0.786)));
+        assert!(near(balanced_split(&bird), 0.5 * (0.412 + 0.508)));
+        // regions of equal weight: the split between the two tight groups
+        assert!(near(balanced_split(&even(&[0.2, 0.25, 0.7, 0.75])), 0.475));
+        // the weights matter: a heavy middle region sides with its nearer neighbour
+        assert!(near(balanced_split(&[(0.2, 1.0), (0.4, 10.0), (0.7, 1.0)]), 0.55));
+        assert!(near(balanced_split(&[(0.2, 1.0), (0.5, 10.0), (0.7, 1.0)]), 0.35));
     }
 
     #[test]
