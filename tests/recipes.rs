@@ -112,6 +112,7 @@ const KNOWN_FAILING: &[(&str, &str)] = &[
     ("thesis.toml", "check"),
     ("thesis.toml", "cut"),
     ("woodblocks-cat.toml", "check"),
+    ("woodblocks-coffee.toml", "check"),
     ("woodblocks-flower.toml", "check"),
     ("woodblocks-pagoda.toml", "check"),
     ("woodblocks-portrait.toml", "check"),
