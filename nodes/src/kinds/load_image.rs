@@ -9,31 +9,74 @@
 //! converting would take against `limits.max_node_memory_mb` (and at most 2 GiB for the
 //! decoder itself) before any pixel is decoded, so a decompression bomb cannot exhaust the
 //! machine.
+//!
+//! The analysis (palette, DenseCRF, smoothness, shading) is the thesis' at 800 x 600 px, and
+//! its cost grows faster than the pixel count (the smoothness solve took 29 s and 2.3 GB on a
+//! 1800 x 1200 photo, and had not finished after 5 minutes on 10.7 MP). So the photo comes
+//! out at a working resolution: fitted inside `working_width` x `working_height` (800 x 600,
+//! the thesis'; the box turned upright for a portrait photo), keeping its aspect
+//! (`round(width * s)` x `round(height * s)` for the largest `s <= 1` that fits), never
+//! upscaled. `resolution = "full"` keeps the file's pixels. A 12-24 MP camera photo so gives
+//! the design of its 800 x 533 version; lengths in mm follow the raster, so every node
+//! downstream uses the right pixel lengths. A photo that already fits is passed through
+//! unchanged, bit for bit.
+//!
+//! Downsampling is an exact area average (a box filter: each output pixel is the mean of the
+//! source area it covers, partial pixels weighted by the share covered), computed in linear
+//! light (sRGB decoded, averaged, encoded again), as a camera with larger pixels would see the
+//! scene: averaged in sRGB values a dark line on a light ground comes out too dark and
+//! colour edges too dim. Alpha is averaged plainly and the colours weighted by it
+//! (premultiplied), so fully transparent pixels do not tint their neighbours. Each output
+//! row is summed in a fixed order, so the result does not depend on the thread count.
 
 use std::io::Cursor;
 
 use image::{DynamicImage, ImageDecoder, ImageError, ImageFormat, ImageReader, Limits as DecoderLimits};
 use ndarray::{Array2, Array3};
+use rayon::prelude::*;
 
 use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "load-image",
-    version: 1,
-    doc: "decode a PNG or JPEG photo into an sRGB image, upright per its EXIF orientation",
+    version: 2,
+    doc: "decode a PNG or JPEG photo into an sRGB image, upright per its EXIF orientation, at the working resolution (800 x 600 by default)",
     inputs: &[],
     outputs: &[PortSpec::new(
         "image",
         PortType::Image,
-        "the photo, sRGB values in [0, 1]",
+        "the photo, sRGB values in [0, 1], at the working resolution",
     )],
-    params: &[ParamSpec {
-        name: "path",
-        ty: ParamType::File,
-        default: Default::Required,
-        unit: "",
-        doc: "the photo, PNG or JPEG, relative to the recipe",
-    }],
+    params: &[
+        ParamSpec {
+            name: "path",
+            ty: ParamType::File,
+            default: Default::Required,
+            unit: "",
+            doc: "the photo, PNG or JPEG, relative to the recipe",
+        },
+        ParamSpec {
+            name: "resolution",
+            ty: ParamType::Choice(&["working", "full"]),
+            default: Default::Choice("working"),
+            unit: "",
+            doc: "\"working\": a photo larger than working_width x working_height is reduced to fit (area average in linear light); \"full\": the file's own pixels",
+        },
+        ParamSpec {
+            name: "working_width",
+            ty: ParamType::Int { min: 1, max: 100_000 },
+            default: Default::Int(800),
+            unit: "px",
+            doc: "the box's width for a landscape photo (the thesis' 800); the box is turned to lie along the photo, its long side along the photo's long side",
+        },
+        ParamSpec {
+            name: "working_height",
+            ty: ParamType::Int { min: 1, max: 100_000 },
+            default: Default::Int(600),
+            unit: "px",
+            doc: "the box's height for a landscape photo (the thesis' 600)",
+        },
+    ],
     run,
 };
 
@@ -42,9 +85,34 @@ const MAX_DECODER_BYTES: u64 = 2 << 30;
 
 fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
     let file = params.file("path")?;
-    let image = decode(&file.bytes, &ctx.limits)
+    let box_size = match params.choice("resolution")? {
+        "full" => None,
+        _ => Some((
+            params.int("working_width")?.max(1) as usize,
+            params.int("working_height")?.max(1) as usize,
+        )),
+    };
+    let image = decode(&file.bytes, &ctx.limits, box_size)
         .map_err(|why| NodeError::new(format!("cannot decode {:?}: {why}", file.path)))?;
     Ok(Outputs::from([("image", Value::Image(image))]))
+}
+
+/// The size a `width` x `height` photo is reduced to so it fits inside the box
+/// (`box_w` x `box_h`, turned when the photo is taller than wide): `round(width * s)` x
+/// `round(height * s)` (at least 1) for the largest `s <= 1` that fits; the photo's own size
+/// when it already fits.
+pub fn working_size(width: usize, height: usize, (box_w, box_h): (usize, usize)) -> (usize, usize) {
+    let (box_w, box_h) = if height > width {
+        (box_w.min(box_h), box_w.max(box_h))
+    } else {
+        (box_w.max(box_h), box_w.min(box_h))
+    };
+    if width <= box_w && height <= box_h {
+        return (width, height);
+    }
+    let s = (box_w as f64 / width as f64).min(box_h as f64 / height as f64);
+    let fit = |n: usize, limit: usize| ((n as f64 * s).round() as usize).clamp(1, limit);
+    (fit(width, box_w), fit(height, box_h))
 }
 
 fn format_name(format: ImageFormat) -> String {
@@ -60,7 +128,7 @@ fn format_name(format: ImageFormat) -> String {
 }
 
 /// The decoded, upright image, or why not (lower case, for after "cannot decode ...: ").
-fn decode(bytes: &[u8], limits: &Limits) -> Result<Image, String> {
+fn decode(bytes: &[u8], limits: &Limits, box_size: Option<(usize, usize)>) -> Result<Image, String> {
     const SUPPORTED: &str = "load-image reads PNG and JPEG only";
     let mut reader = ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
@@ -101,7 +169,12 @@ fn decode(bytes: &[u8], limits: &Limits) -> Result<Image, String> {
     let orientation = decoder.orientation().map_err(explain)?;
     let mut img = DynamicImage::from_decoder(decoder).map_err(explain)?;
     img.apply_orientation(orientation);
-    Ok(to_image(img))
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let (tw, th) = box_size.map_or((w, h), |b| working_size(w, h, b));
+    if (tw, th) == (w, h) {
+        return Ok(to_image(img));
+    }
+    Ok(downsample(&img, tw, th))
 }
 
 fn too_much_memory(max_decoder_bytes: u64) -> String {
@@ -243,24 +316,184 @@ fn to_image(img: DynamicImage) -> Image {
     Image { rgb, alpha }
 }
 
+/// sRGB-encoded `v` in [0, 1] to linear light.
+fn to_linear(v: f64) -> f64 {
+    if v <= 0.04045 {
+        v / 12.92
+    } else {
+        ((v + 0.055) / 1.055).powf(2.4)
+    }
+}
+
+/// Linear light `v` in [0, 1] to sRGB-encoded.
+fn to_srgb(v: f64) -> f64 {
+    let v = v.clamp(0.0, 1.0);
+    if v <= 0.003_130_8 {
+        v * 12.92
+    } else {
+        (1.055 * v.powf(1.0 / 2.4) - 0.055).clamp(0.0, 1.0)
+    }
+}
+
+/// The area-average taps of reducing `n` samples to `m`: per output sample, the source
+/// indices it covers and the share of it each covers (summing to 1).
+fn box_taps(n: usize, m: usize) -> Vec<Vec<(usize, f64)>> {
+    let scale = n as f64 / m as f64;
+    (0..m)
+        .map(|i| {
+            let (a, b) = (i as f64 * scale, ((i + 1) as f64 * scale).min(n as f64));
+            let first = a.floor() as usize;
+            let last = (b.ceil() as usize).clamp(first + 1, n);
+            (first..last)
+                .map(|j| {
+                    let cover = b.min(j as f64 + 1.0) - a.max(j as f64);
+                    (j, cover.max(0.0) / (b - a))
+                })
+                .filter(|&(_, wt)| wt > 0.0)
+                .collect()
+        })
+        .collect()
+}
+
+/// The decoded samples, interleaved, 3 or 4 (with alpha) per pixel.
+enum Samples {
+    U8(Vec<u8>),
+    U16(Vec<u16>),
+    F32(Vec<f32>),
+}
+
+/// The photo reduced to `tw` x `th` px by an area average in linear light, colours weighted
+/// by alpha when there is one.
+fn downsample(img: &DynamicImage, tw: usize, th: usize) -> Image {
+    use image::ColorType::*;
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let alpha = img.color().has_alpha();
+    let channels = if alpha { 4 } else { 3 };
+    let samples = match (img.color(), alpha) {
+        (L8 | La8 | Rgb8 | Rgba8, true) => Samples::U8(img.to_rgba8().into_raw()),
+        (L8 | La8 | Rgb8 | Rgba8, false) => Samples::U8(img.to_rgb8().into_raw()),
+        (L16 | La16 | Rgb16 | Rgba16, true) => Samples::U16(img.to_rgba16().into_raw()),
+        (L16 | La16 | Rgb16 | Rgba16, false) => Samples::U16(img.to_rgb16().into_raw()),
+        (_, true) => Samples::F32(img.to_rgba32f().into_raw()),
+        (_, false) => Samples::F32(img.to_rgb32f().into_raw()),
+    };
+    // per encoded level, its linear light (colour) and its value (alpha)
+    let lut = |levels: usize| -> (Vec<f64>, Vec<f64>) {
+        let max = (levels - 1) as f64;
+        let plain: Vec<f64> = (0..levels).map(|i| i as f64 / max).collect();
+        (plain.iter().map(|&v| to_linear(v)).collect(), plain)
+    };
+    let (lin8, plain8) = lut(256);
+    let (lin16, plain16) = match samples {
+        Samples::U16(_) => lut(65536),
+        _ => (Vec::new(), Vec::new()),
+    };
+    // sample `i` of the buffer, channel `c`: linear colour or plain alpha
+    let value = |i: usize, c: usize| -> f64 {
+        let colour = c < 3;
+        match &samples {
+            Samples::U8(s) => {
+                let v = usize::from(s[i]);
+                if colour {
+                    lin8[v]
+                } else {
+                    plain8[v]
+                }
+            }
+            Samples::U16(s) => {
+                let v = usize::from(s[i]);
+                if colour {
+                    lin16[v]
+                } else {
+                    plain16[v]
+                }
+            }
+            Samples::F32(s) => {
+                let v = if s[i].is_nan() {
+                    0.0
+                } else {
+                    f64::from(s[i]).clamp(0.0, 1.0)
+                };
+                if colour {
+                    to_linear(v)
+                } else {
+                    v
+                }
+            }
+        }
+    };
+    let (xs, ys) = (box_taps(w, tw), box_taps(h, th));
+    // across: every source row to tw pixels; colours premultiplied by alpha
+    let mut across = vec![0.0f64; h * tw * channels];
+    across
+        .par_chunks_mut(tw * channels)
+        .enumerate()
+        .for_each(|(y, out)| {
+            for (x, taps) in xs.iter().enumerate() {
+                let px = &mut out[x * channels..(x + 1) * channels];
+                for &(sx, wt) in taps {
+                    let base = (y * w + sx) * channels;
+                    let a = if alpha { value(base + 3, 3) } else { 1.0 };
+                    for (c, v) in px.iter_mut().enumerate().take(3) {
+                        *v += wt * a * value(base + c, c);
+                    }
+                    if alpha {
+                        px[3] += wt * a;
+                    }
+                }
+            }
+        });
+    // down: the rows to th, then back to sRGB
+    let mut out = vec![0.0f32; th * tw * channels];
+    out.par_chunks_mut(tw * channels)
+        .enumerate()
+        .for_each(|(y, row)| {
+            let mut sum = vec![0.0f64; tw * channels];
+            for &(sy, wt) in &ys[y] {
+                let src = &across[sy * tw * channels..(sy + 1) * tw * channels];
+                for (s, v) in sum.iter_mut().zip(src) {
+                    *s += wt * v;
+                }
+            }
+            for (px, acc) in row.chunks_mut(channels).zip(sum.chunks(channels)) {
+                let a = if alpha { acc[3] } else { 1.0 };
+                for c in 0..3 {
+                    // a fully transparent area has no colour to weigh; black, as decoders give
+                    let linear = if a > 0.0 { acc[c] / a } else { 0.0 };
+                    px[c] = to_srgb(linear) as f32;
+                }
+                if alpha {
+                    px[3] = a.clamp(0.0, 1.0) as f32;
+                }
+            }
+        });
+    let rgb = Array3::from_shape_fn((th, tw, 3), |(y, x, c)| out[(y * tw + x) * channels + c]);
+    let alpha = alpha.then(|| Array2::from_shape_fn((th, tw), |(y, x)| out[(y * tw + x) * 4 + 3]));
+    Image { rgb, alpha }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use image::codecs::jpeg::JpegEncoder;
     use image::codecs::png::PngEncoder;
     use image::{ExtendedColorType, ImageEncoder};
-    use std::collections::BTreeMap;
     use std::sync::Arc;
 
     fn load(bytes: Vec<u8>) -> Result<Image, NodeError> {
-        let params = Params::new(BTreeMap::from([(
-            "path".to_string(),
-            ParamValue::File(FileInput {
-                path: "photos/x.png".into(),
-                bytes: Arc::new(bytes),
-                hash: String::new(),
-            }),
-        )]));
+        load_with(bytes, &[])
+    }
+
+    /// Loads with the default parameters and `extra` over them.
+    fn load_with(bytes: Vec<u8>, extra: &[(&str, ParamValue)]) -> Result<Image, NodeError> {
+        let file = ParamValue::File(FileInput {
+            path: "photos/x.png".into(),
+            bytes: Arc::new(bytes),
+            hash: String::new(),
+        });
+        let mut set = vec![("path", file)];
+        set.extend(extra.iter().cloned());
+        let params = KIND.params_with(&set);
         let ctx = Context::default();
         match (KIND.run)(&Inputs::default(), &params, &ctx)?.remove("image") {
             Some(Value::Image(i)) => Ok(i),
@@ -480,6 +713,128 @@ mod tests {
             err.message,
             "cannot decode \"photos/x.png\": the image is 20000 x 20000 px (400000000 pixels), more than limits.max_image_pixels (100000000)"
         );
+    }
+
+    fn working_box(w: i64, h: i64) -> [(&'static str, ParamValue); 2] {
+        [
+            ("working_width", ParamValue::Int(w)),
+            ("working_height", ParamValue::Int(h)),
+        ]
+    }
+
+    #[test]
+    fn working_size_fits_the_box_keeps_the_aspect_and_never_upscales() {
+        let thesis = (800, 600);
+        // the blackbird and its 12 MP upscale give the same working raster
+        assert_eq!(working_size(1800, 1200, thesis), (800, 533));
+        assert_eq!(working_size(4240, 2827, thesis), (800, 533));
+        assert_eq!(working_size(4000, 3000, thesis), (800, 600));
+        assert_eq!(working_size(6000, 3375, thesis), (800, 450));
+        // the box is turned for a portrait photo, whichever way the recipe writes it
+        assert_eq!(working_size(1200, 1800, thesis), (533, 800));
+        assert_eq!(working_size(3000, 4000, (600, 800)), (600, 800));
+        assert_eq!(working_size(4000, 3000, (600, 800)), (800, 600));
+        // a square photo fits the short side
+        assert_eq!(working_size(1000, 1000, thesis), (600, 600));
+        // photos that fit are kept as they are: the repository's photos
+        for size in [
+            (451, 300),
+            (640, 427),
+            (512, 512),
+            (600, 400),
+            (800, 600),
+            (300, 451),
+        ] {
+            assert_eq!(working_size(size.0, size.1, thesis), size);
+        }
+        // a panorama keeps at least a pixel
+        assert_eq!(working_size(100_000, 10, thesis), (800, 1));
+    }
+
+    /// A `w` x `h` RGB PNG, each 4 x 4 block one colour (from its position).
+    fn blocky(w: u32, h: u32) -> Vec<u8> {
+        let raw: Vec<u8> = (0..w * h)
+            .flat_map(|i| {
+                let (x, y) = (i % w / 4, i / w / 4);
+                [
+                    (x * 37 % 256) as u8,
+                    (y * 53 % 256) as u8,
+                    ((x + y) * 29 % 256) as u8,
+                ]
+            })
+            .collect();
+        png(&raw, w, h, ExtendedColorType::Rgb8)
+    }
+
+    #[test]
+    fn a_large_photo_is_reduced_to_the_working_box_full_keeps_it() {
+        let big = blocky(64, 48);
+        let small = load_with(big.clone(), &working_box(16, 12)).unwrap();
+        assert_eq!(small.rgb.dim(), (12, 16, 3));
+        // each output pixel covers one flat 4 x 4 block: its colour comes back
+        let full = load_with(big.clone(), &[("resolution", ParamValue::Choice("full".into()))]).unwrap();
+        assert_eq!(full.rgb.dim(), (48, 64, 3));
+        for ((y, x, c), &v) in small.rgb.indexed_iter() {
+            let want = full.rgb[[y * 4 + 1, x * 4 + 2, c]];
+            assert!((v - want).abs() < 1e-5, "({x}, {y}, {c}): {v} vs {want}");
+        }
+        // the default box is larger than the photo: nothing changes, bit for bit
+        assert_eq!(load(big.clone()).unwrap(), full);
+        // full ignores the box
+        let mut set = working_box(16, 12).to_vec();
+        set.push(("resolution", ParamValue::Choice("full".into())));
+        assert_eq!(load_with(big, &set).unwrap(), full);
+        // a portrait photo goes in the turned box
+        let tall = load_with(blocky(48, 64), &working_box(16, 12)).unwrap();
+        assert_eq!(tall.rgb.dim(), (16, 12, 3));
+    }
+
+    #[test]
+    fn downsampling_averages_area_in_linear_light() {
+        // black and white halves: the mean light is 0.5, sRGB 0.735 (not 0.5)
+        let img = load_with(
+            png(&[0, 255, 0, 255], 2, 2, ExtendedColorType::L8),
+            &working_box(1, 1),
+        )
+        .unwrap();
+        assert_eq!(img.rgb.dim(), (1, 1, 3));
+        assert!(
+            (img.rgb[[0, 0, 0]] - 0.735_357).abs() < 1e-5,
+            "{}",
+            img.rgb[[0, 0, 0]]
+        );
+        // 3 px to 2: the middle pixel is split half and half
+        let img = load_with(png(&[0, 255, 0], 3, 1, ExtendedColorType::L8), &working_box(2, 1)).unwrap();
+        assert_eq!(img.rgb.dim(), (1, 2, 3));
+        let third = to_srgb(1.0 / 3.0) as f32;
+        assert!((img.rgb[[0, 0, 1]] - third).abs() < 1e-6 && (img.rgb[[0, 1, 2]] - third).abs() < 1e-6);
+        // a transparent red pixel does not tint its opaque blue neighbour; alpha is the mean
+        let raw = [255, 0, 0, 0, 0, 0, 255, 255];
+        let img = load_with(png(&raw, 2, 1, ExtendedColorType::Rgba8), &working_box(1, 1)).unwrap();
+        assert_eq!(img.rgb.iter().copied().collect::<Vec<_>>(), [0.0, 0.0, 1.0]);
+        assert_eq!(img.alpha.unwrap()[[0, 0]], 0.5);
+        // 16-bit samples keep their precision through the average
+        let raw: Vec<u8> = (0..16u16).flat_map(|i| (30000 + i / 8).to_ne_bytes()).collect();
+        let img = load_with(png(&raw, 4, 4, ExtendedColorType::L16), &working_box(2, 2)).unwrap();
+        assert_eq!(img.rgb.dim(), (2, 2, 3));
+        assert!(img.rgb[[0, 0, 0]] < img.rgb[[1, 0, 0]]);
+        assert!((img.rgb[[0, 0, 0]] - 30000.0 / 65535.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn downsampling_does_not_depend_on_the_thread_count() {
+        let raw: Vec<u8> = (0..301 * 207 * 3).map(|i| (i * 7919 % 251) as u8).collect();
+        let bytes = png(&raw, 301, 207, ExtendedColorType::Rgb8);
+        let with = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| load_with(bytes.clone(), &working_box(97, 50)).unwrap())
+        };
+        let one = with(1);
+        assert_eq!(one.rgb.dim(), (50, 73, 3));
+        assert_eq!(one, with(3));
     }
 
     #[test]

@@ -1,7 +1,14 @@
 //! `scribbles`: the user's semantic scribbles (thesis sec. 3.2.1), a PNG drawn over the photo
 //! with one flat colour per region, read as a sparse label map for the `crf` node.
 //!
-//! The PNG must be the size of the photo. Every distinct opaque colour is one region; pixels
+//! The PNG is drawn over the photo, at the photo's size or at the size of the file it was
+//! loaded from (`load-image` reduces a camera photo to its working resolution, and the user
+//! draws on the original). A file of another size but the same aspect (within the half pixel
+//! that rounding the reduced size may cost) is labelled at its own size, then resampled to
+//! the photo's raster keeping the exact region colours: each photo pixel takes the region
+//! drawn on most of the file pixels under it (ties to the region ordered first) and is
+//! unlabeled only when none of them is drawn, so a thin stroke is not thinned away; never a
+//! blend. A file of another aspect is an error naming it and both sizes. Every distinct opaque colour is one region; pixels
 //! of the `blank` colour (white by default, the paper) and transparent pixels (alpha below
 //! 128 of 255, so a stroke's soft fringe on a transparent layer counts as not drawn) are
 //! [`UNLABELED`]. 16-bit files are rounded to 8 bits per channel first; gray files are
@@ -21,6 +28,7 @@ use std::io::Cursor;
 
 use image::{ImageDecoder, ImageFormat, ImageReader, Limits as DecoderLimits};
 use ndarray::Array2;
+use rayon::prelude::*;
 
 use crate::api::*;
 
@@ -31,7 +39,7 @@ pub const KIND: NodeKind = NodeKind {
     inputs: &[PortSpec::new(
         "image",
         PortType::Image,
-        "the photo the scribbles were drawn on (its size is checked)",
+        "the photo the scribbles were drawn on (the scribbles are resampled to its size; the aspect is checked)",
     )],
     outputs: &[PortSpec::new(
         "scribbles",
@@ -44,7 +52,7 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::File,
             default: Default::Required,
             unit: "",
-            doc: "a PNG the size of the photo, drawn with a hard brush, one colour per region on white or transparent",
+            doc: "a PNG over the photo (its size or the original file's, the same aspect), drawn with a hard brush, one colour per region on white or transparent",
         },
         ParamSpec {
             name: "regions",
@@ -82,11 +90,62 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let named = params.color_table("regions")?;
     let blank = params.color("blank")?;
     let max_regions = params.int("max_regions")?.max(2) as usize;
-    let rgba = decode(&file.bytes, (photo.width(), photo.height()), &ctx.limits)
+    let size = (photo.width(), photo.height());
+    let rgba = decode(&file.bytes, size, &ctx.limits)
         .map_err(|why| NodeError::new(format!("scribbles {:?}: {why}", file.path)))?;
-    let labels = label(&rgba, named, blank, max_regions)
+    let mut labels = label(&rgba, named, blank, max_regions)
         .map_err(|why| NodeError::new(format!("scribbles {:?}: {why}", file.path)))?;
+    if labels.labels.dim() != (size.1, size.0) {
+        labels.labels = resample(&labels.labels, size);
+    }
     Ok(Outputs::from([("scribbles", Value::Labels(labels))]))
+}
+
+/// Whether a `a` raster and a `b` raster (width, height) have the same aspect up to the
+/// rounding of reducing the larger to the smaller: some scale `s` takes the larger's width and
+/// height each within half a pixel of the smaller's.
+fn same_aspect(a: (usize, usize), b: (usize, usize)) -> bool {
+    let (small, large) = if a.0 * a.1 <= b.0 * b.1 { (a, b) } else { (b, a) };
+    let range = |s: usize, l: usize| ((s as f64 - 0.5) / l as f64, (s as f64 + 0.5) / l as f64);
+    let (x0, x1) = range(small.0, large.0);
+    let (y0, y1) = range(small.1, large.1);
+    x0.max(y0) <= x1.min(y1) + 1e-12
+}
+
+/// `labels` resampled to `width` x `height`: each pixel takes the label most of the source
+/// pixels under it carry, the lowest on a tie, ignoring [`UNLABELED`] ones; unlabeled only
+/// when all of them are. Source pixels partly under it count whole.
+fn resample(labels: &Array2<u32>, (width, height): (usize, usize)) -> Array2<u32> {
+    let (sh, sw) = labels.dim();
+    // the source range [first, last) under target pixel i of n, from m source pixels
+    let span = |i: usize, n: usize, m: usize| {
+        let first = i * m / n;
+        let last = ((i + 1) * m).div_ceil(n).clamp(first + 1, m);
+        first..last
+    };
+    let mut out = vec![UNLABELED; width * height];
+    out.par_chunks_mut(width).enumerate().for_each(|(y, row)| {
+        let mut counts: Vec<(u32, usize)> = Vec::new();
+        for (x, cell) in row.iter_mut().enumerate() {
+            counts.clear();
+            for sy in span(y, height, sh) {
+                for sx in span(x, width, sw) {
+                    let l = labels[[sy, sx]];
+                    if l == UNLABELED {
+                        continue;
+                    }
+                    match counts.iter_mut().find(|(c, _)| *c == l) {
+                        Some((_, n)) => *n += 1,
+                        None => counts.push((l, 1)),
+                    }
+                }
+            }
+            if let Some(&(l, _)) = counts.iter().max_by(|a, b| a.1.cmp(&b.1).then(b.0.cmp(&a.0))) {
+                *cell = l;
+            }
+        }
+    });
+    Array2::from_shape_vec((height, width), out).expect("shape matches")
 }
 
 /// The decoded scribbles as (height, width) RGBA, after checking the size against `photo`
@@ -112,9 +171,10 @@ fn decode(bytes: &[u8], photo: (usize, usize), limits: &Limits) -> Result<Array2
         .map_err(|e| format!("cannot decode the PNG ({e})"))?;
     let (w, h) = decoder.dimensions();
     let (w, h) = (w as usize, h as usize);
-    if (w, h) != photo {
+    if (w, h) != photo && !same_aspect((w, h), photo) {
         return Err(format!(
-            "the scribbles are {w} x {h} px but the photo is {} x {} px; draw them on the photo at its size",
+            "the scribbles are {w} x {h} px but the photo is {} x {} px, another aspect; draw them on \
+             the photo, at its size or at the size of the file it was loaded from",
             photo.0, photo.1
         ));
     }
@@ -351,10 +411,90 @@ mod tests {
     }
 
     #[test]
-    fn size_mismatch_names_both_sizes_and_the_file() {
-        let e = run_with(three_stripes(), (10, 4), &[], &[]).unwrap_err();
+    fn another_aspect_names_both_sizes_and_the_file() {
+        let e = run_with(three_stripes(), (9, 6), &[], &[]).unwrap_err();
         assert!(e.message.starts_with("scribbles \"s.png\": "), "{e}");
-        assert!(e.message.contains("9 x 4 px but the photo is 10 x 4 px"), "{e}");
+        assert!(
+            e.message
+                .contains("9 x 4 px but the photo is 9 x 6 px, another aspect"),
+            "{e}"
+        );
+        let e = run_with(three_stripes(), (18, 4), &[], &[]).unwrap_err();
+        assert!(e.message.contains("another aspect"), "{e}");
+    }
+
+    #[test]
+    fn aspect_allows_the_rounding_of_the_working_size() {
+        // load-image's 1800 x 1200 -> 800 x 533 and 4240 x 2827 -> 800 x 533, and portrait
+        assert!(same_aspect((1800, 1200), (800, 533)));
+        assert!(same_aspect((800, 533), (4240, 2827)));
+        assert!(same_aspect((533, 800), (1200, 1800)));
+        assert!(same_aspect((451, 300), (451, 300)));
+        assert!(!same_aspect((1800, 1200), (800, 600)));
+        assert!(!same_aspect((1800, 1200), (800, 531)));
+        assert!(!same_aspect((1200, 1800), (800, 533)));
+    }
+
+    /// A 36 x 24 drawing: the left third red, a 1 px green line at x = 20, a sky block at
+    /// the bottom right, the rest white; the top row transparent.
+    fn drawing() -> Vec<u8> {
+        png(36, 24, |x, y| match (x, y) {
+            (_, 0) => [0, 0, 0, 0],
+            (0..=11, _) => RED,
+            (20, _) => GREEN,
+            (24.., 12..) => SKY,
+            _ => WHITE,
+        })
+    }
+
+    #[test]
+    fn scribbles_at_the_original_size_are_resampled_keeping_exact_colours() {
+        let named = [("roof", [200, 30, 30]), ("sky", [128, 192, 255])];
+        let full = run_with(drawing(), (36, 24), &named, &[]).unwrap();
+        // the photo at a third of the size: 12 x 8, each pixel over 3 x 3 of the file's
+        let l = run_with(drawing(), (12, 8), &named, &[]).unwrap();
+        assert_eq!((l.names.clone(), l.colors.clone()), (full.names, full.colors));
+        assert_eq!(l.labels.dim(), (8, 12));
+        // only the drawing's own labels, none blended
+        assert!(l.labels.iter().all(|&v| v == UNLABELED || v < 3));
+        for y in 0..8 {
+            for x in 0..12 {
+                let want = match (x, y) {
+                    // the top row covers the transparent row and two red ones
+                    (0..=3, _) => 0,
+                    // the 1 px line survives the reduction
+                    (6, _) => 2,
+                    (8.., 4..) => 1,
+                    _ => UNLABELED,
+                };
+                assert_eq!(l.labels[[y, x]], want, "({x}, {y})");
+            }
+        }
+        // a reduction that does not divide: 36 x 24 to 16 x 11 (aspect within the rounding)
+        let l = run_with(drawing(), (16, 11), &named, &[]).unwrap();
+        assert_eq!(l.labels.dim(), (11, 16));
+        assert!(l.labels.iter().all(|&v| v == UNLABELED || v < 3));
+        assert!(l.labels.column(0).iter().all(|&v| v == 0));
+        assert_eq!(l.labels.column(15).iter().filter(|&&v| v == 1).count(), 6);
+        // an enlargement: every pixel takes the one it lies on
+        let l = run_with(drawing(), (72, 48), &named, &[]).unwrap();
+        for ((y, x), &v) in l.labels.indexed_iter() {
+            assert_eq!(v, full.labels[[y / 2, x / 2]], "({x}, {y})");
+        }
+    }
+
+    #[test]
+    fn a_tie_goes_to_the_region_ordered_first() {
+        // 4 x 2 to 2 x 1: each cell two red and two sky pixels
+        let bytes = png(4, 2, |x, y| if (x + y) % 2 == 0 { RED } else { SKY });
+        let l = run_with(
+            bytes,
+            (2, 1),
+            &[("a-sky", [128, 192, 255]), ("b-roof", [200, 30, 30])],
+            &[],
+        )
+        .unwrap();
+        assert_eq!(l.labels.row(0).to_vec(), [0, 0]);
     }
 
     #[test]
