@@ -7,12 +7,12 @@
 
 use std::collections::BTreeMap;
 use std::panic::AssertUnwindSafe;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicUsize, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 use serde::Serialize;
-use stylfab_nodes::api::{Context, FileInput, Inputs, ParamValue, Params, Value};
+use stylfab_nodes::api::{Context, FileInput, Inputs, ParamValue, Params, Progress, Value};
 use stylfab_nodes::codec;
 
 use crate::graph::Graph;
@@ -84,6 +84,12 @@ pub enum Event<'a> {
     Started {
         name: &'a str,
         running: usize,
+    },
+    /// A computing node reports how far it is (`fraction` in [0, 1], rising, in steps of at
+    /// least 1%); only nodes that take long report.
+    Progress {
+        name: &'a str,
+        fraction: f64,
     },
     Finished {
         node: &'a NodeRun,
@@ -446,10 +452,30 @@ impl<'a> Exec<'a> {
             inputs.insert(w.port, values[w.output].clone());
         }
         let params = self.load_files(i)?;
+        // the node's progress, passed on to the observer in steps of at least 1%
+        let reported = AtomicU32::new(0);
+        let sink = |fraction: f64| {
+            let Some(obs) = self.observer else {
+                return;
+            };
+            let permille = (fraction.clamp(0.0, 1.0) * 1000.0).round() as u32;
+            let last = reported.load(Ordering::Relaxed);
+            if (permille >= last + 10 || (permille == 1000 && last < 1000))
+                && reported
+                    .compare_exchange(last, permille, Ordering::Relaxed, Ordering::Relaxed)
+                    .is_ok()
+            {
+                obs(Event::Progress {
+                    name: &node.name,
+                    fraction: f64::from(permille) / 1000.0,
+                });
+            }
+        };
         let ctx = Context {
             print: self.graph.print,
             seed: seed_from_key(key),
             limits: self.graph.limits,
+            progress: Progress::new(&sink),
         };
         let start = Instant::now();
         let result = std::panic::catch_unwind(AssertUnwindSafe(|| {
@@ -651,7 +677,16 @@ mod tests {
             run,
         }
     }
+    /// A node that reports its progress in tenths from two threads.
+    fn slow(_: &Inputs, _: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
+        rayon::join(|| ctx.progress.part(0.0, 0.5).steps(5, 5), || ());
+        for i in 5..=10 {
+            ctx.progress.steps(i, 10);
+        }
+        Ok(Outputs::from([("out", Value::Data(serde_json::json!(2)))]))
+    }
     static SOURCE: NodeKind = kind("source", &[], source);
+    static SLOW: NodeKind = kind("slow", &[], slow);
     static EXPLODE: NodeKind = kind("explode", &[], explode);
     static PASS: NodeKind = kind("pass", IN, source);
 
@@ -717,6 +752,34 @@ mod tests {
             (&again.nodes[1].status, &again.nodes[3].status),
             (&Status::Cached, &Status::Cached)
         );
+    }
+
+    #[test]
+    fn progress_reaches_the_observer_and_changes_no_output() {
+        let graph = graph(vec![node("slow", &SLOW, vec![]), node("after", &PASS, wire(0))]);
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let quiet = run(&graph, &store, &Options::default(), None).unwrap();
+        let seen: Mutex<Vec<(String, f64)>> = Mutex::new(Vec::new());
+        let observer = |e: Event<'_>| {
+            if let Event::Progress { name, fraction } = e {
+                seen.lock().unwrap().push((name.to_string(), fraction));
+            }
+        };
+        let forced = Options {
+            force: Force::All,
+            ..Default::default()
+        };
+        let watched = run(&graph, &store, &forced, Some(&observer)).unwrap();
+        let seen = seen.into_inner().unwrap();
+        let fractions: Vec<f64> = seen.iter().map(|(_, f)| *f).collect();
+        assert!(seen.iter().all(|(n, _)| n == "slow"), "{seen:?}");
+        assert_eq!(fractions, [0.5, 0.6, 0.7, 0.8, 0.9, 1.0]);
+        // the same keys and outputs, reported or not
+        for (a, b) in quiet.nodes.iter().zip(&watched.nodes) {
+            assert_eq!((&a.key, &a.outputs), (&b.key, &b.outputs));
+        }
+        assert_eq!(watched.count(Status::Ran), 2);
     }
 
     #[test]

@@ -5,7 +5,7 @@ use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Mutex;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context as _, Result};
 use clap::{Parser, Subcommand};
@@ -570,10 +570,13 @@ fn real_main(cli: Cli) -> Result<u8> {
     }
 }
 
-/// Progress on stderr: a bar on a terminal, plain lines otherwise.
+/// Progress on stderr: a bar on a terminal, plain lines otherwise. The bar's message lists
+/// the nodes computing, each with how far it is when it reports it (`smoothness 42%`); plain
+/// lines say a node passed each quarter once it has run for a second.
 struct Progress {
     bar: Option<indicatif::ProgressBar>,
-    running: Mutex<Vec<String>>,
+    /// The nodes computing, in the order they started: name, start, fraction reported.
+    running: Mutex<Vec<(String, Instant, Option<f64>)>>,
 }
 
 impl Progress {
@@ -595,17 +598,35 @@ impl Progress {
         }
     }
 
+    fn show_bar(bar: &indicatif::ProgressBar) {
+        if bar.is_hidden() && bar.elapsed() > Duration::from_millis(300) {
+            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+    }
+
     fn event(&self, e: Event<'_>) {
         let mut running = self.running.lock().unwrap();
         match e {
-            Event::Started { name, .. } => running.push(name.to_string()),
+            Event::Started { name, .. } => running.push((name.to_string(), Instant::now(), None)),
+            Event::Progress { name, fraction } => {
+                if let Some(r) = running.iter_mut().find(|r| r.0 == name) {
+                    let quarter = |f: Option<f64>| f.map_or(0, |f| (f * 4.0) as u32);
+                    let (before, now) = (quarter(r.2), quarter(Some(fraction)));
+                    r.2 = Some(fraction);
+                    match &self.bar {
+                        Some(bar) => Self::show_bar(bar),
+                        None if now > before && now < 4 && r.1.elapsed() >= Duration::from_secs(1) => {
+                            eprintln!("       {name}: {:.0}%", fraction * 100.0);
+                        }
+                        None => {}
+                    }
+                }
+            }
             Event::Finished { node, done, total } => {
-                running.retain(|n| *n != node.name);
+                running.retain(|r| r.0 != node.name);
                 match &self.bar {
                     Some(bar) => {
-                        if bar.is_hidden() && bar.elapsed() > Duration::from_millis(300) {
-                            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
-                        }
+                        Self::show_bar(bar);
                         bar.set_position(done as u64);
                     }
                     None if node.status == Status::Ran => {
@@ -619,7 +640,14 @@ impl Progress {
             }
         }
         if let Some(bar) = &self.bar {
-            bar.set_message(running.join(", "));
+            let names: Vec<String> = running
+                .iter()
+                .map(|(name, _, f)| match f {
+                    Some(f) => format!("{name} {:.0}%", f * 100.0),
+                    None => name.clone(),
+                })
+                .collect();
+            bar.set_message(names.join(", "));
         }
     }
 

@@ -632,29 +632,104 @@ impl std::default::Default for Limits {
     }
 }
 
+/// Where a long node reports how far it is: a fraction in [0, 1] handed to whoever runs it
+/// (the executor passes it on to the run's observer, the CLI shows it). Reporting never
+/// changes an output and is not part of any cache key; a handle may be used from any thread.
+/// [`Progress::part`] maps a stage of the work onto a sub-range, so a helper reports its own
+/// 0 to 1 without knowing where it sits in the node.
+#[derive(Clone, Copy)]
+pub struct Progress<'a> {
+    sink: Option<&'a (dyn Fn(f64) + Sync)>,
+    /// The sub-range `[from, from + span]` of the node's progress this handle covers.
+    from: f64,
+    span: f64,
+}
+
+impl<'a> Progress<'a> {
+    /// A handle reporting to `sink`.
+    pub fn new(sink: &'a (dyn Fn(f64) + Sync)) -> Self {
+        Progress {
+            sink: Some(sink),
+            from: 0.0,
+            span: 1.0,
+        }
+    }
+    /// A handle that reports nowhere.
+    pub const fn none() -> Self {
+        Progress {
+            sink: None,
+            from: 0.0,
+            span: 1.0,
+        }
+    }
+    /// Reports that `done` (0 to 1, clamped) of this handle's work is done.
+    pub fn report(&self, done: f64) {
+        if let Some(sink) = self.sink {
+            let done = if done.is_nan() { 0.0 } else { done.clamp(0.0, 1.0) };
+            sink(self.from + self.span * done);
+        }
+    }
+    /// Reports `done` of `total` steps done.
+    pub fn steps(&self, done: usize, total: usize) {
+        self.report(if total == 0 {
+            1.0
+        } else {
+            done as f64 / total as f64
+        });
+    }
+    /// The handle of a stage that runs from `from` to `to` (fractions of this handle's work).
+    pub fn part(&self, from: f64, to: f64) -> Progress<'a> {
+        let (from, to) = (from.clamp(0.0, 1.0), to.clamp(0.0, 1.0));
+        Progress {
+            sink: self.sink,
+            from: self.from + self.span * from,
+            span: self.span * (to - from).max(0.0),
+        }
+    }
+}
+
+impl std::default::Default for Progress<'_> {
+    fn default() -> Self {
+        Progress::none()
+    }
+}
+
+impl fmt::Debug for Progress<'_> {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("Progress")
+            .field("reports", &self.sink.is_some())
+            .field("from", &self.from)
+            .field("span", &self.span)
+            .finish()
+    }
+}
+
 /// What a node may know about the run besides its inputs and parameters.
 #[derive(Clone, Copy, Debug)]
-pub struct Context {
+pub struct Context<'a> {
     /// The recipe's print size; only given to kinds with length parameters.
     pub print: Option<PrintSize>,
     /// A seed derived from the node's cache key, for any randomness the node needs.
     pub seed: u64,
     /// The run's resource limits; a node checks large allocations against them.
     pub limits: Limits,
+    /// Where a node that takes long reports how far it is (no effect on its outputs).
+    pub progress: Progress<'a>,
 }
 
-impl std::default::Default for Context {
-    /// No print size, seed 0, the default limits.
+impl std::default::Default for Context<'_> {
+    /// No print size, seed 0, the default limits, progress reported nowhere.
     fn default() -> Self {
         Context {
             print: None,
             seed: 0,
             limits: Limits::DEFAULT,
+            progress: Progress::none(),
         }
     }
 }
 
-impl Context {
+impl Context<'_> {
     pub fn scale_for(&self, width: usize, height: usize) -> PixelScale {
         PixelScale::for_raster(self.print, width, height)
     }
@@ -806,6 +881,21 @@ impl NodeKind {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn progress_parts_map_onto_their_range() {
+        let seen = std::sync::Mutex::new(Vec::new());
+        let sink = |f: f64| seen.lock().unwrap().push(f);
+        let p = Progress::new(&sink);
+        p.report(0.5);
+        let second = p.part(0.5, 1.0);
+        second.report(0.5);
+        second.part(0.0, 0.5).steps(1, 2);
+        second.report(7.0);
+        p.steps(0, 0);
+        Progress::none().report(0.3);
+        assert_eq!(*seen.lock().unwrap(), [0.5, 0.75, 0.625, 1.0, 1.0]);
+    }
 
     #[test]
     fn a_radius_under_a_pixel_is_one_pixel_and_zero_stays_none() {

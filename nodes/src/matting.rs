@@ -32,7 +32,8 @@
 use ndarray::{Array2, Array3};
 use rayon::prelude::*;
 
-use crate::sparse::{pcg, Aggregates, Csr, Preconditioner, SolveReport};
+use crate::api::Progress;
+use crate::sparse::{pcg_reporting, Aggregates, Csr, Preconditioner, SolveReport};
 
 /// The settings of a KNN matting solve.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -80,6 +81,17 @@ pub fn knn_matting(
     known: &Array2<f64>,
     s: &KnnMatting,
 ) -> Result<(Array2<f64>, SolveReport), String> {
+    knn_matting_reporting(rgb, known, s, Progress::none())
+}
+
+/// [`knn_matting`], reporting progress: the neighbour searches to a quarter, the matrix to
+/// 0.3, then the solve.
+pub fn knn_matting_reporting(
+    rgb: &Array3<f32>,
+    known: &Array2<f64>,
+    s: &KnnMatting,
+    progress: Progress,
+) -> Result<(Array2<f64>, SolveReport), String> {
     let (h, w, c) = rgb.dim();
     assert_eq!(c, 3, "rgb needs three channels");
     assert_eq!(known.dim(), (h, w), "known values must match the image");
@@ -126,6 +138,7 @@ pub fn knn_matting(
         for (l, nb) in links.iter_mut().zip(found) {
             l.extend(nb);
         }
+        progress.report(if spatial == scale { 0.15 } else { 0.25 });
     }
 
     // link weights on the features with the spatial part scaled once more (reference code)
@@ -150,7 +163,8 @@ pub fn knn_matting(
         .collect();
     let mut x = vec![0.0; n];
     let coarse = (s.coarse_size > 0).then(|| pixel_blocks(h, w, s.coarse_size));
-    let report = pcg(
+    progress.report(0.3);
+    let report = pcg_reporting(
         &m,
         &b,
         &mut x,
@@ -158,6 +172,7 @@ pub fn knn_matting(
         s.max_iterations,
         s.preconditioner,
         coarse.as_ref(),
+        progress.part(0.3, 1.0),
     );
     Ok((Array2::from_shape_vec((h, w), x).expect("shape matches"), report))
 }

@@ -10,6 +10,8 @@
 
 use rayon::prelude::*;
 
+use crate::api::Progress;
+
 /// The number of terms a dot product adds per chunk before the chunk sums are added in order.
 pub const CHUNK: usize = 8192;
 
@@ -394,6 +396,32 @@ pub fn pcg(
     preconditioner: Preconditioner,
     coarse: Option<&Aggregates>,
 ) -> SolveReport {
+    pcg_reporting(
+        a,
+        b,
+        x,
+        tolerance,
+        max_iterations,
+        preconditioner,
+        coarse,
+        Progress::none(),
+    )
+}
+
+/// [`pcg`], reporting after each iteration how far the residual has come down on a log
+/// scale, from where it started to `tolerance` (or the share of `max_iterations` done, if
+/// more).
+#[allow(clippy::too_many_arguments)]
+pub fn pcg_reporting(
+    a: &Csr,
+    b: &[f64],
+    x: &mut [f64],
+    tolerance: f64,
+    max_iterations: usize,
+    preconditioner: Preconditioner,
+    coarse: Option<&Aggregates>,
+    progress: Progress,
+) -> SolveReport {
     let n = a.n;
     assert_eq!(b.len(), n);
     assert_eq!(x.len(), n);
@@ -449,6 +477,16 @@ pub fn pcg(
     let mut q = vec![0.0; n];
     let mut rz = dot(&r, &z);
     let mut residual = dot(&r, &r).sqrt() / b_norm;
+    let start = residual;
+    let report = |residual: f64, iterations: usize| {
+        let orders = (start / tolerance).ln();
+        let by_residual = if orders > 0.0 && residual > 0.0 {
+            (start / residual).ln() / orders
+        } else {
+            1.0
+        };
+        progress.report(by_residual.max(iterations as f64 / max_iterations.max(1) as f64));
+    };
     let mut iterations = 0;
     while residual > tolerance && iterations < max_iterations {
         a.mul_vec_f32(&values32, &p, &mut q);
@@ -465,6 +503,7 @@ pub fn pcg(
             .for_each(|(r, q)| *r -= alpha * q);
         iterations += 1;
         residual = dot(&r, &r).sqrt() / b_norm;
+        report(residual, iterations);
         if residual <= tolerance {
             break;
         }

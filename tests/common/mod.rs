@@ -516,7 +516,7 @@ pub fn file_param(bytes: &[u8], name: &str) -> ParamValue {
 }
 
 /// A node's context for a print `width_mm` wide (its height from the image's aspect).
-pub fn print_width(width_mm: f64, seed: u64) -> Context {
+pub fn print_width(width_mm: f64, seed: u64) -> Context<'static> {
     Context {
         print: Some(PrintSize {
             width_mm: Some(width_mm),

@@ -188,7 +188,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         symmetric: params.choice("normalization")? == "symmetric",
         hard: params.bool("hard")?,
     };
-    let q = segment(image, &scribbles.labels, m, &settings);
+    let q = segment_reporting(image, &scribbles.labels, m, &settings, ctx.progress);
     let (labels, confidence) = decide(&q, m, w, h);
     Ok(Outputs::from([
         (
@@ -316,7 +316,19 @@ fn features(image: &Image, s: &Settings) -> (Vec<f32>, Vec<f32>) {
 }
 
 /// The mean-field beliefs Q, pixel-major, `m` per pixel.
+#[cfg(test)]
 fn segment(image: &Image, scribbles: &Array2<u32>, m: usize, s: &Settings) -> Vec<f32> {
+    segment_reporting(image, scribbles, m, s, Progress::none())
+}
+
+/// [`segment`], reporting progress: the lattices to a tenth, then each iteration.
+fn segment_reporting(
+    image: &Image,
+    scribbles: &Array2<u32>,
+    m: usize,
+    s: &Settings,
+    progress: Progress,
+) -> Vec<f32> {
     let u = unary(scribbles, m, s.gt_prob);
     // the scribbled pixels and their regions, in raster order, when they are pinned
     let pinned: Vec<(usize, usize)> = if s.hard {
@@ -337,6 +349,8 @@ fn segment(image: &Image, scribbles: &Array2<u32>, m: usize, s: &Settings) -> Ve
         |f: &[f32], dim, weight: f32| (weight > 0.0).then(|| Kernel::new(f, dim, weight, s.symmetric));
     let (smooth, appearance) = rayon::join(|| build(&fs, 2, s.w_smooth), || build(&fa, 5, s.w_appearance));
     let kernels: Vec<Kernel> = [smooth, appearance].into_iter().flatten().collect();
+    progress.report(0.1);
+    let iterating = progress.part(0.1, 1.0);
     mean_field(
         &u,
         m,
@@ -347,7 +361,7 @@ fn segment(image: &Image, scribbles: &Array2<u32>, m: usize, s: &Settings) -> Ve
                 k.add_message(q, m, acc);
             }
         },
-        |_, _| {},
+        |it, _| iterating.steps(it, s.iterations),
     )
 }
 

@@ -43,7 +43,7 @@ use rayon::prelude::*;
 
 use crate::api::*;
 use crate::canny::{canny, to_u8};
-use crate::matting::{knn_matting, KnnMatting};
+use crate::matting::{knn_matting_reporting, KnnMatting};
 use crate::raster::reflect101;
 use crate::sparse::Preconditioner;
 
@@ -284,7 +284,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let filtered = guided_filter(&guide, &sparse, radius, params.float("guided_eps")?);
 
     // 6. KNN matting to every pixel
-    let (dense, report) = knn_matting(rgb, &filtered, &matting).map_err(NodeError::new)?;
+    ctx.progress.report(0.05);
+    let (dense, report) = knn_matting_reporting(rgb, &filtered, &matting, ctx.progress.part(0.05, 1.0))
+        .map_err(NodeError::new)?;
     if !dense.iter().all(|v| v.is_finite()) {
         return Err(NodeError::new(format!(
             "the smoothness solve diverged after {} iterations",

@@ -392,15 +392,26 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         alphamax,
     };
     let ids = layer_ids(&layers, setup.woodblock);
+    // progress: the layers traced to 0.7, the files written after
+    let tracing = ctx.progress.part(0.0, 0.7);
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let traced: Vec<Traced> = layers
         .par_iter()
         .zip(ids.par_iter())
-        .map(|(l, id)| trace_layer(l, id, &setup, &opts))
+        .map(|(l, id)| {
+            let t = trace_layer(l, id, &setup, &opts);
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            tracing.steps(n, layers.len());
+            t
+        })
         .collect();
 
     let svg = write_svg(&setup, &traced);
+    ctx.progress.report(0.75);
     let pdf = write_pdf(&setup, &traced);
+    ctx.progress.report(0.8);
     let (png, rasters) = write_rasters(&setup, &traced);
+    ctx.progress.report(0.95);
     let mut checks = check(&setup, &traced, &layers);
     let (jig_svg, jig) = jig::write_jig(&setup);
     checks["jig"] = jig;
@@ -683,7 +694,7 @@ mod tests {
         KIND.params_with(extra)
     }
 
-    fn ctx(width_mm: f64) -> Context {
+    fn ctx(width_mm: f64) -> Context<'static> {
         Context {
             print: Some(PrintSize {
                 width_mm: Some(width_mm),

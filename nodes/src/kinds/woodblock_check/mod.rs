@@ -283,15 +283,21 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         slits: Vec<Thin>,
         pieces: Vec<Piece>,
     }
+    // progress: the blocks' wood rules to 0.8, the colour measures after
+    let ruling = ctx.progress.part(0.0, 0.8);
+    let done = std::sync::atomic::AtomicUsize::new(0);
     let results: Vec<BlockResult> = blocks
         .par_iter()
         .map(|l| {
             let (relief, slits) = wood_rules(&l.mask, k, r_relief, r_slit);
-            BlockResult {
+            let result = BlockResult {
                 relief,
                 slits,
                 pieces: pieces(&l.mask),
-            }
+            };
+            let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+            ruling.steps(n, blocks.len());
+            result
         })
         .collect();
     let place = |t: &Thin, block: &str, widen: f64, limit: f64| {
