@@ -291,7 +291,18 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             water, colors, &palette, edges, wet, highlights, &shadows, &details, darken, unprinted,
         ),
         Some(rule) => cuttable_set(
-            water, colors, &palette, edges, wet, highlights, &shadows, &details, darken, unprinted, rule,
+            water,
+            colors,
+            &palette,
+            edges,
+            wet,
+            highlights,
+            &shadows,
+            &details,
+            darken,
+            unprinted,
+            rule,
+            ctx.progress.part(0.0, 0.95),
         ),
     };
     let d = params.length("share_distance")?.to_px(scale);
@@ -321,8 +332,11 @@ fn cuttable_set(
     darken: (f64, f64),
     unprinted: Option<&Array2<bool>>,
     rule: &WoodRule,
+    progress: Progress,
 ) -> Vec<Part> {
     let (water, colors, unprinted) = cuttable_partition(water, colors, unprinted, rule);
+    // progress: the partition to a half, the parts to 0.55, then the parts cleaned
+    progress.report(0.5);
     // strokes over the dry area give way to it (it is masked already)
     let edges = edges.map(|e| add_strokes(&water.mapv(|w| !w), &thicken(e, rule.relief), rule));
     let details: Vec<(usize, Array2<bool>)> = details
@@ -342,7 +356,8 @@ fn cuttable_set(
         darken,
         unprinted.as_ref(),
     );
-    cuttable_parts(ps, &water, rule)
+    progress.report(0.55);
+    cuttable_parts(ps, &water, rule, progress.part(0.55, 1.0))
 }
 
 /// The water map, colour map and unprinted paper made cuttable together: their joint
@@ -385,7 +400,12 @@ fn cuttable_partition(
 
 /// The parts made cuttable one by one. Wet pixels a wet part loses and no other wet part prints go to the
 /// nearest wet part, so the wet area keeps its paint; then that part is cleaned again.
-fn cuttable_parts(mut parts: Vec<Part>, water: &Array2<bool>, rule: &WoodRule) -> Vec<Part> {
+fn cuttable_parts(
+    mut parts: Vec<Part>,
+    water: &Array2<bool>,
+    rule: &WoodRule,
+    progress: Progress,
+) -> Vec<Part> {
     use rayon::prelude::*;
     let union = |parts: &[Part]| {
         let mut u = Array2::from_elem(water.dim(), false);
@@ -395,6 +415,7 @@ fn cuttable_parts(mut parts: Vec<Part>, water: &Array2<bool>, rule: &WoodRule) -
         u
     };
     let painted = union(&parts);
+    let (done, total) = (std::sync::atomic::AtomicUsize::new(0), parts.len());
     parts.par_iter_mut().for_each(|p| {
         // a dry part is a label of the cleaned partition: what its last rounds left thin is
         // trimmed, and nothing added (the pixels around belong to other colours)
@@ -405,6 +426,8 @@ fn cuttable_parts(mut parts: Vec<Part>, water: &Array2<bool>, rule: &WoodRule) -
             "shadow" | "detail" => clean_mask_with(&p.mask, rule, Slits::Widen),
             _ => clean_mask(&p.mask, rule),
         };
+        let n = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        progress.part(0.0, 0.8).steps(n, total);
     });
     let now = union(&parts);
     let lost = Array2::from_shape_fn(water.dim(), |q| painted[q] && !now[q]);
@@ -825,6 +848,7 @@ mod tests {
             (20.0, 30.0),
             None,
             &rule,
+            Progress::none(),
         );
         for p in &ps {
             let relief = open(&p.mask, rule.relief, true);
@@ -939,6 +963,7 @@ mod tests {
             (20.0, 30.0),
             Some(&paper),
             &rule,
+            Progress::none(),
         );
         for p in &ps {
             let relief = open(&p.mask, rule.relief, true);

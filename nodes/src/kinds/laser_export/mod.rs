@@ -392,8 +392,8 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         alphamax,
     };
     let ids = layer_ids(&layers, setup.woodblock);
-    // progress: the layers traced to 0.7, the files written after
-    let tracing = ctx.progress.part(0.0, 0.7);
+    // progress: the layers traced to 0.4, the files written after (the rasters longest)
+    let tracing = ctx.progress.part(0.0, 0.4);
     let done = std::sync::atomic::AtomicUsize::new(0);
     let traced: Vec<Traced> = layers
         .par_iter()
@@ -407,9 +407,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         .collect();
 
     let svg = write_svg(&setup, &traced);
-    ctx.progress.report(0.75);
+    ctx.progress.report(0.45);
     let pdf = write_pdf(&setup, &traced);
-    ctx.progress.report(0.8);
+    ctx.progress.report(0.6);
     let (png, rasters) = write_rasters(&setup, &traced);
     ctx.progress.report(0.95);
     let mut checks = check(&setup, &traced, &layers);
