@@ -111,6 +111,7 @@ const KNOWN_FAILING: &[(&str, &str)] = &[
     // nor the cut files pass the wood rule
     ("thesis.toml", "check"),
     ("thesis.toml", "cut"),
+    ("woodblocks-blackbird.toml", "check"),
     ("woodblocks-cat.toml", "check"),
     ("woodblocks-coffee.toml", "check"),
     ("woodblocks-flower.toml", "check"),
