@@ -294,57 +294,125 @@ fn fitting_label(labels: &Array2<u32>, q: (usize, usize), n: usize, own: u32) ->
     None
 }
 
-/// The n x n windows of the raster that contain `q`, as their top-left corners.
-fn windows_around(dim: (usize, usize), q: (usize, usize), n: usize) -> impl Iterator<Item = (usize, usize)> {
-    let (h, w) = dim;
-    let fits = n <= h && n <= w;
-    let (y0, x0) = (q.0.saturating_sub(n - 1), q.1.saturating_sub(n - 1));
-    let (y1, x1) = if fits {
-        (q.0.min(h - n), q.1.min(w - n))
-    } else {
-        (0, 0)
-    };
-    (y0..=y1)
-        .flat_map(move |y| (x0..=x1).map(move |x| (y, x)))
-        .filter(move |_| fits)
-}
-
-/// Whether `q` lies in an n x n window all of its own label.
-fn in_square(labels: &Array2<u32>, q: (usize, usize), n: usize) -> bool {
-    let own = labels[q];
-    windows_around(labels.dim(), q, n)
-        .any(|(wy, wx)| (wy..wy + n).all(|y| (wx..wx + n).all(|x| labels[[y, x]] == own)))
-}
-
-/// The n x n window around `q` that one label holds most of, with that label (ties: the
-/// first window in raster order, then the smaller label).
-fn majority_window(labels: &Array2<u32>, q: (usize, usize), n: usize) -> Option<((usize, usize), u32)> {
-    let mut best: Option<(usize, (usize, usize), u32)> = None;
-    for (wy, wx) in windows_around(labels.dim(), q, n) {
-        let mut counts = std::collections::BTreeMap::new();
-        for y in wy..wy + n {
-            for x in wx..wx + n {
-                *counts.entry(labels[[y, x]]).or_insert(0usize) += 1;
+/// The pixels of a partition that are not yet cuttable: those outside every n x n square of
+/// their own label, those in specks, and the upper pixel of each corner-only contact of a
+/// label with itself (see [`pinches`]).
+fn unsettled(labels: &Array2<u32>, count: usize, n: usize, min_area: usize) -> Array2<bool> {
+    let kept_by: Vec<Array2<bool>> = (0..count as u32)
+        .into_par_iter()
+        .map(|c| without_specks(&open(&labels.mapv(|l| l == c), n, false), min_area))
+        .collect();
+    let mut bad = Array2::from_elem(labels.dim(), true);
+    for k in &kept_by {
+        bad.zip_mut_with(k, |b, &k| *b &= !k);
+    }
+    let (h, w) = labels.dim();
+    for y in 0..h.saturating_sub(1) {
+        for x in 0..w.saturating_sub(1) {
+            let (a, b, c, d) = (
+                labels[[y, x]],
+                labels[[y, x + 1]],
+                labels[[y + 1, x]],
+                labels[[y + 1, x + 1]],
+            );
+            if a == d && b != a && c != a {
+                bad[[y, x]] = true;
             }
-        }
-        for (&l, &c) in &counts {
-            if best.is_none_or(|(bc, _, _)| c > bc) {
-                best = Some((c, (wy, wx), l));
+            if b == c && a != b && d != b {
+                bad[[y, x + 1]] = true;
             }
         }
     }
-    best.map(|(_, at, l)| (at, l))
+    bad
+}
+
+/// The tile of the print that `v` lies in along an axis of `len` px cut into tiles of `n`
+/// (the last tile takes the rest, so it is `n` to `2n - 1` px long): its first and past-last
+/// pixel. Needs `n <= len`.
+fn tile_span(v: usize, len: usize, n: usize) -> (usize, usize) {
+    let last = len / n - 1;
+    let i = (v / n).min(last);
+    (i * n, if i == last { len } else { i * n + n })
+}
+
+/// The partition's unsettled pixels settled by whole tiles: the print is cut into a fixed grid
+/// of tiles at least n x n, and every tile holding an unsettled pixel is painted all in one
+/// label, the one most of the tile has (ties: the smaller label). A tile already all one
+/// label and still unsettled (a speck, or a corner-only contact where four tiles meet) takes
+/// the label most of the pixels around it have. A tile of one label lies in a square of it
+/// whatever its neighbours become, so each round settles what it paints and the unsettled
+/// pixels can only be beside it; at most `4 MAX_ROUNDS` rounds. Returns the number of pixels
+/// relabelled.
+fn settle_by_tiles(labels: &mut Array2<u32>, count: usize, n: usize, min_area: usize) -> usize {
+    let (h, w) = labels.dim();
+    if n > h || n > w {
+        return 0;
+    }
+    let mut moved = 0;
+    for _ in 0..4 * MAX_ROUNDS {
+        let bad = unsettled(labels, count, n, min_area);
+        let tiles: std::collections::BTreeSet<((usize, usize), (usize, usize))> = bad
+            .indexed_iter()
+            .filter(|&(_, &b)| b)
+            .map(|((y, x), _)| (tile_span(y, h, n), tile_span(x, w, n)))
+            .collect();
+        if tiles.is_empty() {
+            break;
+        }
+        for ((y0, y1), (x0, x1)) in tiles {
+            let mut inside = std::collections::BTreeMap::new();
+            for &l in labels.slice(ndarray::s![y0..y1, x0..x1]).iter() {
+                *inside.entry(l).or_insert(0usize) += 1;
+            }
+            let most = |counts: &std::collections::BTreeMap<u32, usize>| {
+                counts
+                    .iter()
+                    .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
+                    .map(|(&l, _)| l)
+            };
+            let to = if inside.len() > 1 {
+                most(&inside)
+            } else {
+                // the ring of pixels around the tile, but its own label
+                let own = labels[[y0, x0]];
+                let mut around = std::collections::BTreeMap::new();
+                for y in y0.saturating_sub(1)..(y1 + 1).min(h) {
+                    for x in x0.saturating_sub(1)..(x1 + 1).min(w) {
+                        let l = labels[[y, x]];
+                        if l != own {
+                            *around.entry(l).or_insert(0usize) += 1;
+                        }
+                    }
+                }
+                most(&around)
+            };
+            if let Some(to) = to {
+                for l in labels.slice_mut(ndarray::s![y0..y1, x0..x1]).iter_mut() {
+                    if *l != to {
+                        *l = to;
+                        moved += 1;
+                    }
+                }
+            }
+        }
+    }
+    moved
 }
 
 /// A partition made cuttable in place: every label's pixels that are thinner than the rule or
 /// in specks go to the label of the nearest pixel that keeps its own, repeated until every
-/// label keeps all its pixels (at most [`MAX_ROUNDS`] times). Labels are `0..count`; since
-/// every label is each other's carving, relief and slits share the larger square. Returns the
-/// number of relabellings (a pixel may be counted more than once).
+/// label keeps all its pixels (at most `2 MAX_ROUNDS` times); what that leaves unsettled
+/// (where three or more labels meet in narrow places the moves hand each other the same
+/// pixels back and forth) and the corner-only contacts are then settled by whole tiles
+/// ([`settle_by_tiles`]). Labels are `0..count`; since every label is each other's carving,
+/// relief and slits share the larger square, and outside the print counts as no label's: a
+/// label along the edge is a square wide inside the print, or the carving of the others
+/// would be a narrow slit against the block's uncut margin. Returns the number of
+/// relabellings (a pixel may be counted more than once).
 pub fn clean_partition(labels: &mut Array2<u32>, count: usize, rule: &WoodRule) -> usize {
     let n = rule.partition_side();
     let mut moved = 0;
-    for round in 0..4 * MAX_ROUNDS {
+    for _ in 0..2 * MAX_ROUNDS {
         let kept_by: Vec<Array2<bool>> = (0..count as u32)
             .into_par_iter()
             .map(|c| {
@@ -357,67 +425,8 @@ pub fn clean_partition(labels: &mut Array2<u32>, count: usize, rule: &WoodRule) 
             kept.zip_mut_with(k, |a, &b| *a |= b);
         }
         let lost = kept.iter().filter(|&&b| !b).count();
-        if lost == 0 {
-            // settled but for corner-only contacts: the upper pixel of each takes the label
-            // beside it in its 2 x 2 window
-            let mut changed = 0;
-            for c in 0..count as u32 {
-                for (q, _) in pinches(&labels.mapv(|l| l == c)) {
-                    let (h, w) = labels.dim();
-                    // the label most of its other neighbours have (ties: the smaller)
-                    let mut votes = std::collections::BTreeMap::new();
-                    for (ny, nx) in raster::neighbours8(q.0, q.1, h, w) {
-                        let l = labels[[ny, nx]];
-                        if l != c {
-                            *votes.entry(l).or_insert(0usize) += 1;
-                        }
-                    }
-                    let best = votes
-                        .iter()
-                        .max_by(|a, b| a.1.cmp(b.1).then(b.0.cmp(a.0)))
-                        .map(|(&l, _)| l);
-                    if let (true, Some(to)) = (labels[q] == c, best) {
-                        labels[q] = to;
-                        changed += 1;
-                    }
-                }
-            }
-            moved += changed;
-            if changed == 0 {
-                break;
-            }
-            continue;
-        }
-        if lost == kept.len() {
+        if lost == 0 || lost == kept.len() {
             break;
-        }
-        if round >= 2 * MAX_ROUNDS {
-            // the single moves have not settled (a few hundred pixels where three or more
-            // labels meet in narrow places hand each other the same pixels back and forth):
-            // a lost pixel takes the n x n window around it that one label holds most of,
-            // and the whole window becomes that label, so the pixel lies in a square of it
-            let lost_at: Vec<(usize, usize)> = kept
-                .indexed_iter()
-                .filter(|&(_, &k)| !k)
-                .map(|(q, _)| q)
-                .collect();
-            // (pixels of specks already lie in squares: they take the single moves below)
-            for q in lost_at {
-                if in_square(labels, q, n) {
-                    continue;
-                }
-                kept[q] = true;
-                if let Some(((wy, wx), to)) = majority_window(labels, q, n) {
-                    for y in wy..wy + n {
-                        for x in wx..wx + n {
-                            if labels[[y, x]] != to {
-                                labels[[y, x]] = to;
-                                moved += 1;
-                            }
-                        }
-                    }
-                }
-            }
         }
         // each lost pixel goes to the nearest kept pixel of another label (its own label's
         // nearest kept pixel would hand it straight back)
@@ -450,7 +459,7 @@ pub fn clean_partition(labels: &mut Array2<u32>, count: usize, rule: &WoodRule) 
             moved += 1;
         }
     }
-    moved
+    moved + settle_by_tiles(labels, count, n, rule.min_area)
 }
 
 #[cfg(test)]
@@ -561,6 +570,62 @@ mod tests {
         for c in 0..3 {
             let m = l.mapv(|v| v == c);
             assert_eq!(open(&m, 2, false), m, "label {c} is 2-open");
+        }
+    }
+
+    /// A label map of `count` colours painted with small random rectangles (1 to 4 px a
+    /// side) over each other: narrow places and three-colour junctions everywhere.
+    fn speckled(h: usize, w: usize, count: u32, seed: u64) -> Array2<u32> {
+        let mut state = seed;
+        let mut next = move |m: usize| {
+            // a linear congruential generator (Knuth's MMIX constants)
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) % m as u64) as usize
+        };
+        let mut l = Array2::from_elem((h, w), 0u32);
+        for _ in 0..h * w / 3 {
+            let (y, x) = (next(h), next(w));
+            let (dy, dx) = (1 + next(4), 1 + next(4));
+            let c = next(count as usize) as u32;
+            l.slice_mut(ndarray::s![y..(y + dy).min(h), x..(x + dx).min(w)])
+                .fill(c);
+        }
+        l
+    }
+
+    #[test]
+    fn a_cleaned_partition_leaves_its_dry_blocks_nothing_to_trim_and_no_narrow_slits() {
+        // the rule at the cat recipe's 2.255 px/mm: relief 2, slit 3, pieces of 6 px
+        let rule = WoodRule::at_scale(2.255, 0.7, 0.7, 0.05, 1.0);
+        for seed in 1..4 {
+            let count = 4;
+            let mut l = speckled(40, 53, count, seed);
+            clean_partition(&mut l, count as usize, &rule);
+            for c in 0..count {
+                let block = l.mapv(|v| v == c);
+                let trimmed = trim_mask(&block, &rule);
+                let lost = block
+                    .iter()
+                    .zip(trimmed.iter())
+                    .filter(|(a, b)| **a && !**b)
+                    .count();
+                assert_eq!(
+                    lost, 0,
+                    "seed {seed}: the block of label {c} loses {lost} px to the trim"
+                );
+                let carved = block.mapv(|b| !b);
+                let narrow = carved
+                    .iter()
+                    .zip(open(&carved, rule.slit, false).iter())
+                    .filter(|(a, b)| **a && !**b)
+                    .count();
+                assert_eq!(
+                    narrow, 0,
+                    "seed {seed}: the block of label {c} has {narrow} px of narrow slits"
+                );
+            }
         }
     }
 

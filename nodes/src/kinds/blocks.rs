@@ -50,7 +50,7 @@ use crate::wood::{
 
 pub const KIND: NodeKind = NodeKind {
     name: "blocks",
-    version: 4,
+    version: 5,
     doc: "the woodblock set: masking, wet colour, shadow, dry colour and detail blocks with paints and order",
     inputs: &[
         PortSpec::new("water", PortType::Mask, "the water map, true where wet"),
@@ -396,8 +396,8 @@ fn cuttable_parts(mut parts: Vec<Part>, water: &Array2<bool>, rule: &WoodRule) -
     };
     let painted = union(&parts);
     parts.par_iter_mut().for_each(|p| {
-        // a dry part is a label of the cleaned partition: what its last rounds left thin is
-        // trimmed, and nothing added (the pixels around belong to other colours)
+        // a dry part is a label of the cleaned partition, cuttable as it is: the trim is a
+        // safeguard that adds nothing (the pixels around belong to other colours)
         // shadow and detail blocks add darker paint over the rest: a narrow gap in one is
         // widened, not filled
         p.mask = match p.role {
