@@ -236,8 +236,42 @@ pub fn clean_mask_with(m: &Array2<bool>, rule: &WoodRule, slits_become: Slits) -
             }
         };
     }
-    // not settled: the relief rule wins (a slit too narrow fills with ink, thin relief breaks)
-    without_specks(&open_unpinched(&m, rule.relief, true), rule.min_area)
+    // not settled: the relief rule wins (thin relief breaks), then a slit too narrow fills
+    // with ink by whole tiles if it should
+    let relief = without_specks(&open_unpinched(&m, rule.relief, true), rule.min_area);
+    match slits_become {
+        Slits::Fill => fill_slits_by_tiles(relief, rule),
+        Slits::Widen => relief,
+    }
+}
+
+/// `m`'s narrow slits filled with raised wood by whole tiles: the print cut into a fixed grid
+/// of tiles at least the rule's squares wide (see [`tile_span`]), every tile holding a pixel
+/// of a narrow slit raised all over, until no slit is narrow. Only wood is added, each tile a
+/// square of relief, so the relief stays wide enough; each round raises at least one more
+/// tile, at most `4 MAX_ROUNDS` rounds.
+fn fill_slits_by_tiles(mut m: Array2<bool>, rule: &WoodRule) -> Array2<bool> {
+    let (h, w) = m.dim();
+    let n = rule.partition_side();
+    if n > h || n > w {
+        return m;
+    }
+    for _ in 0..4 * MAX_ROUNDS {
+        let carved = m.mapv(|b| !b);
+        let wide = open(&carved, rule.slit, false);
+        let tiles: std::collections::BTreeSet<((usize, usize), (usize, usize))> = carved
+            .indexed_iter()
+            .filter(|&(q, &c)| c && !wide[q])
+            .map(|((y, x), _)| (tile_span(y, h, n), tile_span(x, w, n)))
+            .collect();
+        if tiles.is_empty() {
+            break;
+        }
+        for ((y0, y1), (x0, x1)) in tiles {
+            m.slice_mut(ndarray::s![y0..y1, x0..x1]).fill(true);
+        }
+    }
+    m
 }
 
 /// Lines (`strokes`, drawn with the rule's brush) added to the raised wood of `solid` where
