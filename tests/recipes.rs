@@ -97,24 +97,14 @@ fn every_recipe_validates() {
 /// list stays what is true.
 const KNOWN_FAILING: &[(&str, &str)] = &[
     // issue 15 ("Woodblocks from any photo"): every block set cuts cleanly (its laser-export
-    // passes), but the measured print still fails on colour (preview ΔE against the colour
-    // map's floor), white loss or a few narrow slits in the dry blocks
-    ("ablation-abutting.toml", "check"),
-    ("ablation-edges-not-masked.toml", "check"),
+    // passes) and the measured print passes, but for the ablation of figure 3.10a, whose
+    // shrunk wet blocks leave pale bands between the colours (white loss 3%, ΔE ratio 1.87)
     ("ablation-gap.toml", "check"),
-    ("ablation-minima-whole-image.toml", "check"),
-    ("ablation-no-details.toml", "check"),
-    ("ablation-no-semantic.toml", "check"),
-    ("ablation-no-shading.toml", "check"),
     // the thesis as published (issue 15 item 6): its blocks are the analysed ones
     // (cuttable = false), which the thesis thickened by hand, so neither the measured print
     // nor the cut files pass the wood rule
     ("thesis.toml", "check"),
     ("thesis.toml", "cut"),
-    ("woodblocks-cat.toml", "check"),
-    ("woodblocks-flower.toml", "check"),
-    ("woodblocks-pagoda.toml", "check"),
-    ("woodblocks-portrait.toml", "check"),
     ("tactile-blender.toml", "check"),
     ("tactile-chair-print.toml", "check"),
     ("tactile-desk-lamp.toml", "baseline-check"),
