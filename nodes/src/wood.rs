@@ -664,6 +664,22 @@ mod tests {
     }
 
     #[test]
+    fn a_cleaned_mask_keeps_no_narrow_slit_nor_thin_relief() {
+        let rule = WoodRule::at_scale(3.2, 0.7, 0.7, 0.05, 1.0);
+        for seed in 1..6 {
+            let m = speckled(40, 53, 2, seed).mapv(|l| l == 0);
+            let c = clean_mask(&m, &rule);
+            assert_eq!(open(&c, rule.relief, true), c, "seed {seed}: thin relief");
+            let carved = c.mapv(|b| !b);
+            assert_eq!(
+                open(&carved, rule.slit, false),
+                carved,
+                "seed {seed}: narrow slits"
+            );
+        }
+    }
+
+    #[test]
     fn thicken_makes_lines_the_brush_wide() {
         let m = from_rows(&["......", ".####.", "......"]);
         let t = thicken(&m, 2);
