@@ -361,7 +361,13 @@ mod tests {
         let near = |v: Option<f64>, t: f64| v.is_some_and(|v| (v - t).abs() < 1e-12);
         // the blackbird: bird, branch | background, leaves, with a 0.7% shoulder patch far
         // above; the widest gap wets the patch alone, the balanced split the background too
-        let bird = [(0.41, 9.3), (0.412, 29.6), (0.508, 48.2), (0.573, 12.2), (0.786, 0.7)];
+        let bird = [
+            (0.41, 9.3),
+            (0.412, 29.6),
+            (0.508, 48.2),
+            (0.573, 12.2),
+            (0.786, 0.7),
+        ];
         assert!(near(widest_gap(&bird), 0.5 * (0.573 + 0.786)));
         assert!(near(balanced_split(&bird), 0.5 * (0.412 + 0.508)));
         // regions of equal weight: the split between the two tight groups
