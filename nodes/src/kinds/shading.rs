@@ -57,7 +57,7 @@ use crate::superpixels::{self, Superpixels, NONE};
 
 pub const KIND: NodeKind = NodeKind {
     name: "shading",
-    version: 3,
+    version: 4,
     doc: "shadow blocks grown from gray local minima per colour region, and highlight holes (appendix B.1)",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photograph"),
@@ -68,6 +68,11 @@ pub const KIND: NodeKind = NodeKind {
         PortSpec::new("shadows", PortType::Layers, "one shadow block per colour, printed wet with a darker paint"),
         PortSpec::new("highlights", PortType::Mask, "bright local maxima, cut out of the wet colour blocks"),
         PortSpec::new("minima", PortType::Mask, "the local minima the shadows grew from"),
+        PortSpec::new(
+            "summary",
+            PortType::Data,
+            "per colour region of the wet area: its pixels, the pixels its shadow block covers and that share",
+        ),
     ],
     params: &[
         ParamSpec {
@@ -230,6 +235,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         whole_image: params.choice("minima")? == "whole-image",
     };
     let (shadows, minima, highlights) = shading(image, colors, water, &s);
+    let summary = shadow_shares(colors, water, &shadows);
     let layers = shadows
         .into_iter()
         .map(|(c, mask)| Layer {
@@ -242,7 +248,47 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         ("shadows", Value::Layers(layers)),
         ("highlights", Value::Mask(highlights)),
         ("minima", Value::Mask(minima)),
+        ("summary", Value::Data(summary)),
     ]))
+}
+
+/// Per colour with wet pixels (issue 15 item 4): how much of its wet region its shadow block
+/// covers, so a shadow that swallows a region's main tone shows.
+fn shadow_shares(
+    colors: &LabelMap,
+    water: &Array2<bool>,
+    shadows: &[(usize, Array2<bool>)],
+) -> serde_json::Value {
+    let n = colors.colors.len();
+    let (mut wet, mut shaded) = (vec![0u64; n], vec![0u64; n]);
+    let mut shadow_of: Vec<Option<&Array2<bool>>> = vec![None; n];
+    for (c, m) in shadows {
+        if *c < n {
+            shadow_of[*c] = Some(m);
+        }
+    }
+    for ((p, &l), &w) in colors.labels.indexed_iter().zip(water.iter()) {
+        let c = l as usize;
+        if w && c < n {
+            wet[c] += 1;
+            if shadow_of[c].is_some_and(|m| m[p]) {
+                shaded[c] += 1;
+            }
+        }
+    }
+    let regions: Vec<_> = (0..n)
+        .filter(|&c| wet[c] > 0)
+        .map(|c| {
+            json!({
+                "color": c,
+                "paint": paint_hex(colors, c),
+                "wet_pixels": wet[c],
+                "shadow_pixels": shaded[c],
+                "share": (shaded[c] as f64 / wet[c] as f64 * 1e6).round() / 1e6,
+            })
+        })
+        .collect();
+    json!({ "regions": regions })
 }
 
 type Shading = (Vec<(usize, Array2<bool>)>, Array2<bool>, Array2<bool>);
@@ -525,6 +571,28 @@ mod tests {
                 .sum::<usize>()
         };
         assert!(count(&whole) <= count(&shadows));
+        // the summary: per colour, its wet pixels (24 x 20) and what its shadow covers
+        let summary = shadow_shares(&colors, &water, &shadows);
+        let regions = summary["regions"].as_array().unwrap();
+        assert_eq!(regions.len(), 2);
+        for (r, (c, m)) in regions.iter().zip(&shadows) {
+            let covered = m.iter().filter(|&&b| b).count() as u64;
+            assert_eq!(r["color"], *c as u64);
+            assert_eq!(r["wet_pixels"], 24 * 20);
+            assert_eq!(r["shadow_pixels"], covered);
+            assert!(covered > 0);
+            let share = r["share"].as_f64().unwrap();
+            assert!((share - covered as f64 / 480.0).abs() < 1e-6);
+        }
+        // a colour with no wet pixel is not listed
+        let dry = Array2::from_shape_fn((h, w), |(_, x)| x < 24);
+        assert_eq!(
+            shadow_shares(&colors, &dry, &[])["regions"]
+                .as_array()
+                .unwrap()
+                .len(),
+            1
+        );
     }
 
     #[test]
