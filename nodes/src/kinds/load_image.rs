@@ -36,6 +36,7 @@ use ndarray::{Array2, Array3};
 use rayon::prelude::*;
 
 use crate::api::*;
+use crate::color::{linear_to_srgb, srgb_to_linear};
 
 pub const KIND: NodeKind = NodeKind {
     name: "load-image",
@@ -316,23 +317,9 @@ fn to_image(img: DynamicImage) -> Image {
     Image { rgb, alpha }
 }
 
-/// sRGB-encoded `v` in [0, 1] to linear light.
-fn to_linear(v: f64) -> f64 {
-    if v <= 0.04045 {
-        v / 12.92
-    } else {
-        ((v + 0.055) / 1.055).powf(2.4)
-    }
-}
-
-/// Linear light `v` in [0, 1] to sRGB-encoded.
+/// Linear light `v` to sRGB-encoded, both kept in [0, 1].
 fn to_srgb(v: f64) -> f64 {
-    let v = v.clamp(0.0, 1.0);
-    if v <= 0.003_130_8 {
-        v * 12.92
-    } else {
-        (1.055 * v.powf(1.0 / 2.4) - 0.055).clamp(0.0, 1.0)
-    }
+    linear_to_srgb(v.clamp(0.0, 1.0)).clamp(0.0, 1.0)
 }
 
 /// The area-average taps of reducing `n` samples to `m`: per output sample, the source
@@ -381,7 +368,7 @@ fn downsample(img: &DynamicImage, tw: usize, th: usize) -> Image {
     let lut = |levels: usize| -> (Vec<f64>, Vec<f64>) {
         let max = (levels - 1) as f64;
         let plain: Vec<f64> = (0..levels).map(|i| i as f64 / max).collect();
-        (plain.iter().map(|&v| to_linear(v)).collect(), plain)
+        (plain.iter().map(|&v| srgb_to_linear(v)).collect(), plain)
     };
     let (lin8, plain8) = lut(256);
     let (lin16, plain16) = match samples {
@@ -392,22 +379,8 @@ fn downsample(img: &DynamicImage, tw: usize, th: usize) -> Image {
     let value = |i: usize, c: usize| -> f64 {
         let colour = c < 3;
         match &samples {
-            Samples::U8(s) => {
-                let v = usize::from(s[i]);
-                if colour {
-                    lin8[v]
-                } else {
-                    plain8[v]
-                }
-            }
-            Samples::U16(s) => {
-                let v = usize::from(s[i]);
-                if colour {
-                    lin16[v]
-                } else {
-                    plain16[v]
-                }
-            }
+            Samples::U8(s) => (if colour { &lin8 } else { &plain8 })[usize::from(s[i])],
+            Samples::U16(s) => (if colour { &lin16 } else { &plain16 })[usize::from(s[i])],
             Samples::F32(s) => {
                 let v = if s[i].is_nan() {
                     0.0
@@ -415,7 +388,7 @@ fn downsample(img: &DynamicImage, tw: usize, th: usize) -> Image {
                     f64::from(s[i]).clamp(0.0, 1.0)
                 };
                 if colour {
-                    to_linear(v)
+                    srgb_to_linear(v)
                 } else {
                     v
                 }
