@@ -871,6 +871,18 @@ impl Canvas {
         out
     }
 
+    /// The distance from points of `window` to this canvas' nearest `true` pixel centre
+    /// (pixels outside `window` are not seen), for sampling along a vector path.
+    pub fn distances(&self, window: Window) -> Distances {
+        let framed = self.reframed(window);
+        let d = edt(&framed.mask);
+        Distances {
+            px_per_mm: self.px_per_mm,
+            window,
+            d: d.mapv(|v| if v == FAR { 1e9 } else { (v as f32).sqrt() }),
+        }
+    }
+
     /// Gap cutting: erases every pixel of this canvas within `gap_px` of a `true` pixel of
     /// `shape` (including the pixels of `shape` itself), so every pixel left is more than
     /// `gap_px` from it. Use it to hide a farther part's lines behind a nearer part's
@@ -913,6 +925,33 @@ fn fill_span(row: &mut ndarray::ArrayViewMut1<bool>, xa: f64, xb: f64, w: usize,
     let c1 = ((xb - 0.5).ceil().min(w as f64)).max(0.0) as usize;
     if c0 < c1 {
         row.slice_mut(s![c0..c1]).fill(value);
+    }
+}
+
+/// Distances in px to a canvas' nearest `true` pixel centre over a window
+/// ([`Canvas::distances`]), read at any point by bilinear interpolation between pixel centres
+/// (the distance is 1-Lipschitz, so the reading is within half a pixel of the exact one).
+pub struct Distances {
+    px_per_mm: f64,
+    window: Window,
+    d: Array2<f32>,
+}
+
+impl Distances {
+    /// The distance in px at `p` (sheet mm); points outside the window read its border.
+    pub fn at(&self, p: [f64; 2]) -> f64 {
+        let (h, w) = self.d.dim();
+        if h == 0 || w == 0 {
+            return 1e9;
+        }
+        let u = (p[0] * self.px_per_mm - 0.5 - self.window.col0 as f64).clamp(0.0, (w - 1) as f64);
+        let v = (p[1] * self.px_per_mm - 0.5 - self.window.row0 as f64).clamp(0.0, (h - 1) as f64);
+        let (c, r) = (u.floor() as usize, v.floor() as usize);
+        let (c1, r1) = ((c + 1).min(w - 1), (r + 1).min(h - 1));
+        let (fu, fv) = (u - c as f64, v - r as f64);
+        let at = |r: usize, c: usize| self.d[[r, c]] as f64;
+        (at(r, c) * (1.0 - fu) + at(r, c1) * fu) * (1.0 - fv)
+            + (at(r1, c) * (1.0 - fu) + at(r1, c1) * fu) * fv
     }
 }
 

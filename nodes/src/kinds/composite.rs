@@ -13,7 +13,8 @@
 //! within `section_gap` (2 mm, BANA's least space between lines) of the lines already drawn,
 //! as the arcs of sections seen edge-on crowd together near a silhouette, that stretch of it
 //! is left out, and so are the stubs shorter than the gap that this leaves (`section_gap =
-//! 0` draws every line whole, as the thesis). Then, in painting order, each
+//! 0` draws every line whole, as the thesis). What is left out is decided along the line's
+//! centre, so every stretch drawn keeps the line's full width. Then, in painting order, each
 //! part erases from every farther part's lines the pixels within `gap` + 1 px of its
 //! silhouette, so between what is left of a farther part and any nearer part's silhouette
 //! (and so its lines) lie `gap` mm of paper, pixel edge to pixel edge. Last, each layer is
@@ -37,11 +38,11 @@ use crate::api::*;
 use crate::kinds::baseline::{Pattern, TEXTURES};
 use crate::ortho::{self, View};
 use crate::raster;
-use crate::sheet::{mask_image, opened, without_nibs, Canvas, Paper};
+use crate::sheet::{mask_image, opened, without_nibs, Canvas, Distances, Paper, Window};
 
 pub const KIND: NodeKind = NodeKind {
     name: "composite",
-    version: 4,
+    version: 5,
     doc: "the multi-projection tactile sheet: part outlines and section textures placed by the layout, nearer parts hiding farther ones behind a gap",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -61,6 +62,11 @@ pub const KIND: NodeKind = NodeKind {
             "per part its visible outline and texture (meta part, role outline or texture), sheet-sized",
         ),
         PortSpec::new("picture", PortType::Image, "the sheet, black on white"),
+        PortSpec::new(
+            "report",
+            PortType::Data,
+            "per part: the texture drawn (sections, uniform or none), why a part fell back to a uniform texture, its section lines' gaps, the share of it nearer parts hide",
+        ),
     ],
     params: &[
         ParamSpec {
@@ -110,7 +116,21 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Length { min: 0.1, max: 50.0 },
             default: Default::Length(Length::mm(3.0)),
             unit: "mm",
-            doc: "uniform textures only: lines and dots centre to centre, as the baseline's (3 mm: 0.5 mm lines leave 2.5 mm of paper, the middle of BANA's 2-3 mm)",
+            doc: "uniform textures (texture = uniform, and a part that falls back): lines and dots centre to centre, as the baseline's (3 mm: 0.5 mm lines leave 2.5 mm of paper, the middle of BANA's 2-3 mm)",
+        },
+        ParamSpec {
+            name: "fallback",
+            ty: ParamType::Choice(&["uniform", "keep"]),
+            default: Default::Choice("uniform"),
+            unit: "",
+            doc: "a part whose section lines, as drawn, a finger cannot read (the 5th percentile of the paper between them under section_gap, or its median over texture_gap_max, as tactile-check measures) is filled with a uniform texture instead, and the report says why; keep draws its sections whatever they look like (the thesis)",
+        },
+        ParamSpec {
+            name: "texture_gap_max",
+            ty: ParamType::Length { min: 0.1, max: 50.0 },
+            default: Default::Length(Length::mm(3.0)),
+            unit: "mm",
+            doc: "the most paper between section lines in the median before the part falls back (BANA: 2-3 mm)",
         },
     ],
     run,
@@ -131,6 +151,16 @@ struct Drawn {
     cut: Canvas,
     outline: Canvas,
     texture: Canvas,
+    /// Its sections as drawn, in painting order, to draw the texture again once nearer
+    /// parts are known.
+    strokes: Vec<Stroked>,
+}
+
+/// One section as [`draw`] drew it: its loops (sheet mm), white-filled first, and the
+/// stretches of them stroked as (polyline, closed).
+struct Stroked {
+    rings: Vec<Vec<[f64; 2]>>,
+    runs: Vec<(Vec<[f64; 2]>, bool)>,
 }
 
 fn num(v: &Json, what: &str) -> Result<f64, NodeError> {
@@ -273,25 +303,30 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
     // which is what tactile-check (and a finger) measures
     let (outline, cut) = silhouette.outline_and_grown(outline_px, gap_px + 1.0);
     let mut texture = Canvas::new(res, silhouette.window());
+    let near_outline = outline.distances(silhouette.window());
+    let mut strokes = Vec::with_capacity(p.sections.len());
     for rings in &p.sections {
         let rings: Vec<Vec<[f64; 2]>> = rings
             .iter()
             .map(|r| r.iter().map(|q| to_sheet(q[0], q[1])).collect())
             .collect();
         texture.fill_polygon(&rings, false);
-        if section_gap_px <= 0.0 {
-            for r in &rings {
-                texture.stroke_polyline(r, true, texture_px, true);
-            }
-            continue;
+        let runs = if section_gap_px <= 0.0 {
+            rings.iter().map(|r| (r.clone(), true)).collect()
+        } else {
+            uncrowded_runs(
+                &rings,
+                &texture,
+                &silhouette,
+                &near_outline,
+                section_gap_px,
+                texture_px,
+            )
+        };
+        for (run, closed) in &runs {
+            texture.stroke_polyline(run, *closed, texture_px, true);
         }
-        let mut line = Canvas::new(res, silhouette.window());
-        for r in &rings {
-            line.stroke_polyline(r, true, texture_px, true);
-        }
-        line.keep_within(&silhouette);
-        trim_crowded(&mut line, &texture, &outline, section_gap_px, texture_px);
-        texture.paint(&line, true);
+        strokes.push(Stroked { rings, runs });
     }
     texture.keep_within(&silhouette);
     texture.paint(&outline, false);
@@ -300,38 +335,57 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
         cut,
         outline,
         texture,
+        strokes,
     }
 }
 
-/// Leaves out of a new section line what lies closer than `gap_px` (between the pixels'
-/// edges) to the lines already drawn; where it runs along its part's outline within that
-/// gap for longer than twice the gap (a section seen edge-on at the silhouette, which would
-/// merge with the outline into one wide band), that run too; and then its pieces shorter
-/// than the gap (stubs a finger reads as dots). A line meeting the outline end on keeps its
-/// end. Only the line's own bounding box is looked at.
-fn trim_crowded(line: &mut Canvas, drawn: &Canvas, outline: &Canvas, gap_px: f64, width_px: f64) {
-    let content = line.content();
-    if content.is_empty() {
-        return;
+/// Draws a part's texture again from its sections' strokes with what nearer parts hide
+/// (`hidden`, their silhouettes grown by the gap) taken out along each line's centre: a
+/// line stops, with its round cap, where its pen would touch the hidden area, and the stubs
+/// shorter than `stub_px` this leaves go. Erasing the raster instead leaves the cut ends
+/// as slanted tapers and slivers, thinner than a line.
+fn redrawn(d: &Drawn, hidden: &Canvas, texture_px: f64, stub_px: f64) -> Canvas {
+    let win = d.silhouette.window();
+    let k = d.silhouette.px_per_mm;
+    let covered = hidden.distances(win.grown(texture_px.ceil() as i64 + 2));
+    let clear = texture_px / 2.0 + 1.0;
+    let mut texture = Canvas::new(k, win);
+    for s in &d.strokes {
+        texture.fill_polygon(&s.rings, false);
+        for (run, closed) in &s.runs {
+            let pts = resampled(run, *closed, 0.5 / k);
+            let keep: Vec<bool> = pts.iter().map(|&p| covered.at(p) >= clear).collect();
+            if keep.iter().all(|&b| b) {
+                texture.stroke_polyline(run, *closed, texture_px, true);
+                continue;
+            }
+            let runs = if *closed {
+                cyclic_runs(&keep)
+            } else {
+                straight_runs(&keep)
+            };
+            let n = pts.len();
+            for (start, len) in runs {
+                let piece: Vec<[f64; 2]> = (0..len).map(|i| pts[(start + i) % n]).collect();
+                if extent_px(&piece, k) + texture_px >= stub_px {
+                    texture.stroke_polyline(&piece, false, texture_px, true);
+                }
+            }
+        }
     }
-    let reach = gap_px + 1.0;
-    let around = content.grown(reach.ceil() as i64 + 1);
-    line.paint(&drawn.reframed(around).grown(reach), false);
-    let mut along = line.clone();
-    along.keep_within(&outline.reframed(around).grown(reach));
-    let long = pieces(&along, |extent| extent > 2.0 * gap_px + width_px);
-    line.paint(&long, false);
-    let short = pieces(line, |extent| extent < gap_px);
-    line.paint(&short, false);
+    texture.keep_within(&d.silhouette);
+    texture.paint(&d.outline, false);
+    texture.paint(hidden, false);
+    texture
 }
 
-/// The connected pieces of `c` (8-connected) whose extent, the longer side of their
-/// bounding box in px, satisfies `pick`.
-fn pieces(c: &Canvas, pick: impl Fn(f64) -> bool) -> Canvas {
-    let mut out = Canvas::new(c.px_per_mm, c.window());
+/// A texture layer without its pieces (8-connected) shorter than `stub_px`, the longer side
+/// of their bounding box: what the later sections' white fills and the clipping leave of a
+/// line, which a finger reads as a dot, not a line.
+fn without_stubs(mut c: Canvas, stub_px: f64) -> Canvas {
     let (labels, n) = raster::components(&c.mask);
     if n == 0 {
-        return out;
+        return c;
     }
     let mut bbox = vec![[usize::MAX, usize::MAX, 0, 0]; n as usize];
     for ((y, x), &l) in labels.indexed_iter() {
@@ -340,14 +394,164 @@ fn pieces(c: &Canvas, pick: impl Fn(f64) -> bool) -> Canvas {
             *b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
         }
     }
-    let picked: Vec<bool> = bbox
+    let stub: Vec<bool> = bbox
         .iter()
-        .map(|b| pick(((b[2] - b[0]).max(b[3] - b[1]) + 1) as f64))
+        .map(|b| (((b[2] - b[0]).max(b[3] - b[1]) + 1) as f64) < stub_px)
         .collect();
-    for (m, &l) in out.mask.iter_mut().zip(labels.iter()) {
-        *m = l != raster::NO_PIXEL && picked[l as usize];
+    for (m, &l) in c.mask.iter_mut().zip(labels.iter()) {
+        if l != raster::NO_PIXEL && stub[l as usize] {
+            *m = false;
+        }
+    }
+    c
+}
+
+/// The runs of `true` in a sequence as (start, length).
+fn straight_runs(flags: &[bool]) -> Vec<(usize, usize)> {
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < flags.len() {
+        if flags[i] {
+            let start = i;
+            while i < flags.len() && flags[i] {
+                i += 1;
+            }
+            runs.push((start, i - start));
+        } else {
+            i += 1;
+        }
+    }
+    runs
+}
+
+/// The stretches of a new section's `rings` (sheet mm) to stroke: the ring is sampled every
+/// half pixel and a sample is left out where the line drawn round it would come within
+/// `gap_px` (between the pixels' edges) of the lines already `drawn`, where it lies outside
+/// the part's `silhouette`, and where it runs along the part's outline within that gap for
+/// longer than twice the gap (a section seen edge-on at the silhouette, which would merge
+/// with the outline into one wide band); of what is left, stretches shorter than the gap
+/// (stubs a finger reads as dots) go too. A line meeting the outline end on keeps its end.
+/// Whole stretches of the centre line are kept or dropped, so every line drawn keeps its
+/// full width (trimming the raster instead shaves lines that pass just outside the gap to
+/// slivers thinner than a line). Returns (polyline, closed) pairs.
+fn uncrowded_runs(
+    rings: &[Vec<[f64; 2]>],
+    drawn: &Canvas,
+    silhouette: &Canvas,
+    near_outline: &Distances,
+    gap_px: f64,
+    width_px: f64,
+) -> Vec<(Vec<[f64; 2]>, bool)> {
+    let k = drawn.px_per_mm;
+    let step_mm = 0.5 / k;
+    let samples: Vec<Vec<[f64; 2]>> = rings.iter().map(|r| resampled(r, true, step_mm)).collect();
+    let Some(bounds) = samples.iter().flatten().fold(None, |b: Option<[f64; 4]>, p| {
+        Some(match b {
+            None => [p[0], p[1], p[0], p[1]],
+            Some(b) => [b[0].min(p[0]), b[1].min(p[1]), b[2].max(p[0]), b[3].max(p[1])],
+        })
+    }) else {
+        return Vec::new();
+    };
+    // centre lines this far from a drawn pixel centre leave `gap_px` between pixel edges
+    let clear = gap_px + 1.0 + width_px / 2.0;
+    let around = Window::covering(k, bounds, clear.ceil() as i64 + 2);
+    let crowd = drawn.distances(around);
+    let mut out = Vec::new();
+    for ring in &samples {
+        let n = ring.len();
+        if n < 2 {
+            continue;
+        }
+        let mut keep: Vec<bool> = ring
+            .iter()
+            .map(|&p| {
+                silhouette.get((p[0] * k).floor() as i64, (p[1] * k).floor() as i64) && crowd.at(p) >= clear
+            })
+            .collect();
+        let near: Vec<bool> = ring.iter().map(|&p| near_outline.at(p) < clear).collect();
+        let along: Vec<bool> = keep.iter().zip(&near).map(|(&a, &b)| a && b).collect();
+        for (start, len) in cyclic_runs(&along) {
+            if len as f64 * 0.5 > 2.0 * gap_px + width_px {
+                for i in 0..len {
+                    keep[(start + i) % n] = false;
+                }
+            }
+        }
+        let runs = cyclic_runs(&keep);
+        if runs.len() == 1 && runs[0].1 == n {
+            if extent_px(ring, k) + width_px >= gap_px {
+                out.push((ring.clone(), true));
+            }
+            continue;
+        }
+        for (start, len) in runs {
+            let run: Vec<[f64; 2]> = (0..len).map(|i| ring[(start + i) % n]).collect();
+            if extent_px(&run, k) + width_px >= gap_px {
+                out.push((run, false));
+            }
+        }
     }
     out
+}
+
+/// A polyline's points every `step` mm or closer, its corners kept; a `closed` one runs back
+/// to (not including) its first point, an open one ends with its last.
+fn resampled(points: &[[f64; 2]], closed: bool, step: f64) -> Vec<[f64; 2]> {
+    let n = points.len();
+    let segments = if closed { n } else { n.saturating_sub(1) };
+    let mut out = Vec::new();
+    for i in 0..segments {
+        let (a, b) = (points[i], points[(i + 1) % n]);
+        let len = ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt();
+        if !len.is_finite() {
+            continue;
+        }
+        let pieces = (len / step).ceil().max(1.0) as usize;
+        for j in 0..pieces {
+            let t = j as f64 / pieces as f64;
+            out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+        }
+    }
+    if !closed {
+        out.extend(points.last().copied());
+    }
+    out
+}
+
+/// The runs of `true` in a cyclic sequence as (start, length), starting after a `false`
+/// (one run of the whole length when all are `true`).
+fn cyclic_runs(flags: &[bool]) -> Vec<(usize, usize)> {
+    let n = flags.len();
+    let Some(first_off) = flags.iter().position(|&f| !f) else {
+        return if n > 0 { vec![(0, n)] } else { Vec::new() };
+    };
+    let mut runs = Vec::new();
+    let mut i = 0;
+    while i < n {
+        let at = (first_off + i) % n;
+        if flags[at] {
+            let mut len = 0;
+            while i < n && flags[(first_off + i) % n] {
+                len += 1;
+                i += 1;
+            }
+            runs.push((at, len));
+        } else {
+            i += 1;
+        }
+    }
+    runs
+}
+
+/// The longer side of a polyline's bounding box, in px.
+fn extent_px(points: &[[f64; 2]], px_per_mm: f64) -> f64 {
+    let (mut x0, mut y0, mut x1, mut y1) =
+        (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+    for p in points {
+        (x0, y0, x1, y1) = (x0.min(p[0]), y0.min(p[1]), x1.max(p[0]), y1.max(p[1]));
+    }
+    ((x1 - x0).max(y1 - y0)) * px_per_mm
 }
 
 /// What fills each part inside its outline.
@@ -358,7 +562,48 @@ enum Fill {
     Nothing,
 }
 
-/// The composited layers, per part in part order: (outline, texture) after occlusion.
+/// When a part's section lines, as drawn, are too crowded or too sparse for a finger (the
+/// paper between them, edge to edge in px, as tactile-check measures it), its texture falls
+/// back to a uniform one.
+#[derive(Clone, Copy)]
+struct Fallback {
+    /// The 5th percentile of the gaps must be at least this.
+    min_gap: f64,
+    /// Their median at most this.
+    max_gap: f64,
+    /// Half a pixel, as the check allows.
+    tolerance: f64,
+    pattern: Pattern,
+}
+
+/// What composite did with one part: the texture it drew and why, and how much of it nearer
+/// parts hide.
+struct PartReport {
+    texture: &'static str,
+    /// The uniform texture's index in [`TEXTURES`] (when `texture` is "uniform").
+    pattern: usize,
+    why: Option<String>,
+    gaps: Option<(f64, f64)>,
+    hidden_share: f64,
+}
+
+/// The part's inside (silhouette less its outline) filled with the baseline's uniform
+/// texture `t`, anchored to the paper like the baseline's.
+fn uniform_texture(d: &Drawn, pattern: &Pattern, t: usize) -> Canvas {
+    let mut inside = d.silhouette.clone();
+    inside.paint(&d.outline, false);
+    let (c0, r0) = (inside.col0, inside.row0);
+    for ((row, col), m) in inside.mask.indexed_iter_mut() {
+        if *m && !pattern.covers(t, c0 + col as i64, r0 + row as i64) {
+            *m = false;
+        }
+    }
+    inside
+}
+
+/// The composited layers, per part in part order: (outline, texture, report) after
+/// occlusion.
+#[allow(clippy::too_many_arguments)]
 fn composite(
     mesh: &Mesh,
     placed: &[Placed],
@@ -367,13 +612,27 @@ fn composite(
     res: f64,
     widths: [f64; 4],
     fill: Fill,
-) -> Vec<(Canvas, Canvas)> {
+    fallback: Option<Fallback>,
+) -> Vec<(Canvas, Canvas, PartReport)> {
     let tris = ortho::part_triangles(mesh);
     let mut drawn: Vec<Drawn> = placed
         .par_iter()
         .zip(tris.par_iter())
         .map(|(p, t)| draw(mesh, t, p, scale, res, widths))
         .collect();
+    // the baseline's five textures, the largest silhouettes first (then repeating)
+    let mut by_size: Vec<usize> = (0..drawn.len()).collect();
+    by_size.sort_by(|&a, &b| {
+        drawn[b]
+            .silhouette
+            .count()
+            .cmp(&drawn[a].silhouette.count())
+            .then(a.cmp(&b))
+    });
+    let mut texture_of = vec![0; drawn.len()];
+    for (rank, &j) in by_size.iter().enumerate() {
+        texture_of[j] = rank % TEXTURES.len();
+    }
     match fill {
         Fill::Sections => {}
         Fill::Nothing => {
@@ -382,61 +641,108 @@ fn composite(
             }
         }
         Fill::Uniform(pattern) => {
-            // the baseline's five textures, the largest silhouettes first (then repeating),
-            // anchored to the paper like the baseline's
-            let mut by_size: Vec<usize> = (0..drawn.len()).collect();
-            by_size.sort_by(|&a, &b| {
-                drawn[b]
-                    .silhouette
-                    .count()
-                    .cmp(&drawn[a].silhouette.count())
-                    .then(a.cmp(&b))
-            });
-            for (rank, &j) in by_size.iter().enumerate() {
-                let t = rank % TEXTURES.len();
-                let d = &mut drawn[j];
-                let mut inside = d.silhouette.clone();
-                inside.paint(&d.outline, false);
-                let (c0, r0) = (inside.col0, inside.row0);
-                for ((row, col), m) in inside.mask.indexed_iter_mut() {
-                    if *m && !pattern.covers(t, c0 + col as i64, r0 + row as i64) {
-                        *m = false;
-                    }
+            for (j, d) in drawn.iter_mut().enumerate() {
+                d.texture = uniform_texture(d, &pattern, texture_of[j]);
+            }
+        }
+    }
+    // every nearer part hides its grown silhouette from the farther ones: their outlines
+    // are erased there, their section lines drawn again stopping short of it
+    let mut rank = vec![0; drawn.len()];
+    for (r, &k) in order.iter().enumerate() {
+        rank[k] = r;
+    }
+    let hidden: Vec<Option<Canvas>> = (0..drawn.len())
+        .into_par_iter()
+        .map(|j| {
+            let win = drawn[j].silhouette.window();
+            let mut h: Option<Canvas> = None;
+            for (k, b) in drawn.iter().enumerate() {
+                if rank[k] > rank[j] && !win.intersect(&b.cut.window()).is_empty() {
+                    h.get_or_insert_with(|| Canvas::new(res, win)).paint(&b.cut, true);
                 }
-                d.texture = inside;
             }
-        }
-    }
-    // every nearer part erases its grown silhouette from the farther ones
-    for (rank, &k) in order.iter().enumerate().skip(1) {
-        let (farther, _) = order.split_at(rank);
-        for &j in farther {
-            let (a, b) = if j < k {
-                let (x, y) = drawn.split_at_mut(k);
-                (&mut x[j], &y[0])
-            } else {
-                let (x, y) = drawn.split_at_mut(j);
-                (&mut y[0], &x[k])
-            };
-            if a.silhouette.window().intersect(&b.cut.window()).is_empty() {
-                continue;
-            }
-            a.outline.paint(&b.cut, false);
-            a.texture.paint(&b.cut, false);
-        }
-    }
+            h.filter(|h| h.mask.iter().any(|&m| m))
+        })
+        .collect();
+    let sections = matches!(fill, Fill::Sections);
     // what the cuts and the clipping left thinner than a texture line (slivers a finger
     // cannot read, and laser rules reject) goes: each layer is opened by a disk a pixel
     // narrower than a texture line (pixel centres: a w px line keeps its middle pixels at
     // (w + 1) / 2 px from the background), so whole lines survive at any resolution
     let radius = (widths[1] - 1.0) / 2.0;
+    let finish = |c: Canvas| without_nibs(opened(c, radius));
     drawn
-        .into_par_iter()
-        .map(|d| {
-            (
-                without_nibs(opened(d.outline, radius)),
-                without_nibs(opened(d.texture, radius)),
-            )
+        .par_iter()
+        .zip(hidden.par_iter())
+        .enumerate()
+        .map(|(j, (d, h))| {
+            let silhouette_px = d.silhouette.count().max(1);
+            let hidden_share = h.as_ref().map_or(0.0, |h| {
+                let mut seen = d.silhouette.clone();
+                seen.keep_within(h);
+                seen.count() as f64 / silhouette_px as f64
+            });
+            let mut outline = d.outline.clone();
+            let hide = |c: &mut Canvas| {
+                if let Some(h) = h {
+                    c.paint(h, false);
+                }
+            };
+            hide(&mut outline);
+            let mut report = PartReport {
+                texture: match fill {
+                    Fill::Sections => "sections",
+                    Fill::Uniform(_) => "uniform",
+                    Fill::Nothing => "none",
+                },
+                pattern: texture_of[j],
+                why: None,
+                gaps: None,
+                hidden_share,
+            };
+            let texture = if sections {
+                // section lines only: the stubs go (uniform textures' dots are meant to be dots)
+                let drawn = match h {
+                    Some(h) => redrawn(d, h, widths[1], widths[3]),
+                    None => d.texture.clone(),
+                };
+                let lines = without_stubs(finish(drawn), widths[3]);
+                match fallback {
+                    None => lines,
+                    Some(f) => {
+                        report.gaps = crate::kinds::tactile_check::gap_quantiles(&lines.mask, f.max_gap);
+                        let why = match report.gaps {
+                            Some((p5, _)) if p5 < f.min_gap - f.tolerance => Some(format!(
+                                "the section lines crowd: the narrowest 5% of the paper between them is {:.2} mm or less, under {:.2} mm",
+                                (p5 / res * 100.0).round() / 100.0,
+                                f.min_gap / res
+                            )),
+                            Some((_, median)) if median > f.max_gap + f.tolerance => Some(format!(
+                                "the section lines are sparse: the paper between them is {:.2} mm in the median, over {:.2} mm",
+                                (median / res * 100.0).round() / 100.0,
+                                f.max_gap / res
+                            )),
+                            _ => None,
+                        };
+                        match why {
+                            None => lines,
+                            Some(why) => {
+                                report.texture = "uniform";
+                                report.why = Some(why);
+                                let mut t = uniform_texture(d, &f.pattern, texture_of[j]);
+                                hide(&mut t);
+                                finish(t)
+                            }
+                        }
+                    }
+                }
+            } else {
+                let mut t = d.texture.clone();
+                hide(&mut t);
+                finish(t)
+            };
+            (finish(outline), texture, report)
         })
         .collect()
 }
@@ -474,26 +780,67 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         "none" => Fill::Nothing,
         _ => Fill::Sections,
     };
-    let parts = composite(mesh, &placed, &order, scale, res, widths, fill);
+    let fallback = match params.choice("fallback")? {
+        "uniform" => Some(Fallback {
+            min_gap: widths[3].max(0.0),
+            max_gap: params.length("texture_gap_max")?.to_px(px),
+            tolerance: 0.5,
+            pattern: Pattern {
+                pitch: params.length("texture_spacing")?.to_px(px),
+                line: widths[1],
+                dot: Length::mm(1.0).to_px(px),
+            },
+        }),
+        _ => None,
+    };
+    let parts = composite(mesh, &placed, &order, scale, res, widths, fill, fallback);
     let mut sheet = Canvas::sheet(&paper, res);
     let mut layers = Vec::with_capacity(2 * parts.len());
+    let mut reports = Vec::with_capacity(parts.len());
     for &k in &order {
-        let (outline, texture) = &parts[k];
+        let (outline, texture, report) = &parts[k];
         let name = &mesh.part_names[k];
         for (c, role) in [(outline, "outline"), (texture, "texture")] {
             sheet.paint(c, true);
+            let mut meta = json!({ "part": name, "role": role });
+            if role == "texture" && report.texture == "uniform" {
+                meta["texture"] = json!(TEXTURES[report.pattern]);
+            }
             layers.push(Layer {
                 name: format!("{name} {role}"),
                 mask: c.to_sheet(w, h),
-                meta: json!({ "part": name, "role": role }),
+                meta,
             });
         }
+        let mut j = json!({
+            "name": name,
+            "texture": report.texture,
+            "hidden_share": crate::sheet::r6(report.hidden_share),
+        });
+        if report.texture == "uniform" {
+            j["uniform_texture"] = json!(TEXTURES[report.pattern]);
+        }
+        if let Some(why) = &report.why {
+            j["fallback"] = json!(why);
+        }
+        if let Some((p5, median)) = report.gaps {
+            j["section_gap_p5_mm"] = json!(crate::sheet::r6(p5 / res));
+            j["section_gap_median_mm"] = json!(crate::sheet::r6(median / res));
+        }
+        reports.push(j);
     }
+    let fallbacks = reports.iter().filter(|r| r.get("fallback").is_some()).count();
+    let report = json!({
+        "parts": reports,
+        "fallbacks": fallbacks,
+        "painting_order": order.iter().map(|&k| &mesh.part_names[k]).collect::<Vec<_>>(),
+    });
     let picture = mask_image(&sheet.mask);
     Ok(Outputs::from([
         ("sheet", Value::Mask(sheet.mask)),
         ("layers", Value::Layers(layers)),
         ("picture", Value::Image(picture)),
+        ("report", Value::Data(report)),
     ]))
 }
 
@@ -734,6 +1081,127 @@ mod tests {
             !ftex.iter().any(|&b| b),
             "the 6 x 6 loop lies outside the 2.5 x 2.5 box"
         );
+    }
+
+    /// Horizontal section lines across the back box (each a two-point loop: a line traced
+    /// there and back), `pitch_mm` apart on paper, and the rows they fall on at 10 px/mm.
+    fn line_sections(l: &Json, pitch_mm: f64) -> Json {
+        let s = l["scale"].as_f64().unwrap();
+        let lines: Vec<Json> = (0..12)
+            .map(|i| {
+                let y = -1.2 + i as f64 * pitch_mm / s;
+                json!({"loops": [[[-1.6, y], [1.6, y]]]})
+            })
+            .collect();
+        json!({"parts": [{"name": "back", "sections": lines}, {"name": "front", "sections": []}]})
+    }
+
+    /// The vertical runs of raised pixels down column `c` between rows `r0..r1`, as
+    /// (first row, length).
+    fn column_runs(m: &Array2<bool>, c: usize, r0: usize, r1: usize) -> Vec<(usize, usize)> {
+        let mut runs = Vec::new();
+        let mut r = r0;
+        while r < r1 {
+            if m[[r, c]] {
+                let start = r;
+                while r < r1 && m[[r, c]] {
+                    r += 1;
+                }
+                runs.push((start, r - start));
+            } else {
+                r += 1;
+            }
+        }
+        runs
+    }
+
+    #[test]
+    fn crowded_section_lines_are_left_out_whole_never_shaved_thin() {
+        let (m, c, l) = two_boxes();
+        // 2.3 mm apart: 1.8 mm of paper between 0.5 mm lines, under the 2 mm section_gap, so
+        // every other line goes; shaving the raster instead would leave each second line a
+        // sliver 2-3 px wide (kept: the lines left, 4.6 mm apart, would fall back as sparse)
+        let keep = ("fallback", ParamValue::Choice("keep".into()));
+        let out = run_composite(&m, &c, &l, Some(&line_sections(&l, 2.3)), &[keep.clone()], None).unwrap();
+        let tex = layer(&out, "back", "texture");
+        let b = floats(&part_named(&l, "back")["bounds_mm"]);
+        let col = ((b[0] + 0.3 * (b[2] - b[0])) * 10.0) as usize;
+        let runs = column_runs(tex, col, (b[1] * 10.0) as usize, (b[3] * 10.0) as usize);
+        assert!(runs.len() >= 4, "{runs:?}");
+        for r in &runs {
+            assert!((5..=6).contains(&r.1), "a line {} px wide in {runs:?}", r.1);
+        }
+        for w in runs.windows(2) {
+            let paper = w[1].0 - (w[0].0 + w[0].1);
+            assert!(paper >= 20, "{paper} px of paper between lines in {runs:?}");
+        }
+        // with section_gap = 0 (the thesis) every line is drawn, whole
+        let all = run_composite(
+            &m,
+            &c,
+            &l,
+            Some(&line_sections(&l, 2.3)),
+            &[("section_gap", ParamValue::Length(Length::mm(0.0))), keep],
+            None,
+        )
+        .unwrap();
+        let every = column_runs(
+            layer(&all, "back", "texture"),
+            col,
+            (b[1] * 10.0) as usize,
+            (b[3] * 10.0) as usize,
+        );
+        assert_eq!(every.len(), 2 * runs.len(), "{every:?} against {runs:?}");
+        assert!(every.iter().all(|r| r.1 == 5), "{every:?}");
+        // at the defaults the lines left are too sparse: the part falls back
+        let out = run_composite(&m, &c, &l, Some(&line_sections(&l, 2.3)), &[], None).unwrap();
+        let Value::Data(r) = &out["report"] else { panic!() };
+        assert_eq!(r["parts"][0]["texture"], json!("uniform"), "{r}");
+    }
+
+    #[test]
+    fn sparse_section_lines_fall_back_to_a_uniform_texture_and_the_report_says_why() {
+        let (m, c, l) = two_boxes();
+        // 4.5 mm apart: 4 mm of paper between lines, more than BANA's 3 mm
+        let sections = line_sections(&l, 4.5);
+        let out = run_composite(&m, &c, &l, Some(&sections), &[], None).unwrap();
+        let Value::Data(r) = &out["report"] else { panic!() };
+        let back = &r["parts"][0];
+        assert_eq!(back["name"], json!("back"));
+        assert_eq!(back["texture"], json!("uniform"), "{r}");
+        assert!(back["fallback"].as_str().unwrap().contains("sparse"), "{r}");
+        assert!(
+            (back["section_gap_median_mm"].as_f64().unwrap() - 4.0).abs() < 0.2,
+            "{r}"
+        );
+        assert_eq!(r["fallbacks"], json!(1));
+        // the layer names its texture, as the baseline's do, for the braille key
+        let Value::Layers(ls) = &out["layers"] else {
+            panic!()
+        };
+        let t = ls
+            .iter()
+            .find(|x| x.meta["part"] == "back" && x.meta["role"] == "texture")
+            .unwrap();
+        let name = t.meta["texture"].as_str().unwrap();
+        assert!(TEXTURES.contains(&name), "{}", t.meta);
+        // and the texture is the baseline's: its lines 2.5 mm apart, not the sections' 4.5
+        let gaps = crate::kinds::tactile_check::gap_quantiles(&t.mask, 30.0).unwrap();
+        assert!(gaps.0 >= 19.5 && gaps.1 <= 30.5, "{gaps:?}");
+        // the thesis keeps its sections whatever they are
+        let kept = run_composite(
+            &m,
+            &c,
+            &l,
+            Some(&sections),
+            &[("fallback", ParamValue::Choice("keep".into()))],
+            None,
+        )
+        .unwrap();
+        let Value::Data(r) = &kept["report"] else { panic!() };
+        assert_eq!(r["parts"][0]["texture"], json!("sections"), "{r}");
+        assert!(r["parts"][0].get("fallback").is_none());
+        assert_eq!(r["fallbacks"], json!(0));
     }
 
     #[test]

@@ -1010,6 +1010,20 @@ struct Texture {
     orientations: Vec<f64>,
 }
 
+/// The paper between a texture's neighbouring lines (or dots), edge to edge in px, as this
+/// check's `texture_measure = "gap"` judges it: (5th percentile, median), `None` when there
+/// are no two lines or dots to measure between. For nodes that draw textures and want to
+/// know, before the check, whether a finger can tell the lines apart.
+pub(crate) fn gap_quantiles(mask: &Array2<bool>, hi: f64) -> Option<(f64, f64)> {
+    let mut gaps: Vec<f64> = texture(mask, hi).samples.iter().map(|s| s.gap).collect();
+    if gaps.is_empty() {
+        return None;
+    }
+    gaps.sort_by(f64::total_cmp);
+    let q = |f: f64| gaps[((gaps.len() - 1) as f64 * f).round() as usize];
+    Some((q(0.05), gaps[gaps.len() / 2]))
+}
+
 /// Spacing samples of a texture layer (see the module doc), marching up to `2 * hi` px.
 /// Measured on the bounding box of the layer's raised pixels (everything outside it is
 /// background, which the box's skeleton assumes too), in the layer's own coordinates.
