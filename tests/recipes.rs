@@ -105,25 +105,17 @@ const KNOWN_FAILING: &[(&str, &str)] = &[
     // nor the cut files pass the wood rule
     ("thesis.toml", "check"),
     ("thesis.toml", "cut"),
-    ("tactile-blender.toml", "check"),
-    ("tactile-chair-print.toml", "check"),
+    // issue 16: every sheet of ours passes its check and export; the baseline's exports
+    // find parts closer than 3 mm on the export raster (and a sugar cup's thin texture end),
+    // and the baseline's line textures clipped in small parts crowd under 2 mm
     ("tactile-desk-lamp.toml", "baseline-check"),
     ("tactile-desk-lamp.toml", "baseline-print"),
-    ("tactile-desk-lamp.toml", "check"),
-    ("tactile-desk-lamp.toml", "print"),
     ("tactile-faucet.toml", "baseline-print"),
-    ("tactile-faucet.toml", "check"),
-    ("tactile-faucet.toml", "print"),
     ("tactile-headphones.toml", "baseline-print"),
-    ("tactile-headphones.toml", "check"),
     ("tactile-mug.toml", "baseline-print"),
-    ("tactile-mug.toml", "check"),
     ("tactile-sunglasses.toml", "baseline-check"),
     ("tactile-sunglasses.toml", "baseline-print"),
-    ("tactile-sunglasses.toml", "check"),
     ("tactile-teaset.toml", "baseline-print"),
-    ("tactile-teaset.toml", "check"),
-    ("tactile-teaset.toml", "print"),
 ];
 
 /// What a failing check report says, briefly: the failing rules of a `tactile-check` (or

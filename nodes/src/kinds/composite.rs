@@ -339,22 +339,26 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
     }
 }
 
-/// Draws a part's texture again from its sections' strokes with what nearer parts hide
-/// (`hidden`, their silhouettes grown by the gap) taken out along each line's centre: a
-/// line stops, with its round cap, where its pen would touch the hidden area, and the stubs
-/// shorter than `stub_px` this leaves go. Erasing the raster instead leaves the cut ends
-/// as slanted tapers and slivers, thinner than a line.
-fn redrawn(d: &Drawn, hidden: &Canvas, texture_px: f64, stub_px: f64) -> Canvas {
+/// A part's section lines as the sheet shows them, drawn from its sections' strokes: each
+/// stretch stops, with its round cap, where its pen would touch what hides it, the white
+/// fill of a later section of the part or what nearer parts hide (`hidden`, their
+/// silhouettes grown by the gap), and the stubs shorter than `stub_px` this leaves go. The
+/// sections are walked nearest first, each hidden by the fills of those after it. Erasing
+/// the raster instead (as the thesis' painter's algorithm does) shaves a line that a later
+/// fill meets at a slant into a long taper, thinner than a line.
+fn visible_lines(d: &Drawn, hidden: Option<&Canvas>, texture_px: f64, stub_px: f64) -> Canvas {
     let win = d.silhouette.window();
     let k = d.silhouette.px_per_mm;
-    let covered = hidden.distances(win.grown(texture_px.ceil() as i64 + 2));
-    let clear = texture_px / 2.0 + 1.0;
+    let mut covered = match hidden {
+        Some(h) => h.reframed(win),
+        None => Canvas::new(k, win),
+    };
+    let reach = texture_px / 2.0 + 1.0;
     let mut texture = Canvas::new(k, win);
-    for s in &d.strokes {
-        texture.fill_polygon(&s.rings, false);
+    for s in d.strokes.iter().rev() {
         for (run, closed) in &s.runs {
             let pts = resampled(run, *closed, 0.5 / k);
-            let keep: Vec<bool> = pts.iter().map(|&p| covered.at(p) >= clear).collect();
+            let keep: Vec<bool> = pts.iter().map(|&p| !touches(&covered, p, reach)).collect();
             if keep.iter().all(|&b| b) {
                 texture.stroke_polyline(run, *closed, texture_px, true);
                 continue;
@@ -372,11 +376,31 @@ fn redrawn(d: &Drawn, hidden: &Canvas, texture_px: f64, stub_px: f64) -> Canvas 
                 }
             }
         }
+        covered.fill_polygon(&s.rings, true);
     }
     texture.keep_within(&d.silhouette);
     texture.paint(&d.outline, false);
-    texture.paint(hidden, false);
+    if let Some(h) = hidden {
+        texture.paint(h, false);
+    }
     texture
+}
+
+/// Whether a `true` pixel of `c` has its centre within `r` px of `p` (sheet mm).
+fn touches(c: &Canvas, p: [f64; 2], r: f64) -> bool {
+    let k = c.px_per_mm;
+    let (x, y) = (p[0] * k - 0.5, p[1] * k - 0.5);
+    let (c0, c1) = ((x - r).ceil() as i64, (x + r).floor() as i64);
+    let (r0, r1) = ((y - r).ceil() as i64, (y + r).floor() as i64);
+    for row in r0..=r1 {
+        for col in c0..=c1 {
+            let (dx, dy) = (col as f64 - x, row as f64 - y);
+            if dx * dx + dy * dy <= r * r && c.get(col, row) {
+                return true;
+            }
+        }
+    }
+    false
 }
 
 /// A texture layer without its pieces (8-connected) shorter than `stub_px`, the longer side
@@ -457,8 +481,12 @@ fn uncrowded_runs(
     let clear = gap_px + 1.0 + width_px / 2.0;
     let around = Window::covering(k, bounds, clear.ceil() as i64 + 2);
     let crowd = drawn.distances(around);
+    // the section's own lines crowd too: its two sides where it is seen nearly edge-on, its
+    // inner and outer walls where they are thin; of two stretches closer than this centre to
+    // centre the one met first along the rings is kept
+    let mut own = SampleGrid::new(gap_px + 1.0 + width_px);
     let mut out = Vec::new();
-    for ring in &samples {
+    for (ri, ring) in samples.iter().enumerate() {
         let n = ring.len();
         if n < 2 {
             continue;
@@ -469,6 +497,26 @@ fn uncrowded_runs(
                 silhouette.get((p[0] * k).floor() as i64, (p[1] * k).floor() as i64) && crowd.at(p) >= clear
             })
             .collect();
+        let mut arc = 0.0;
+        let mut last_in = f64::NEG_INFINITY;
+        let total = (0..n)
+            .map(|i| dist_px(ring[i], ring[(i + 1) % n], k))
+            .sum::<f64>();
+        for i in 0..n {
+            if i > 0 {
+                arc += dist_px(ring[i - 1], ring[i], k);
+            }
+            if !keep[i] {
+                continue;
+            }
+            let q = [ring[i][0] * k, ring[i][1] * k];
+            if own.crowds(q, ri, arc, total) {
+                keep[i] = false;
+            } else if arc - last_in >= 1.0 {
+                own.insert(q, ri, arc);
+                last_in = arc;
+            }
+        }
         let near: Vec<bool> = ring.iter().map(|&p| near_outline.at(p) < clear).collect();
         let along: Vec<bool> = keep.iter().zip(&near).map(|(&a, &b)| a && b).collect();
         for (start, len) in cyclic_runs(&along) {
@@ -493,6 +541,72 @@ fn uncrowded_runs(
         }
     }
     out
+}
+
+/// The distance in px between two points in sheet mm.
+fn dist_px(a: [f64; 2], b: [f64; 2], px_per_mm: f64) -> f64 {
+    ((b[0] - a[0]).powi(2) + (b[1] - a[1]).powi(2)).sqrt() * px_per_mm
+}
+
+/// A kept sample: its place (px), its ring and its arc length along the ring (px).
+type KeptSample = ([f64; 2], usize, f64);
+
+/// The kept samples of a section's lines (px), bucketed by `reach`, to find where a line
+/// comes back within `reach` of itself (or of another ring of its section).
+struct SampleGrid {
+    reach: f64,
+    cells: std::collections::HashMap<(i64, i64), Vec<KeptSample>>,
+}
+
+impl SampleGrid {
+    fn new(reach: f64) -> SampleGrid {
+        SampleGrid {
+            reach: reach.max(1.0),
+            cells: std::collections::HashMap::new(),
+        }
+    }
+
+    fn cell(&self, q: [f64; 2]) -> (i64, i64) {
+        (
+            (q[0] / self.reach).floor() as i64,
+            (q[1] / self.reach).floor() as i64,
+        )
+    }
+
+    fn insert(&mut self, q: [f64; 2], ring: usize, arc: f64) {
+        let c = self.cell(q);
+        self.cells.entry(c).or_default().push((q, ring, arc));
+    }
+
+    /// Whether `q`, at arc length `arc` along ring `ring` (of length `total`), lies within
+    /// `reach` of a kept sample of another ring, or of its own ring farther along it than
+    /// a half circle of that diameter (nearer ones are the line itself, round a bend).
+    fn crowds(&self, q: [f64; 2], ring: usize, arc: f64, total: f64) -> bool {
+        let (cx, cy) = self.cell(q);
+        let r2 = self.reach * self.reach;
+        let bend = std::f64::consts::FRAC_PI_2 * self.reach;
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let Some(v) = self.cells.get(&(cx + dx, cy + dy)) else {
+                    continue;
+                };
+                for &(p, r, a) in v {
+                    let d2 = (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2);
+                    if d2 >= r2 {
+                        continue;
+                    }
+                    if r != ring {
+                        return true;
+                    }
+                    let along = (arc - a).abs();
+                    if along.min(total - along) > bend {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
 }
 
 /// A polyline's points every `step` mm or closer, its corners kept; a `closed` one runs back
@@ -672,7 +786,7 @@ fn composite(
     // (w + 1) / 2 px from the background), so whole lines survive at any resolution
     let radius = (widths[1] - 1.0) / 2.0;
     let finish = |c: Canvas| without_nibs(opened(c, radius));
-    drawn
+    let mut parts: Vec<(Canvas, Canvas, PartReport)> = drawn
         .par_iter()
         .zip(hidden.par_iter())
         .enumerate()
@@ -703,10 +817,7 @@ fn composite(
             };
             let texture = if sections {
                 // section lines only: the stubs go (uniform textures' dots are meant to be dots)
-                let drawn = match h {
-                    Some(h) => redrawn(d, h, widths[1], widths[3]),
-                    None => d.texture.clone(),
-                };
+                let drawn = visible_lines(d, h.as_ref(), widths[1], widths[3]);
                 let lines = without_stubs(finish(drawn), widths[3]);
                 match fallback {
                     None => lines,
@@ -725,16 +836,11 @@ fn composite(
                             )),
                             _ => None,
                         };
-                        match why {
-                            None => lines,
-                            Some(why) => {
-                                report.texture = "uniform";
-                                report.why = Some(why);
-                                let mut t = uniform_texture(d, &f.pattern, texture_of[j]);
-                                hide(&mut t);
-                                finish(t)
-                            }
+                        if why.is_some() {
+                            report.texture = "uniform";
+                            report.why = why;
                         }
+                        lines
                     }
                 }
             } else {
@@ -744,8 +850,35 @@ fn composite(
             };
             (finish(outline), texture, report)
         })
-        .collect()
+        .collect();
+    // the parts that fall back take the baseline's line textures (dots and cross-hatching
+    // read less surely in the small parts that fall back most), the largest first, so
+    // neighbours differ where they can
+    if let Some(f) = fallback {
+        let mut rank = 0;
+        for &j in &by_size {
+            if parts[j].2.why.is_some() {
+                parts[j].2.pattern = rank % FALLBACK_TEXTURES;
+                rank += 1;
+            }
+        }
+        parts
+            .par_iter_mut()
+            .enumerate()
+            .filter(|(_, p)| p.2.why.is_some())
+            .for_each(|(j, p)| {
+                let mut t = uniform_texture(&drawn[j], &f.pattern, p.2.pattern);
+                if let Some(h) = &hidden[j] {
+                    t.paint(h, false);
+                }
+                p.1 = finish(t);
+            });
+    }
+    parts
 }
+
+/// How many of [`TEXTURES`] (its first ones, the line textures) a part that falls back may take.
+const FALLBACK_TEXTURES: usize = 3;
 
 fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
     let mesh = inputs.mesh("mesh")?;
