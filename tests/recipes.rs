@@ -105,16 +105,11 @@ const KNOWN_FAILING: &[(&str, &str)] = &[
     // nor the cut files pass the wood rule
     ("thesis.toml", "check"),
     ("thesis.toml", "cut"),
-    // issue 16: every sheet of ours passes its check and export; the baseline's exports
-    // find parts closer than 3 mm on the export raster (and a sugar cup's thin texture end),
-    // and the baseline's line textures clipped in small parts crowd under 2 mm
+    // issue 16: every sheet of ours passes its check and export; the baseline's line
+    // textures clipped in small parts crowd under 2 mm (the lamp's joints, the lenses), and
+    // a sugar cup's texture end is thin on the baseline's export
     ("tactile-desk-lamp.toml", "baseline-check"),
-    ("tactile-desk-lamp.toml", "baseline-print"),
-    ("tactile-faucet.toml", "baseline-print"),
-    ("tactile-headphones.toml", "baseline-print"),
-    ("tactile-mug.toml", "baseline-print"),
     ("tactile-sunglasses.toml", "baseline-check"),
-    ("tactile-sunglasses.toml", "baseline-print"),
     ("tactile-teaset.toml", "baseline-print"),
 ];
 

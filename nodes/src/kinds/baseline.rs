@@ -77,7 +77,7 @@ use crate::sheet::{KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
 
 pub const KIND: NodeKind = NodeKind {
     name: "baseline",
-    version: 3,
+    version: 4,
     doc: "the BANA-style baseline of user study 3: canonical view(s), part outlines, five distinct uniform textures by semantic part, 3 mm gaps",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -573,7 +573,10 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         col1: sw as i64,
         row1: sh as i64,
     };
-    let cut = gap_px + 0.5;
+    // pixel centres more than gap + 1 px apart leave the gap between the pixels' edges with
+    // a pixel to spare (as composite): with only half a pixel, a gap of exactly 3 mm at the
+    // sheet's 10 px/mm measured 2.95-2.98 mm once the export resampled it to 300 dpi
+    let cut = gap_px + 1.0;
     let opening = line_px / 2.0;
     // per view, per part: the drawn region
     let mut regions: Vec<Vec<Option<Canvas>>> = Vec::new();

@@ -848,7 +848,26 @@ fn composite(
                 hide(&mut t);
                 finish(t)
             };
-            (finish(outline), texture, report)
+            let outline = match h {
+                // where a nearer part cuts an outline at a slant it tapers to a point over
+                // a long stretch: there the outline is opened by a disk a pixel wider than
+                // a texture line, so it ends blunt, at least a line wide
+                Some(h) => {
+                    let kept = finish(outline.clone());
+                    let blunt = opened(outline, radius + 1.0);
+                    let near = h.grown(radius + 3.0);
+                    let mut out = kept.clone();
+                    for ((row, col), m) in out.mask.indexed_iter_mut() {
+                        let (c, r) = (kept.col0 + col as i64, kept.row0 + row as i64);
+                        if *m && near.get(c, r) && !blunt.get(c, r) {
+                            *m = false;
+                        }
+                    }
+                    without_nibs(out)
+                }
+                None => finish(outline),
+            };
+            (outline, texture, report)
         })
         .collect();
     // the parts that fall back take the baseline's line textures (dots and cross-hatching
@@ -871,7 +890,9 @@ fn composite(
                 if let Some(h) = &hidden[j] {
                     t.paint(h, false);
                 }
-                p.1 = finish(t);
+                // line textures: what the clipping leaves shorter than the gap goes, as of
+                // section lines
+                p.1 = without_stubs(finish(t), widths[3]);
             });
     }
     parts

@@ -19,6 +19,12 @@
 //! - `explode` pushes every part, with the parts hanging from it, away from its parent (in a
 //!   breadth-first tree from the farthest part) along the direction from the connection point
 //!   to the part's centre, by that share of the drawing's diagonal.
+//! - `overlap = "separate"` (the default; `"keep"` is the thesis' placement): a part drawn
+//!   across its parent, their silhouettes overlapping by more than `overlap_limit` of the
+//!   smaller one (a drawer or table top its camera sees from above, over the body seen from
+//!   the front), moves with the parts hanging from it away from the parent, the way
+//!   `explode` moves it, until they overlap no more than that. Parts that meet only at their
+//!   connection overlap little and stay.
 //! - The union of the layers' extents is fitted inside the paper minus margins, centred.
 
 use std::collections::{BTreeMap, VecDeque};
@@ -29,12 +35,14 @@ use serde_json::{json, Value as Json};
 
 use crate::api::*;
 use crate::ortho::{self, View};
-use crate::sheet::{r6, xml_escape as escape, Paper, MARGIN_PARAM, ORIENTATION_PARAM, PAPER_PARAM};
+use crate::sheet::{
+    r6, xml_escape as escape, Canvas, Paper, Window, MARGIN_PARAM, ORIENTATION_PARAM, PAPER_PARAM,
+};
 use crate::sheet::{KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
 
 pub const KIND: NodeKind = NodeKind {
     name: "layout",
-    version: 1,
+    version: 2,
     doc: "places the part layers on the paper: depth order, connection points meeting, fitted in the margins",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -87,6 +95,20 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Choice("master"),
             unit: "",
             doc: "unconnected groups of parts: where the master camera sees them, or side by side",
+        },
+        ParamSpec {
+            name: "overlap",
+            ty: ParamType::Choice(&["separate", "keep"]),
+            default: Default::Choice("separate"),
+            unit: "",
+            doc: "a part drawn across its parent (overlapping it by more than overlap_limit of the smaller) moves away from it along their connection until it does not; keep places every part where its connection puts it (the thesis)",
+        },
+        ParamSpec {
+            name: "overlap_limit",
+            ty: ParamType::Float { min: 0.0, max: 1.0 },
+            default: Default::Float(0.3),
+            unit: "",
+            doc: "the share of the smaller of a part and its parent that may lie under the other",
         },
     ],
     run,
@@ -336,6 +358,7 @@ pub(crate) fn place(
     order: &[String],
     explode: f64,
     side_by_side: bool,
+    separate: Option<f64>,
 ) -> Result<Placement, NodeError> {
     let n = s.names.len();
     let vertex = |v: u32| ortho::vertex(mesh, v);
@@ -457,6 +480,11 @@ pub(crate) fn place(
             offset[p] += shift[p];
         }
     }
+    // parts drawn across their parent: each, with the parts hanging from it, moves away from
+    // its parent until the two overlap no more than the limit
+    if let Some(limit) = separate {
+        separate_overlaps(s, mesh, &components, &parent, &adj, &mut offset, limit);
+    }
     // where the unconnected components go
     if components.len() > 1 {
         let m2 = |p: usize| s.master.project(s.centers[p]).truncate();
@@ -507,6 +535,139 @@ pub(crate) fn place(
     })
 }
 
+/// The direction in the view plane in which part `p` moves away from its parent `q`: from
+/// their connection point to `p`'s centre (as `explode` moves it), else from `q`'s centre.
+fn away_from_parent(s: &Scene, adj: &[Vec<(usize, usize)>], offset: &[DVec2], p: usize, q: usize) -> DVec2 {
+    let e = adj[p].iter().find(|&&(r, _)| r == q).map(|&(_, e)| e);
+    let a = e.map_or(s.centers[p], |e| s.connections[e].point);
+    let dir = s.proj(p, s.centers[p]) - s.proj(p, a);
+    if dir.length() > 1e-9 {
+        return dir.normalize();
+    }
+    let dir = (offset[p] + s.proj(p, s.centers[p])) - (offset[q] + s.proj(q, s.centers[q]));
+    if dir.length() > 1e-9 {
+        dir.normalize()
+    } else {
+        DVec2::Y
+    }
+}
+
+/// Resolves parts drawn across their parent (a table top seen from above over its legs, a
+/// drawer drawn over its cabinet): every part's silhouette is rasterised on a coarse grid (a
+/// 400th of the drawing's diagonal per cell) in its own view; walking each component's tree
+/// from its root, a part whose silhouette and its parent's overlap by more than `limit` of
+/// the smaller of the two moves, with the parts hanging from it, away from the parent along
+/// its connection (as `explode` moves it), in steps of a cell, until they overlap no more
+/// than that or it has moved half the diagonal. Parts that only meet at their connection
+/// (legs under a seat, a handle on a mug) overlap little and stay where they are.
+fn separate_overlaps(
+    s: &Scene,
+    mesh: &Mesh,
+    components: &[Vec<usize>],
+    parent: &[Option<usize>],
+    adj: &[Vec<(usize, usize)>],
+    offset: &mut [DVec2],
+    limit: f64,
+) {
+    let n = s.names.len();
+    let tris = ortho::part_triangles(mesh);
+    let local: Vec<Vec<[f64; 2]>> = (0..n)
+        .map(|p| {
+            s.vertices[p]
+                .iter()
+                .map(|&v| {
+                    let q = s.proj(p, ortho::vertex(mesh, v));
+                    [q.x, q.y]
+                })
+                .collect()
+        })
+        .collect();
+    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+    for (p, pts) in local.iter().enumerate() {
+        for q in pts {
+            let (x, y) = (q[0] + offset[p].x, q[1] + offset[p].y);
+            b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+        }
+    }
+    let diag = ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt();
+    if !(diag.is_finite() && diag > 0.0) {
+        return;
+    }
+    let cell = diag / 400.0;
+    // each part's silhouette in its own view plane, on a grid of `cell` anchored at 0
+    let shapes: Vec<Canvas> = (0..n)
+        .map(|p| {
+            let slot: BTreeMap<u32, usize> = s.vertices[p].iter().enumerate().map(|(i, &v)| (v, i)).collect();
+            let pts = &local[p];
+            let mut e = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+            for q in pts {
+                e = [e[0].min(q[0]), e[1].min(q[1]), e[2].max(q[0]), e[3].max(q[1])];
+            }
+            if !e[0].is_finite() {
+                return Canvas::new(1.0 / cell, Window::covering(1.0 / cell, [0.0; 4], 0));
+            }
+            let mut c = Canvas::covering(1.0 / cell, e, 1);
+            for &t in &tris[p] {
+                let tri = mesh.triangles[t as usize].map(|v| pts[slot[&v]]);
+                c.fill_triangle(tri, true);
+            }
+            c
+        })
+        .collect();
+    let area: Vec<usize> = shapes.iter().map(Canvas::count).collect();
+    let placed = |p: usize, offset: &[DVec2]| {
+        let mut c = shapes[p].clone();
+        c.col0 += (offset[p].x / cell).round() as i64;
+        c.row0 += (offset[p].y / cell).round() as i64;
+        c
+    };
+    let overlap = |a: &Canvas, b: &Canvas| {
+        let mut x = a.clone();
+        x.keep_within(b);
+        x.count()
+    };
+    // the parts hanging from each part (itself included), children after parents
+    let mut children = vec![Vec::new(); n];
+    for (p, q) in parent.iter().enumerate() {
+        if let Some(q) = *q {
+            children[q].push(p);
+        }
+    }
+    let subtree = |p: usize| {
+        let mut out = vec![p];
+        let mut k = 0;
+        while k < out.len() {
+            out.extend(children[out[k]].iter().copied());
+            k += 1;
+        }
+        out
+    };
+    for comp in components {
+        for &p in comp {
+            let Some(q) = parent[p] else { continue };
+            let smaller = area[p].min(area[q]);
+            if smaller == 0 {
+                continue;
+            }
+            let too_much = |offset: &[DVec2]| {
+                overlap(&placed(p, offset), &placed(q, offset)) as f64 > limit * smaller as f64
+            };
+            if !too_much(offset) {
+                continue;
+            }
+            let dir = away_from_parent(s, adj, offset, p, q);
+            let moved = subtree(p);
+            let mut total = 0.0;
+            while total < 0.5 * diag && too_much(offset) {
+                for &r in &moved {
+                    offset[r] += dir * cell;
+                }
+                total += cell;
+            }
+        }
+    }
+}
+
 impl Placement {
     /// The union of the layers' extents in the common plane.
     pub(crate) fn bounds(&self) -> [f64; 4] {
@@ -533,6 +694,10 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         params.names("order")?,
         params.float("explode")?,
         params.choice("components")? == "side-by-side",
+        match params.choice("overlap")? {
+            "separate" => Some(params.float("overlap_limit")?),
+            _ => None,
+        },
     )?;
     let fit = paper.fit(placement.bounds())?;
     let n = scene.names.len();
@@ -849,7 +1014,10 @@ pub(crate) mod tests {
     #[test]
     fn tree_connection_points_meet_on_the_sheet() {
         let (m, g, c) = table();
-        let out = run_layout(&m, &g, &c, &[]).unwrap();
+        // the thesis' placement (the top, seen from above, lies over the legs' tops, so the
+        // default moves legs off it)
+        let keep = ("overlap", ParamValue::Choice("keep".into()));
+        let out = run_layout(&m, &g, &c, &[keep]).unwrap();
         let l = layout_of(&out);
         for e in g["edges"].as_array().unwrap() {
             let a = floats(&e["point"]);
@@ -1011,6 +1179,44 @@ pub(crate) mod tests {
             .map(|c| c["miss_mm"].as_f64().unwrap())
             .sum();
         assert!(miss > 0.0);
+    }
+
+    /// A cabinet seen from the front with a drawer seen from above (as the part camera's
+    /// larger-face rule drew the furniture meshes' drawers): the drawer's layer lands on the
+    /// cabinet's. Returns the overlap of their bounds as a share of the drawer's.
+    fn drawer_overlap(extra: &[(&str, ParamValue)]) -> f64 {
+        let m = boxes(&[
+            ("cabinet", [0.0, 0.0, 0.0], [4.0, 1.0, 4.0]),
+            ("drawer", [1.0, -0.5, 0.5], [3.0, 0.5, 1.5]),
+        ]);
+        let names = ["cabinet", "drawer"];
+        let centers = [[2.0, 0.5, 2.0], [2.0, 0.0, 1.0]];
+        let g = graph(&names, &centers, &[(0, 1, [2.0, 0.0, 1.0])]);
+        let front = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
+        let above = ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0]);
+        let c = cameras(&names, &centers, &[front, above]);
+        let out = run_layout(&m, &g, &c, extra).unwrap();
+        let l = layout_of(&out);
+        let a = floats(&part_named(l, "cabinet")["bounds_mm"]);
+        let b = floats(&part_named(l, "drawer")["bounds_mm"]);
+        let w = (a[2].min(b[2]) - a[0].max(b[0])).max(0.0);
+        let h = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+        w * h / ((b[2] - b[0]) * (b[3] - b[1]))
+    }
+
+    #[test]
+    fn a_part_drawn_across_its_parent_moves_off_it_unless_kept() {
+        let kept = drawer_overlap(&[("overlap", ParamValue::Choice("keep".into()))]);
+        assert!(
+            kept > 0.9,
+            "the thesis' placement: the drawer lies on the cabinet ({kept})"
+        );
+        let moved = drawer_overlap(&[]);
+        // boxes are their own silhouettes: at most the limit (0.3) and a grid cell's worth
+        assert!(moved <= 0.32, "the drawer still lies {moved} on the cabinet");
+        assert!(moved > 0.2, "moved farther than needed: {moved}");
+        let looser = drawer_overlap(&[("overlap_limit", ParamValue::Float(0.6))]);
+        assert!(looser > moved + 0.2 && looser <= 0.62, "{looser} against {moved}");
     }
 
     #[test]
