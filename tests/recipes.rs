@@ -105,11 +105,8 @@ const KNOWN_FAILING: &[(&str, &str)] = &[
     // nor the cut files pass the wood rule
     ("thesis.toml", "check"),
     ("thesis.toml", "cut"),
-    // issue 16: every sheet of ours passes its check and export; the baseline's line
-    // textures clipped in small parts crowd under 2 mm (the lamp's joints, the lenses), and
-    // a sugar cup's texture end is thin on the baseline's export
-    ("tactile-desk-lamp.toml", "baseline-check"),
-    ("tactile-sunglasses.toml", "baseline-check"),
+    // issue 16: every sheet of ours and every baseline's check pass; one texture end on the
+    // tea set's baseline export is thin (a sugar cup's line clipped at a slant)
     ("tactile-teaset.toml", "baseline-print"),
 ];
 

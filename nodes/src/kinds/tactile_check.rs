@@ -37,7 +37,9 @@
 //!   elements always shows up so). A gap is their centre distance minus one pixel (the white
 //!   pixels between them); overlapping or touching elements have gap 0.
 //! - *Texture spacing*: in each layer with `meta.role = "texture"`, from every ridge pixel of
-//!   a line (crossings excluded: ridge widths above 1.25 times the layer's median) the line's
+//!   a line (crossings excluded: ridge widths above 1.25 times the layer's median, and ridge
+//!   pixels whose neighbourhood's directions to the background disagree, beside a crossing or
+//!   at a round end, where the march would cut across the other family at a slant) the line's
 //!   own centre and the centre of the next line along the normal, both ways, are found by
 //!   marching in quarter-pixel steps (up to twice `texture_spacing_max`); the centre distance
 //!   is one sample. Components no longer than twice their width are dots: their sample is
@@ -66,7 +68,7 @@ use crate::sheet::r6;
 
 pub const KIND: NodeKind = NodeKind {
     name: "tactile-check",
-    version: 3,
+    version: 4,
     doc: "measures a tactile sheet: thinnest raised line, smallest gap between elements, texture line spacing, against the BANA limits",
     inputs: &[
         PortSpec::optional("sheet", PortType::Mask, "the tactile sheet, true = raised"),
@@ -1000,6 +1002,13 @@ fn close_pairs(labels: &Array2<u32>) -> BTreeMap<(u32, u32), Pair> {
     all
 }
 
+/// How much the directions to the background of the raised pixels around a ridge pixel must
+/// agree (the length of their mean doubled-angle vector: 1 along a straight line, near 0
+/// where two families cross) for its spacing to be sampled. The tests pass from 0.3 to 0.6:
+/// without the rule the cross-hatched joint's p5 is 1.9 mm, at 0.7 the pixel grid's
+/// directions along slanted lines already disagree too much.
+const COHERENCE: f64 = 0.5;
+
 /// What one texture layer measures (nothing, for a layer without a raised pixel).
 #[derive(Default)]
 struct Texture {
@@ -1084,10 +1093,10 @@ fn texture_in(mask: &Array2<bool>, hi: f64, origin: (usize, usize), full: (usize
         let keep: Vec<Ridge> = line_ridge
             .into_par_iter()
             .filter(|r| r.width <= 1.25 * mw + 0.5)
-            .map(|r| {
+            .filter_map(|r| {
                 let rad = r.width.max(2.0);
                 let k = rad.ceil() as i64;
-                let (mut c2, mut s2) = (0.0f64, 0.0f64);
+                let (mut c2, mut s2, mut count) = (0.0f64, 0.0f64, 0usize);
                 for dy in -k..=k {
                     for dx in -k..=k {
                         let (y, x) = (r.y as i64 + dy, r.x as i64 + dx);
@@ -1100,16 +1109,27 @@ fn texture_in(mask: &Array2<bool>, hi: f64, origin: (usize, usize), full: (usize
                             continue;
                         }
                         let [ux, uy] = sk.dir[[y as usize, x as usize]];
+                        if ux == 0.0 && uy == 0.0 {
+                            continue;
+                        }
                         c2 += (ux * ux - uy * uy) as f64;
                         s2 += (2.0 * ux * uy) as f64;
+                        count += 1;
                     }
+                }
+                // where the directions around disagree (beside a crossing of two line
+                // families, at a line's round end) there is no one normal to march along:
+                // such a pixel's march would cut across the other family at a slant and
+                // find a gap shorter than any between the lines
+                if count > 0 && c2.hypot(s2) < COHERENCE * count as f64 {
+                    return None;
                 }
                 let mut out = *r;
                 if c2.hypot(s2) > 1e-6 {
                     let th = 0.5 * s2.atan2(c2);
                     out.normal = [th.cos(), th.sin()];
                 }
-                out
+                Some(out)
             })
             .collect();
         for r in &keep {
@@ -1525,6 +1545,35 @@ mod tests {
             assert!(red_pixels(&pic) > 0);
             assert_eq!(r["pass"], json!(false));
         }
+    }
+
+    #[test]
+    fn cross_hatching_in_a_small_part_is_measured_between_its_lines_not_across_crossings() {
+        // the baseline's cross texture in the desk lamp's joint (about 12 x 10 mm; 0.5 mm
+        // lines 3 mm apart both ways, 2.5 mm of paper between them, a few stubs where the
+        // grid meets the outline): beside each crossing the directions to the paper mix both
+        // families, and a march from there cuts across the other family at a slant (p5 was
+        // 1.9 mm, the texture failed)
+        let path = concat!(env!("CARGO_MANIFEST_DIR"), "/testdata/baseline-cross-joint.png");
+        let img = image::open(path).unwrap().to_luma8();
+        let (w, h) = img.dimensions();
+        let m = Array2::from_shape_fn((h as usize + 40, w as usize + 40), |(y, x)| {
+            x >= 20
+                && y >= 20
+                && x < w as usize + 20
+                && y < h as usize + 20
+                && img.get_pixel(x as u32 - 20, y as u32 - 20)[0] > 127
+        });
+        let (r, _) = check(None, Some(vec![layer("t", "p", "texture", m)]));
+        let l = &r["texture_spacing"]["layers"][0];
+        assert!(f(&l["p5_mm"]) >= 2.2, "{l}");
+        assert!((f(&l["median_mm"]) - 2.5).abs() <= 0.1 + 1e-9, "{l}");
+        assert_eq!(
+            r["texture_spacing"]["pass"],
+            json!(true),
+            "{}",
+            r["texture_spacing"]
+        );
     }
 
     #[test]
