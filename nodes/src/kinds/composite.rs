@@ -1276,7 +1276,15 @@ mod tests {
         // every other line goes; shaving the raster instead would leave each second line a
         // sliver 2-3 px wide (kept: the lines left, 4.6 mm apart, would fall back as sparse)
         let keep = ("fallback", ParamValue::Choice("keep".into()));
-        let out = run_composite(&m, &c, &l, Some(&line_sections(&l, 2.3)), &[keep.clone()], None).unwrap();
+        let out = run_composite(
+            &m,
+            &c,
+            &l,
+            Some(&line_sections(&l, 2.3)),
+            std::slice::from_ref(&keep),
+            None,
+        )
+        .unwrap();
         let tex = layer(&out, "back", "texture");
         let b = floats(&part_named(&l, "back")["bounds_mm"]);
         let col = ((b[0] + 0.3 * (b[2] - b[0])) * 10.0) as usize;
