@@ -19,19 +19,25 @@ fn main() {
     let repo = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().expect("a temp dir");
     let (w, h) = (800, 534);
-    let photo = image::open(repo.join("recipes/assets/sklearn_china_pagoda_lake.jpg")).unwrap();
-    photo
-        .resize_exact(w, h, FilterType::Lanczos3)
-        .to_rgb8()
-        .save(dir.path().join("pagoda-800.png"))
-        .unwrap();
+    let resized = |from: &str, to: &str, filter: FilterType| {
+        image::open(repo.join(from))
+            .unwrap()
+            .resize_exact(w, h, filter)
+            .to_rgb8()
+            .save(dir.path().join(to))
+            .unwrap();
+    };
+    resized(
+        "recipes/assets/sklearn_china_pagoda_lake.jpg",
+        "pagoda-800.png",
+        FilterType::Lanczos3,
+    );
     // nearest keeps the scribbles' flat colours
-    let scribbles = image::open(repo.join("recipes/assets/pagoda-scribbles.png")).unwrap();
-    scribbles
-        .resize_exact(w, h, FilterType::Nearest)
-        .to_rgb8()
-        .save(dir.path().join("pagoda-800-scribbles.png"))
-        .unwrap();
+    resized(
+        "recipes/assets/pagoda-scribbles.png",
+        "pagoda-800-scribbles.png",
+        FilterType::Nearest,
+    );
     let recipe = dir.path().join("pagoda-800.toml");
     let base = repo.join("recipes/woodblocks-pagoda.toml");
     std::fs::write(

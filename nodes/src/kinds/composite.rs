@@ -150,7 +150,6 @@ struct Drawn {
     /// The silhouette grown by the gap: what this part erases from farther ones.
     cut: Canvas,
     outline: Canvas,
-    texture: Canvas,
     /// Its sections as drawn, in painting order, to draw the texture again once nearer
     /// parts are known.
     strokes: Vec<Stroked>,
@@ -302,7 +301,9 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
     // pixel centres more than gap + 1 px apart leave a gap of `gap` between the pixels' edges,
     // which is what tactile-check (and a finger) measures
     let (outline, cut) = silhouette.outline_and_grown(outline_px, gap_px + 1.0);
-    let mut texture = Canvas::new(res, silhouette.window());
+    // the lines drawn so far, as later sections' fills leave them: what a new section's
+    // lines are kept clear of (only needed when crowded stretches are left out)
+    let mut drawn = Canvas::new(res, silhouette.window());
     let near_outline = outline.distances(silhouette.window());
     let mut strokes = Vec::with_capacity(p.sections.len());
     for rings in &p.sections {
@@ -310,31 +311,29 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
             .iter()
             .map(|r| r.iter().map(|q| to_sheet(q[0], q[1])).collect())
             .collect();
-        texture.fill_polygon(&rings, false);
         let runs = if section_gap_px <= 0.0 {
             rings.iter().map(|r| (r.clone(), true)).collect()
         } else {
-            uncrowded_runs(
+            drawn.fill_polygon(&rings, false);
+            let runs = uncrowded_runs(
                 &rings,
-                &texture,
+                &drawn,
                 &silhouette,
                 &near_outline,
                 section_gap_px,
                 texture_px,
-            )
+            );
+            for (run, closed) in &runs {
+                drawn.stroke_polyline(run, *closed, texture_px, true);
+            }
+            runs
         };
-        for (run, closed) in &runs {
-            texture.stroke_polyline(run, *closed, texture_px, true);
-        }
         strokes.push(Stroked { rings, runs });
     }
-    texture.keep_within(&silhouette);
-    texture.paint(&outline, false);
     Drawn {
         silhouette,
         cut,
         outline,
-        texture,
         strokes,
     }
 }
@@ -729,7 +728,7 @@ fn composite(
     fallback: Option<Fallback>,
 ) -> Vec<(Canvas, Canvas, PartReport)> {
     let tris = ortho::part_triangles(mesh);
-    let mut drawn: Vec<Drawn> = placed
+    let drawn: Vec<Drawn> = placed
         .par_iter()
         .zip(tris.par_iter())
         .map(|(p, t)| draw(mesh, t, p, scale, res, widths))
@@ -746,19 +745,6 @@ fn composite(
     let mut texture_of = vec![0; drawn.len()];
     for (rank, &j) in by_size.iter().enumerate() {
         texture_of[j] = rank % TEXTURES.len();
-    }
-    match fill {
-        Fill::Sections => {}
-        Fill::Nothing => {
-            for d in &mut drawn {
-                d.texture = Canvas::new(res, d.silhouette.window());
-            }
-        }
-        Fill::Uniform(pattern) => {
-            for (j, d) in drawn.iter_mut().enumerate() {
-                d.texture = uniform_texture(d, &pattern, texture_of[j]);
-            }
-        }
     }
     // every nearer part hides its grown silhouette from the farther ones: their outlines
     // are erased there, their section lines drawn again stopping short of it
@@ -844,7 +830,10 @@ fn composite(
                     }
                 }
             } else {
-                let mut t = d.texture.clone();
+                let mut t = match fill {
+                    Fill::Uniform(pattern) => uniform_texture(d, &pattern, texture_of[j]),
+                    _ => Canvas::new(res, d.silhouette.window()),
+                };
                 hide(&mut t);
                 finish(t)
             };
@@ -925,12 +914,14 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     // the sheet, its picture (12 bytes a pixel) and two sheet-sized layers per part
     ctx.limits
         .check_raster("the sheet", w as u64, h as u64, 1 + 12 + 2 * n)?;
+    // the baseline's textures, for texture = uniform and for the parts that fall back
+    let pattern = Pattern {
+        pitch: params.length("texture_spacing")?.to_px(px),
+        line: widths[1],
+        dot: Length::mm(1.0).to_px(px),
+    };
     let fill = match params.choice("texture")? {
-        "uniform" => Fill::Uniform(Pattern {
-            pitch: params.length("texture_spacing")?.to_px(px),
-            line: widths[1],
-            dot: Length::mm(1.0).to_px(px),
-        }),
+        "uniform" => Fill::Uniform(pattern),
         "none" => Fill::Nothing,
         _ => Fill::Sections,
     };
@@ -939,11 +930,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             min_gap: widths[3].max(0.0),
             max_gap: params.length("texture_gap_max")?.to_px(px),
             tolerance: 0.5,
-            pattern: Pattern {
-                pitch: params.length("texture_spacing")?.to_px(px),
-                line: widths[1],
-                dot: Length::mm(1.0).to_px(px),
-            },
+            pattern,
         }),
         _ => None,
     };

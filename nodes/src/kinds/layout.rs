@@ -461,18 +461,9 @@ pub(crate) fn place(
         for comp in &components {
             for &p in comp {
                 let Some(q) = parent[p] else { continue };
-                let e = adj[p].iter().find(|&&(r, _)| r == q).map(|&(_, e)| e);
-                let a = e.map_or(s.centers[p], |e| s.connections[e].point);
-                let mut dir = s.proj(p, s.centers[p]) - s.proj(p, a);
-                if dir.length() < 1e-9 * diag.max(1e-300) {
-                    // centre on the connection: away from the parent's centre instead
-                    dir = (offset[p] + s.proj(p, a)) - (offset[q] + s.proj(q, s.centers[q]));
-                }
-                let step = if dir.length() > 1e-9 * diag.max(1e-300) {
-                    dir.normalize() * explode * diag
-                } else {
-                    DVec2::ZERO
-                };
+                let eps = 1e-9 * diag.max(1e-300);
+                let step =
+                    away_from_parent(s, &adj, &offset, p, q, eps).map_or(DVec2::ZERO, |d| d * explode * diag);
                 shift[p] = shift[q] + step;
             }
         }
@@ -483,7 +474,9 @@ pub(crate) fn place(
     // parts drawn across their parent: each, with the parts hanging from it, moves away from
     // its parent until the two overlap no more than the limit
     if let Some(limit) = separate {
-        separate_overlaps(s, mesh, &components, &parent, &adj, &mut offset, limit);
+        let b = union(&offset, &mut (0..n));
+        let diag = ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt();
+        separate_overlaps(s, mesh, &components, &parent, &adj, &mut offset, limit, diag);
     }
     // where the unconnected components go
     if components.len() > 1 {
@@ -536,20 +529,23 @@ pub(crate) fn place(
 }
 
 /// The direction in the view plane in which part `p` moves away from its parent `q`: from
-/// their connection point to `p`'s centre (as `explode` moves it), else from `q`'s centre.
-fn away_from_parent(s: &Scene, adj: &[Vec<(usize, usize)>], offset: &[DVec2], p: usize, q: usize) -> DVec2 {
+/// their connection point to `p`'s centre, else (the centre on the connection) from `q`'s
+/// centre to the connection; `None` when both are shorter than `eps`.
+fn away_from_parent(
+    s: &Scene,
+    adj: &[Vec<(usize, usize)>],
+    offset: &[DVec2],
+    p: usize,
+    q: usize,
+    eps: f64,
+) -> Option<DVec2> {
     let e = adj[p].iter().find(|&&(r, _)| r == q).map(|&(_, e)| e);
     let a = e.map_or(s.centers[p], |e| s.connections[e].point);
-    let dir = s.proj(p, s.centers[p]) - s.proj(p, a);
-    if dir.length() > 1e-9 {
-        return dir.normalize();
+    let mut dir = s.proj(p, s.centers[p]) - s.proj(p, a);
+    if dir.length() < eps {
+        dir = (offset[p] + s.proj(p, a)) - (offset[q] + s.proj(q, s.centers[q]));
     }
-    let dir = (offset[p] + s.proj(p, s.centers[p])) - (offset[q] + s.proj(q, s.centers[q]));
-    if dir.length() > 1e-9 {
-        dir.normalize()
-    } else {
-        DVec2::Y
-    }
+    (dir.length() > eps).then(|| dir.normalize())
 }
 
 /// Resolves parts drawn across their parent (a table top seen from above over its legs, a
@@ -560,6 +556,7 @@ fn away_from_parent(s: &Scene, adj: &[Vec<(usize, usize)>], offset: &[DVec2], p:
 /// its connection (as `explode` moves it), in steps of a cell, until they overlap no more
 /// than that or it has moved half the diagonal. Parts that only meet at their connection
 /// (legs under a seat, a handle on a mug) overlap little and stay where they are.
+#[allow(clippy::too_many_arguments)]
 fn separate_overlaps(
     s: &Scene,
     mesh: &Mesh,
@@ -568,6 +565,7 @@ fn separate_overlaps(
     adj: &[Vec<(usize, usize)>],
     offset: &mut [DVec2],
     limit: f64,
+    diag: f64,
 ) {
     let n = s.names.len();
     let tris = ortho::part_triangles(mesh);
@@ -582,14 +580,6 @@ fn separate_overlaps(
                 .collect()
         })
         .collect();
-    let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-    for (p, pts) in local.iter().enumerate() {
-        for q in pts {
-            let (x, y) = (q[0] + offset[p].x, q[1] + offset[p].y);
-            b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
-        }
-    }
-    let diag = ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt();
     if !(diag.is_finite() && diag > 0.0) {
         return;
     }
@@ -655,7 +645,7 @@ fn separate_overlaps(
             if !too_much(offset) {
                 continue;
             }
-            let dir = away_from_parent(s, adj, offset, p, q);
+            let dir = away_from_parent(s, adj, offset, p, q, 1e-9).unwrap_or(DVec2::Y);
             let moved = subtree(p);
             let mut total = 0.0;
             while total < 0.5 * diag && too_much(offset) {
