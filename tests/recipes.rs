@@ -105,9 +105,6 @@ const KNOWN_FAILING: &[(&str, &str)] = &[
     // nor the cut files pass the wood rule
     ("thesis.toml", "check"),
     ("thesis.toml", "cut"),
-    // issue 16: every sheet of ours and every baseline's check pass; one texture end on the
-    // tea set's baseline export is thin (a sugar cup's line clipped at a slant)
-    ("tactile-teaset.toml", "baseline-print"),
 ];
 
 /// What a failing check report says, briefly: the failing rules of a `tactile-check` (or

@@ -1026,6 +1026,33 @@ pub fn mask_image(mask: &Array2<bool>) -> Image {
     Image { rgb, alpha: None }
 }
 
+/// A layer without its pieces (8-connected) shorter than `stub_px`, the longer side of
+/// their bounding box: what fills and clipping leave of a line, which a finger reads as a
+/// dot, not a line (and which, a disk or two across, measures thinner than the line).
+pub fn without_stubs(mut c: Canvas, stub_px: f64) -> Canvas {
+    let (labels, n) = crate::raster::components(&c.mask);
+    if n == 0 {
+        return c;
+    }
+    let mut bbox = vec![[usize::MAX, usize::MAX, 0, 0]; n as usize];
+    for ((y, x), &l) in labels.indexed_iter() {
+        if l != crate::raster::NO_PIXEL {
+            let b = &mut bbox[l as usize];
+            *b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+        }
+    }
+    let stub: Vec<bool> = bbox
+        .iter()
+        .map(|b| (((b[2] - b[0]).max(b[3] - b[1]) + 1) as f64) < stub_px)
+        .collect();
+    for (m, &l) in c.mask.iter_mut().zip(labels.iter()) {
+        if l != crate::raster::NO_PIXEL && stub[l as usize] {
+            *m = false;
+        }
+    }
+    c
+}
+
 /// Keeps only the raised pixels that belong to a raised 2 x 2 block: the one-pixel nib a
 /// round cap rasterises to where its end falls between pixel centres goes (a tracer turns
 /// it into a long taper thinner than the line, which the laser's rules reject), and so do

@@ -70,8 +70,8 @@ use serde_json::{json, Value as Json};
 use crate::api::*;
 use crate::ortho::{self, Frame, View};
 use crate::sheet::{
-    self, mask_image, opened, without_nibs, Canvas, Paper, Window, MARGIN_PARAM, ORIENTATION_PARAM,
-    PAPER_PARAM,
+    self, mask_image, opened, without_nibs, without_stubs, Canvas, Paper, Window, MARGIN_PARAM,
+    ORIENTATION_PARAM, PAPER_PARAM,
 };
 use crate::sheet::{KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
 
@@ -755,6 +755,13 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
                     };
                     // slivers thinner than a line, where a line runs along the clip, go
                     let textured = without_nibs(opened(textured, (pattern.line - 1.0) / 2.0));
+                    // and of lines, the pieces the clip leaves shorter than the gap: a finger
+                    // reads them as dots, and the laser's rules, as slivers (dots stay dots)
+                    let textured = if TEXTURES[t] == "dots" {
+                        textured
+                    } else {
+                        without_stubs(textured, gap_px)
+                    };
                     texture = Some(union(texture, textured));
                 }
                 outline = Some(union(outline, o));
@@ -1250,6 +1257,45 @@ mod tests {
         }
     }
 
+    /// The pieces of line textures shorter than the 3 mm gap, each layer taken alone as the
+    /// laser export sees it (what the clip leaves of a line's end at a slant).
+    fn short_line_pieces(out: &Outputs) -> Vec<String> {
+        let paper = &legend(out)["paper"];
+        let Some(Value::Mask(sheet)) = out.get("sheet") else {
+            panic!()
+        };
+        let px_per_mm = sheet.dim().1 as f64 / paper["width_mm"].as_f64().unwrap();
+        let mut short = Vec::new();
+        for l in layers(out)
+            .iter()
+            .filter(|l| l.meta["role"] == "texture" && l.meta["texture"] != "dots")
+        {
+            let (labels, n) = crate::raster::components(&l.mask);
+            let mut bbox = vec![[usize::MAX, usize::MAX, 0, 0]; n as usize];
+            for ((y, x), &k) in labels.indexed_iter() {
+                if k != crate::raster::NO_PIXEL {
+                    let b = &mut bbox[k as usize];
+                    *b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+                }
+            }
+            for b in bbox {
+                let long = ((b[2] - b[0]).max(b[3] - b[1]) + 1) as f64 / px_per_mm;
+                if long < 3.0 {
+                    short.push(format!("{}: a piece {long:.2} mm long at {b:?}", l.name));
+                }
+            }
+        }
+        short
+    }
+
+    #[test]
+    fn line_textures_leave_no_piece_shorter_than_the_gap() {
+        for groups in ["per-part", "semantic"] {
+            let out = baseline(chair(), &[("texture_groups", ParamValue::Choice(groups.into()))]);
+            assert_eq!(short_line_pieces(&out), Vec::<String>::new(), "{groups}");
+        }
+    }
+
     #[test]
     fn visible_parts_are_outlined_textured_and_kept_apart() {
         let out = baseline(
@@ -1312,6 +1358,7 @@ mod tests {
         let t = &r["texture_spacing"];
         assert_eq!(t["pass"], json!(true), "{t}");
         assert_eq!(r["pass"], json!(true));
+        assert_eq!(short_line_pieces(&out), Vec::<String>::new());
     }
 
     #[test]

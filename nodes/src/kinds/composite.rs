@@ -37,8 +37,7 @@ use serde_json::{json, Value as Json};
 use crate::api::*;
 use crate::kinds::baseline::{Pattern, TEXTURES};
 use crate::ortho::{self, View};
-use crate::raster;
-use crate::sheet::{mask_image, opened, without_nibs, Canvas, Distances, Paper, Window};
+use crate::sheet::{mask_image, opened, without_nibs, without_stubs, Canvas, Distances, Paper, Window};
 
 pub const KIND: NodeKind = NodeKind {
     name: "composite",
@@ -400,33 +399,6 @@ fn touches(c: &Canvas, p: [f64; 2], r: f64) -> bool {
         }
     }
     false
-}
-
-/// A texture layer without its pieces (8-connected) shorter than `stub_px`, the longer side
-/// of their bounding box: what the later sections' white fills and the clipping leave of a
-/// line, which a finger reads as a dot, not a line.
-fn without_stubs(mut c: Canvas, stub_px: f64) -> Canvas {
-    let (labels, n) = raster::components(&c.mask);
-    if n == 0 {
-        return c;
-    }
-    let mut bbox = vec![[usize::MAX, usize::MAX, 0, 0]; n as usize];
-    for ((y, x), &l) in labels.indexed_iter() {
-        if l != raster::NO_PIXEL {
-            let b = &mut bbox[l as usize];
-            *b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
-        }
-    }
-    let stub: Vec<bool> = bbox
-        .iter()
-        .map(|b| (((b[2] - b[0]).max(b[3] - b[1]) + 1) as f64) < stub_px)
-        .collect();
-    for (m, &l) in c.mask.iter_mut().zip(labels.iter()) {
-        if l != raster::NO_PIXEL && stub[l as usize] {
-            *m = false;
-        }
-    }
-    c
 }
 
 /// The runs of `true` in a sequence as (start, length).
@@ -852,10 +824,15 @@ fn composite(
                             *m = false;
                         }
                     }
-                    without_nibs(out)
+                    // what the cut leaves beside the blunt end, thinner than a disk, goes
+                    finish(without_nibs(out))
                 }
                 None => finish(outline),
             };
+            // pieces of outline shorter than the section gap (or than an outline is wide):
+            // tiny islands of the silhouette, what a cut leaves of a corner. A finger traces
+            // no outline in them, and a disk or two across measures thinner than a line
+            let outline = without_stubs(outline, widths[0].max(widths[3]));
             (outline, texture, report)
         })
         .collect();
@@ -989,7 +966,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
 mod tests {
     use super::*;
     use crate::kinds::layout::tests::{boxes, cameras, floats, graph, part_named, run_layout, strs};
-    use crate::raster::squared_edt;
+    use crate::raster::{self, squared_edt};
     use ndarray::Array2;
     use std::sync::Arc;
 
@@ -1351,6 +1328,57 @@ mod tests {
         assert_eq!(r["parts"][0]["texture"], json!("sections"), "{r}");
         assert!(r["parts"][0].get("fallback").is_none());
         assert_eq!(r["fallbacks"], json!(0));
+    }
+
+    /// The pieces (8-connected) of a mask and the longer side of each one's bounding box.
+    fn piece_lengths(m: &Array2<bool>) -> Vec<usize> {
+        let (labels, n) = raster::components(m);
+        let mut bbox = vec![[usize::MAX, usize::MAX, 0, 0]; n as usize];
+        for ((y, x), &k) in labels.indexed_iter() {
+            if k != raster::NO_PIXEL {
+                let b = &mut bbox[k as usize];
+                *b = [b[0].min(x), b[1].min(y), b[2].max(x), b[3].max(y)];
+            }
+        }
+        bbox.iter().map(|b| (b[2] - b[0]).max(b[3] - b[1]) + 1).collect()
+    }
+
+    #[test]
+    fn a_speck_of_a_part_gets_no_outline_a_small_piece_does() {
+        // one part of a big box and a far island: a sliver (a thread of a low-poly mesh, a
+        // chess piece's tip) or a small block; seen from the front
+        let run = |island: f64| {
+            let m = crate::kinds::layout::tests::boxes_in_parts(
+                &[
+                    (0, [0.0, 0.0, 0.0], [4.0, 1.0, 4.0]),
+                    (0, [5.0, 0.0, 1.0], [5.0 + island, 1.0, 1.0 + island]),
+                ],
+                &["body"],
+            );
+            let centers = [[2.5, 0.5, 2.0]];
+            let g = graph(&["body"], &centers, &[]);
+            let front = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
+            let c = cameras(&["body"], &centers, &[front]);
+            let l = match &run_layout(&m, &g, &c, &[("paper", ParamValue::Choice("a4".into()))]).unwrap()
+                ["layout"]
+            {
+                Value::Data(d) => d.clone(),
+                _ => unreachable!(),
+            };
+            let scale = l["scale"].as_f64().unwrap();
+            let out = run_composite(&m, &c, &l, None, &[], None).unwrap();
+            (island * scale, piece_lengths(layer(&out, "body", "outline")))
+        };
+        // under the 2 mm section gap: the island's outline would be a blob a few pixels
+        // across, which tactile-check measures thinner than a line; it goes
+        let (mm, pieces) = run(0.02);
+        assert!(mm < 1.5, "{mm} mm");
+        assert_eq!(pieces.len(), 1, "{mm} mm: {pieces:?}");
+        assert!(pieces[0] > 1000, "{pieces:?}");
+        // a 7 mm block keeps its outline
+        let (mm, pieces) = run(0.2);
+        assert!(mm > 5.0, "{mm} mm");
+        assert_eq!(pieces.len(), 2, "{mm} mm: {pieces:?}");
     }
 
     #[test]
