@@ -40,6 +40,7 @@ mod kinds {
     pub mod layout;
     pub mod load_image;
     pub mod load_mesh;
+    pub mod mesh_export;
     pub mod morphology;
     pub mod palette;
     pub mod parts;
@@ -77,6 +78,7 @@ pub const ALL: &[NodeKind] = &[
     kinds::layout::KIND,
     kinds::load_image::KIND,
     kinds::load_mesh::KIND,
+    kinds::mesh_export::KIND,
     kinds::morphology::KIND,
     kinds::palette::KIND,
     kinds::parts::KIND,

@@ -67,7 +67,10 @@
 //!   its up is the world vertical, unless that view would swap the left-right order the
 //!   master shows between c̄_j and the connection points (any pair more than 5% of the
 //!   part's box diagonal apart horizontally in both pictures): then least-squares. Steep
-//!   views (tops, bottoms) have no vertical to keep and take least-squares too.
+//!   views (tops, bottoms) have no vertical to keep: they take least-squares squared to the
+//!   page, the nearest of the four turns that lay the part's box edges along the page's
+//!   axes (reported as `box-aligned`), so a table top or a drawer seen from above is not
+//!   drawn at whatever angle the connections' offsets give (45° on the glass table's slabs).
 //!
 //! The camera's centre is c̄_j from the parts graph.
 //!
@@ -177,7 +180,7 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Choice(Align::NAMES),
             default: Default::Choice("upright"),
             unit: "",
-            doc: "the part cameras' up: upright (world vertical where the view shows it and keeps the connections' left-right order, else least-squares), least-squares (match all connections' horizontal offsets), thesis-average (4.3.5: average of one angle per connection)",
+            doc: "the part cameras' up: upright (world vertical where the view shows it and keeps the connections' left-right order; tops and bottoms squared to the page; else least-squares), least-squares (match all connections' horizontal offsets), thesis-average (4.3.5: average of one angle per connection)",
         },
         ParamSpec {
             name: "face",

@@ -262,6 +262,10 @@ pub(super) enum Align {
     LeastSquares,
     /// The thesis' literal rule: the average of one θ_ij per connection ([`thesis_average`]).
     ThesisAverage,
+    /// What `upright` does with a view from above or below, which shows no vertical: the
+    /// least-squares turn, squared to the nearest turn that lays the part's box edges along
+    /// the page ([`box_aligned_turn`]). Not a parameter value.
+    BoxAligned,
 }
 
 impl Align {
@@ -281,6 +285,7 @@ impl Align {
             Align::Upright => "upright",
             Align::LeastSquares => "least-squares",
             Align::ThesisAverage => "thesis-average",
+            Align::BoxAligned => "box-aligned",
         }
     }
 }
@@ -381,6 +386,22 @@ pub(super) fn upright_turn(
     let alpha = vertical.dot(view.right).atan2(vertical.dot(view.up));
     let alpha = if alpha.abs() < 1e-12 { 0.0 } else { alpha };
     let upright = turned(view, alpha);
+    keeps_order(&upright, center, connections, master, scale, false).then_some(alpha)
+}
+
+/// Whether `view` keeps the left-right order the master shows between the centre and the
+/// connection points: no pair more than [`ORDER_SLACK`] of `scale` apart horizontally in
+/// both pictures swaps sides; with `strict`, no pair apart in the master's picture comes
+/// within the slack in the view's either (four legs at a seat's corners, which the master
+/// sees side by side, must not pair up one behind the other).
+fn keeps_order(
+    view: &View,
+    center: DVec3,
+    connections: &[DVec3],
+    master: &View,
+    scale: f64,
+    strict: bool,
+) -> bool {
     let slack = ORDER_SLACK * scale;
     let points: Vec<DVec3> = std::iter::once(center)
         .chain(connections.iter().copied())
@@ -388,13 +409,44 @@ pub(super) fn upright_turn(
     for (i, &p) in points.iter().enumerate() {
         for &q in &points[i + 1..] {
             let v = q - p;
-            let (w, x) = (v.dot(master.right), v.dot(upright.right));
-            if w.abs() > slack && x.abs() > slack && w * x < 0.0 {
-                return None;
+            let (w, x) = (v.dot(master.right), v.dot(view.right));
+            if w.abs() > slack && (x.abs() > slack || strict) && w * x <= 0.0 {
+                return false;
+            }
+            if strict && w.abs() > slack && x.abs() <= slack {
+                return false;
             }
         }
     }
-    Some(alpha)
+    true
+}
+
+/// For a view from above or below, of the four turns about the view axis that lay one of
+/// the part's in-plane box axes (`axes` less the view axis `s`) along the page's vertical,
+/// the nearest to `alpha`: a table top, a mattress or a drawer seen from above keeps its
+/// edges square to the page (the least-squares turn alone leaves it at whatever angle the
+/// connections' offsets give, 45° on a glass table's slabs), turned no more than 45° from
+/// where least squares put it. `upright` takes it only where the connections keep the
+/// left-right order the master shows, none pairing up ([`keeps_order`], strict).
+pub(super) fn box_aligned_turn(view: &View, axes: &[DVec3; 3], s: usize, alpha: f64) -> f64 {
+    let mut best = (f64::INFINITY, alpha);
+    for (k, &a) in axes.iter().enumerate() {
+        if k == s {
+            continue;
+        }
+        for v in [a, -a] {
+            let (x, y) = (v.dot(view.right), v.dot(view.up));
+            if x.hypot(y) < 1e-9 {
+                continue;
+            }
+            let t = wrap(x.atan2(y));
+            let d = wrap(t - alpha).abs();
+            if d < best.0 - 1e-12 {
+                best = (d, t);
+            }
+        }
+    }
+    best.1
 }
 
 /// The index of the PCA axis the camera looks along, and whether the front rule chose it
@@ -479,12 +531,33 @@ pub(super) fn part_camera(
     let (alpha, align) = match align {
         Align::Upright => match upright_turn(&initial, center, conns, master, g.diagonal) {
             Some(a) => (a, Align::Upright),
+            None if is_steep(initial.direction) => {
+                let ls = least_squares();
+                let squared = box_aligned_turn(&initial, &g.axes, s, ls);
+                if keeps_order(
+                    &turned(&initial, squared),
+                    center,
+                    conns,
+                    master,
+                    g.diagonal,
+                    true,
+                ) {
+                    (squared, Align::BoxAligned)
+                } else {
+                    (ls, Align::LeastSquares)
+                }
+            }
             None => (least_squares(), Align::LeastSquares),
         },
         Align::LeastSquares => (least_squares(), Align::LeastSquares),
         Align::ThesisAverage => (
             thesis_average(&initial, center, conns, master, g.diagonal),
             Align::ThesisAverage,
+        ),
+        // not a parameter value: parsed as upright's steep case, unconditionally squared
+        Align::BoxAligned => (
+            box_aligned_turn(&initial, &g.axes, s, least_squares()),
+            Align::BoxAligned,
         ),
     };
     PartCamera {

@@ -623,7 +623,9 @@ fn upright_falls_back_where_the_vertical_would_swap_left_and_right() {
     assert_eq!(c[0].align, Align::LeastSquares);
     let ls = cameras_under(&m, &sk, &master, Align::LeastSquares, FRONT);
     assert_eq!(c[0].rotation, ls[0].rotation);
-    // a seat seen from above has no vertical to keep
+    // a seat seen from above has no vertical to keep; squared to the page its four legs
+    // would pair up one behind the other, which the master sees side by side, so it keeps
+    // least squares
     let chair = chair();
     let c = cameras_under(
         &chair,
@@ -637,6 +639,39 @@ fn upright_falls_back_where_the_vertical_would_swap_left_and_right() {
     assert!(c[2..]
         .iter()
         .all(|leg| leg.align == Align::Upright && is_up(&leg.view)));
+}
+
+#[test]
+fn a_top_seen_from_above_is_squared_to_the_page_where_its_connections_allow() {
+    // a 2 x 1 top on one post at its centre, the master 20° round from the front: the
+    // top's camera looks down, and its edges lie along the page's axes
+    let m = boxes(
+        &[
+            (0, [-1.0, -0.5, 1.0], [1.0, 0.5, 1.05]),
+            (1, [-0.05, -0.05, 0.0], [0.05, 0.05, 1.0]),
+        ],
+        &["top", "post"],
+    );
+    let sk = line_skeleton(
+        &m,
+        &[
+            Some((DVec3::new(-1.0, 0.0, 1.025), DVec3::new(1.0, 0.0, 1.025))),
+            Some((DVec3::new(0.0, 0.0, 0.0), DVec3::new(0.0, 0.0, 1.0))),
+        ],
+    );
+    let master = ring_view(DVec3::new(0.0, 0.0, 0.5), 20.0);
+    let square = |v: &View| v.right.x.abs().max(v.right.y.abs()) > 1.0 - 1e-9;
+    let c = cameras_under(&m, &sk, &master, Align::Upright, FRONT);
+    assert!(c[0].view.direction.z.abs() > 0.999, "{:?}", c[0].view.direction);
+    assert_eq!(c[0].align, Align::BoxAligned);
+    assert!(square(&c[0].view), "{:?}", c[0].view.right);
+    // within 45° of least squares' turn, which alone leaves the top at a slant
+    let ls = cameras_under(&m, &sk, &master, Align::LeastSquares, FRONT);
+    assert!(!square(&ls[0].view), "{:?}", ls[0].view.right);
+    let turn = wrap(c[0].rotation - ls[0].rotation).abs();
+    assert!(turn <= std::f64::consts::FRAC_PI_4 + 1e-9, "{turn}");
+    // the post is upright
+    assert_eq!(c[1].align, Align::Upright);
 }
 
 /// Per connection, the smaller turn that matches its horizontal offset (or, out of reach,
