@@ -51,6 +51,7 @@ mod kinds {
     pub mod shading;
     pub mod skeleton;
     pub mod smoothness;
+    pub mod study_analysis;
     pub mod tactile_check;
     pub mod threshold;
     pub mod water_map;
@@ -89,6 +90,7 @@ pub const ALL: &[NodeKind] = &[
     kinds::shading::KIND,
     kinds::skeleton::KIND,
     kinds::smoothness::KIND,
+    kinds::study_analysis::KIND,
     kinds::tactile_check::KIND,
     kinds::threshold::KIND,
     kinds::water_map::KIND,
