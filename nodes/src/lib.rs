@@ -52,6 +52,7 @@ mod kinds {
     pub mod skeleton;
     pub mod smoothness;
     pub mod study_analysis;
+    pub mod study_schedule;
     pub mod tactile_check;
     pub mod threshold;
     pub mod water_map;
@@ -91,6 +92,7 @@ pub const ALL: &[NodeKind] = &[
     kinds::skeleton::KIND,
     kinds::smoothness::KIND,
     kinds::study_analysis::KIND,
+    kinds::study_schedule::KIND,
     kinds::tactile_check::KIND,
     kinds::threshold::KIND,
     kinds::water_map::KIND,
