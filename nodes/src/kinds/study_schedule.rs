@@ -20,7 +20,8 @@
 //!
 //! Outputs: `schedule` (JSON, per participant the order of styles and every trial),
 //! `facilitator` (Markdown, a section per participant: what to lay out left to right and
-//! which sheet to hand over, with a blank for the answer) and `form` (CSV, a row per scored
+//! which sheet to hand over, with a blank for the answer), the same as `facilitator-pdf` (a
+//! landscape A4 page per participant, to print) and `form` (CSV, a row per scored
 //! trial with an empty `answer` column; `study-analysis` reads it back once filled in).
 
 use serde_json::json;
@@ -38,6 +39,11 @@ pub const KIND: NodeKind = NodeKind {
             "facilitator",
             PortType::Document,
             "Markdown: per participant, what to lay out and hand over, trial by trial",
+        ),
+        PortSpec::new(
+            "facilitator-pdf",
+            PortType::Document,
+            "the facilitator's sheet as PDF: a landscape A4 page per participant",
         ),
         PortSpec::new(
             "form",
@@ -216,6 +222,8 @@ fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, Node
     let shuffled_table = params.choice("table_order")? == "shuffled";
     let width = n.to_string().len().max(2);
     let mut people = Vec::with_capacity(n);
+    // per participant: the heading and the rows of the PDF sheet
+    let mut pages: Vec<(String, Vec<[String; 6]>)> = Vec::with_capacity(n);
     let mut md = String::from("# Tactile matching study: the facilitator's sheet\n\n");
     md.push_str(&format!(
         "{n} participants, {} objects in this order: {}. Each participant matches every object \
@@ -278,6 +286,7 @@ fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, Node
             "\n## {id}: {} first\n\n| trial | sheet | object | left | middle | right | answer |\n|---|---|---|---|---|---|---|\n",
             styles[0]
         ));
+        let mut rows = Vec::with_capacity(trials.len());
         for t in &trials {
             let label = if t.number == 0 {
                 "training".to_string()
@@ -288,6 +297,14 @@ fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, Node
                 "| {label} | {} | {} | {} | {} | {} | |\n",
                 t.style, t.object.name, t.table[0], t.table[1], t.table[2]
             ));
+            rows.push([
+                label,
+                t.style.to_string(),
+                t.object.name.clone(),
+                t.table[0].to_string(),
+                t.table[1].to_string(),
+                t.table[2].to_string(),
+            ]);
             if t.number > 0 {
                 let cells = [
                     id.as_str(),
@@ -319,6 +336,7 @@ fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, Node
                 })
             })
             .collect();
+        pages.push((format!("{id}: {} first", styles[0]), rows));
         people.push(json!({"participant": id, "first": styles[0], "trials": trial_json}));
     }
     let first_count = baseline_first.iter().filter(|&&b| b).count();
@@ -341,8 +359,73 @@ fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, Node
     Ok(Outputs::from([
         ("schedule", Value::Data(schedule)),
         ("facilitator", doc("md", md)),
+        (
+            "facilitator-pdf",
+            Value::Document(Document {
+                extension: "pdf".into(),
+                bytes: sheet_pdf(&pages),
+            }),
+        ),
         ("form", doc("csv", csv)),
     ]))
+}
+
+/// The facilitator's sheet as PDF (pdf-writer): a landscape A4 page per participant, the
+/// heading and a line per trial in Helvetica (a standard font, not embedded: the bytes
+/// depend only on the text), WinAnsi-encoded (characters outside Latin-1 print as "?").
+fn sheet_pdf(pages: &[(String, Vec<[String; 6]>)]) -> Vec<u8> {
+    use pdf_writer::{Content, Finish, Name, Pdf, Rect, Ref, Str};
+    let encode = |t: &str| -> Vec<u8> {
+        t.chars()
+            .map(|c| match c as u32 {
+                0x20..=0x7e | 0xa0..=0xff => c as u32 as u8,
+                _ => b'?',
+            })
+            .collect()
+    };
+    let mut pdf = Pdf::new();
+    let (catalog, tree, font) = (Ref::new(1), Ref::new(2), Ref::new(3));
+    let ids: Vec<Ref> = (0..pages.len()).map(|i| Ref::new(4 + 2 * i as i32)).collect();
+    pdf.catalog(catalog).pages(tree);
+    pdf.pages(tree)
+        .kids(ids.iter().copied())
+        .count(pages.len() as i32);
+    pdf.type1_font(font)
+        .base_font(Name(b"Helvetica"))
+        .encoding_predefined(Name(b"WinAnsiEncoding"));
+    // columns: trial, sheet, object, left, middle, right (pt from the left edge)
+    const X: [f32; 6] = [36.0, 96.0, 156.0, 296.0, 476.0, 656.0];
+    for (i, (heading, rows)) in pages.iter().enumerate() {
+        let content_id = Ref::new(5 + 2 * i as i32);
+        let mut page = pdf.page(ids[i]);
+        page.media_box(Rect::new(0.0, 0.0, 842.0, 595.0));
+        page.parent(tree);
+        page.contents(content_id);
+        page.resources().fonts().pair(Name(b"F1"), font);
+        page.finish();
+        let mut c = Content::new();
+        let line = |c: &mut Content, x: f32, y: f32, size: f32, text: &str| {
+            let bytes = encode(text);
+            c.begin_text();
+            c.set_font(Name(b"F1"), size);
+            c.next_line(x, y);
+            c.show(Str(&bytes));
+            c.end_text();
+        };
+        line(&mut c, X[0], 550.0, 16.0, heading);
+        let head = ["trial", "sheet", "object", "left", "middle", "right"];
+        for (x, h) in X.iter().zip(head) {
+            line(&mut c, *x, 520.0, 10.0, h);
+        }
+        for (r, row) in rows.iter().enumerate() {
+            let y = 500.0 - 22.0 * r as f32;
+            for (x, cell) in X.iter().zip(row) {
+                line(&mut c, *x, y, 10.0, cell);
+            }
+        }
+        pdf.stream(content_id, &c.finish());
+    }
+    pdf.finish()
 }
 
 /// A CSV field, quoted when it holds a comma (RFC 4180; names hold no quotes or breaks).
@@ -562,6 +645,76 @@ mod tests {
         assert_eq!(pooled["baseline"]["n"], json!(30));
         assert_eq!(pooled["baseline"]["k"], json!(left_drawn), "{stats}");
         assert_eq!(pooled["paired"]["pairs"], json!(30));
+    }
+
+    /// The PDF sheet, read back by poppler's pdftotext (skipped where it is missing): a page
+    /// per participant with its heading and every trial's object and table.
+    #[test]
+    fn the_pdf_sheet_has_a_page_per_participant_that_poppler_reads() {
+        let mut p = KIND.default_params();
+        p.insert(
+            "objects".into(),
+            ParamValue::Names(OBJECTS.iter().map(|s| s.to_string()).collect()),
+        );
+        p.insert("participants".into(), ParamValue::Int(3));
+        let ctx = Context {
+            seed: 9,
+            ..Context::default()
+        };
+        let out = (KIND.run)(&Inputs::new(BTreeMap::new()), &Params::new(p), &ctx).unwrap();
+        let Some(Value::Document(pdf)) = out.get("facilitator-pdf") else {
+            panic!()
+        };
+        assert_eq!(pdf.extension, "pdf");
+        assert!(pdf.bytes.starts_with(b"%PDF-"));
+        if std::process::Command::new("pdftotext")
+            .arg("-v")
+            .output()
+            .is_err()
+        {
+            eprintln!("skipped: pdftotext is not installed (apt-get install poppler-utils)");
+            return;
+        }
+        let path = std::env::temp_dir().join(format!("stylfab-schedule-{}.pdf", std::process::id()));
+        std::fs::write(&path, &pdf.bytes).unwrap();
+        let run = std::process::Command::new("pdftotext")
+            .args(["-layout".as_ref(), path.as_os_str(), "-".as_ref()])
+            .output()
+            .unwrap();
+        let _ = std::fs::remove_file(&path);
+        assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+        let text = String::from_utf8(run.stdout).unwrap();
+        let pages: Vec<&str> = text.split('\u{c}').filter(|p| !p.trim().is_empty()).collect();
+        assert_eq!(pages.len(), 3, "{text}");
+        let Some(Value::Data(s)) = out.get("schedule") else {
+            panic!()
+        };
+        for (i, page) in pages.iter().enumerate() {
+            let who = &s["schedule"][i];
+            assert!(
+                page.contains(&format!(
+                    "P{:02}: {} first",
+                    i + 1,
+                    who["first"].as_str().unwrap()
+                )),
+                "{page}"
+            );
+            for t in who["trials"].as_array().unwrap() {
+                let line = page
+                    .lines()
+                    .find(|l| {
+                        l.trim_start().starts_with(&format!(
+                            "{} ({})",
+                            t["trial"],
+                            t["block"].as_str().unwrap()
+                        ))
+                    })
+                    .unwrap_or_else(|| panic!("trial {} missing: {page}", t["trial"]));
+                for v in t["table"].as_array().unwrap() {
+                    assert!(line.contains(v.as_str().unwrap()), "{line}");
+                }
+            }
+        }
     }
 
     #[test]
