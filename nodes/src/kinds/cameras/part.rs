@@ -529,7 +529,9 @@ pub(super) fn part_camera(
     let initial = View::new(d, field_up(d, master), center);
     let least_squares = || up_rotation(&initial, center, conns, master, g.diagonal);
     let (alpha, align) = match align {
-        Align::Upright => match upright_turn(&initial, center, conns, master, g.diagonal) {
+        // BoxAligned is only ever reported, never asked for: it is upright's steep case
+        Align::Upright | Align::BoxAligned => match upright_turn(&initial, center, conns, master, g.diagonal)
+        {
             Some(a) => (a, Align::Upright),
             None if is_steep(initial.direction) => {
                 let ls = least_squares();
@@ -553,11 +555,6 @@ pub(super) fn part_camera(
         Align::ThesisAverage => (
             thesis_average(&initial, center, conns, master, g.diagonal),
             Align::ThesisAverage,
-        ),
-        // not a parameter value: parsed as upright's steep case, unconditionally squared
-        Align::BoxAligned => (
-            box_aligned_turn(&initial, &g.axes, s, least_squares()),
-            Align::BoxAligned,
         ),
     };
     PartCamera {
