@@ -2,7 +2,7 @@
 //! 179k-triangle chess board from the shared meshes (goal < 2 s; skipped with a message when
 //! `/work/shared/data/meshes` is absent), (2) layout + sections + composite (+ baseline) on the
 //! generated chess set (20 parts, about 50k triangles, `chess_set` in
-//! nodes/examples/demo_objects.rs, built in memory; goal < 1 s). The stages upstream of what
+//! nodes/examples/demo_objects/main.rs, built in memory; goal < 1 s). The stages upstream of what
 //! is timed run once, untimed. A node kind that is not registered yet is skipped, named.
 
 use std::collections::BTreeMap;
@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use stylfab_nodes::api::{Context, FileInput, Inputs, ParamValue, Params, PrintSize, Value};
 
-#[path = "../nodes/examples/demo_objects.rs"]
+#[path = "../nodes/examples/demo_objects/main.rs"]
 #[allow(dead_code)]
 mod demo_objects;
 

@@ -1,12 +1,14 @@
-//! The demo objects (`nodes/examples/demo_objects.rs`): the committed `recipes/objects/*.obj`
+//! The demo objects (`nodes/examples/demo_objects/main.rs`): the committed `recipes/objects/*.obj`
 //! are exactly what the generator writes now, every part is a closed outward-wound surface,
-//! and load-mesh + parts (run through the node registry) find the expected part graphs.
+//! and load-mesh + parts (run through the node registry) find the expected part graphs; the
+//! study objects' three variations each are closed, connected, of a real size, and differ in
+//! the parts their headers name.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 use std::sync::Arc;
 
-#[path = "../nodes/examples/demo_objects.rs"]
+#[path = "../nodes/examples/demo_objects/main.rs"]
 #[allow(dead_code)]
 mod demo_objects;
 
@@ -118,6 +120,13 @@ fn committed_objects_are_what_the_generator_writes() {
         .flatten()
         .map(|e| e.file_name().to_string_lossy().into_owned())
         .filter(|n| n.ends_with(".obj"))
+        .chain(
+            std::fs::read_dir(committed_dir.join(demo_objects::STUDY_DIR))
+                .unwrap()
+                .flatten()
+                .map(|e| format!("{}/{}", demo_objects::STUDY_DIR, e.file_name().to_string_lossy()))
+                .filter(|n| n.ends_with(".obj")),
+        )
         .collect();
     committed.sort();
     let mut generated = names.clone();
@@ -137,7 +146,7 @@ fn committed_objects_are_what_the_generator_writes() {
              `cargo run -p stylfab-nodes --example demo_objects -- recipes/objects`"
         );
     }
-    assert!(total < 1_500_000, "the committed objects take {total} bytes");
+    assert!(total < 3_000_000, "the committed objects take {total} bytes");
 }
 
 /// An object's file stem, the parts load-mesh splits, the part names and the graph's edges.
@@ -271,4 +280,126 @@ fn chess_set_is_the_benchmark_object() {
         .map(|n| ("board", n.as_str()))
         .collect();
     assert_eq!(found, pairs(&star));
+}
+
+/// Each study object (in the order presented, the jug last): its variations' labels and the
+/// parts that differ in each.
+const STUDY: &[(&str, [(&str, &[&str]); 3])] = &[
+    (
+        "monitor-1",
+        [
+            ("disc base", &["base"]),
+            ("square base", &["base"]),
+            ("two-foot base", &["foot-left", "foot-right"]),
+        ],
+    ),
+    (
+        "table-1",
+        [
+            ("rectangular legs", &["leg-1", "leg-2", "leg-3", "leg-4"]),
+            ("cylindrical legs", &["leg-1", "leg-2", "leg-3", "leg-4"]),
+            (
+                "cylindrical legs with connectors",
+                &["leg-1", "leg-2", "leg-3", "leg-4", "connector-1", "connector-2", "connector-3", "connector-4"],
+            ),
+        ],
+    ),
+    (
+        "headphones",
+        [
+            ("small cushions", &["earpiece-left", "earpiece-right", "cushion-left", "cushion-right"]),
+            ("large cushions", &["earpiece-left", "earpiece-right", "cushion-left", "cushion-right"]),
+            (
+                "large cushions with flat earpieces",
+                &["earpiece-left", "earpiece-right", "cushion-left", "cushion-right"],
+            ),
+        ],
+    ),
+    (
+        "chair",
+        [
+            ("curved back", &["back"]),
+            ("flat back", &["back"]),
+            ("flat back with cushion", &["back", "cushion"]),
+        ],
+    ),
+    (
+        "monitor-2",
+        [("flat screen", &["screen"]), ("curved screen", &["screen"]), ("CRT", &["screen"])],
+    ),
+    (
+        "table-2",
+        [
+            ("three legs", &["leg-1", "leg-2", "leg-3"]),
+            ("four legs", &["leg-1", "leg-2", "leg-3", "leg-4"]),
+            ("four tilted legs", &["leg-1", "leg-2", "leg-3", "leg-4"]),
+        ],
+    ),
+    (
+        "faucet",
+        [
+            ("one lever", &["handle-right"]),
+            ("two levers", &["handle-left", "handle-right"]),
+            ("two round handles", &["handle-left", "handle-right"]),
+        ],
+    ),
+    (
+        "jug",
+        [
+            ("round container", &["container"]),
+            ("square container", &["container"]),
+            ("hexagonal container", &["container"]),
+        ],
+    ),
+];
+
+#[test]
+fn study_objects_are_closed_connected_and_differ_where_they_say() {
+    let objects = demo_objects::study::study_objects();
+    assert_eq!(
+        objects.iter().map(|o| o.stem).collect::<Vec<_>>(),
+        STUDY.iter().map(|s| s.0).collect::<Vec<_>>()
+    );
+    for (object, (stem, expected)) in objects.iter().zip(STUDY) {
+        for (v, (label, changed)) in expected.iter().enumerate() {
+            let what = format!("{stem} ({label})");
+            assert_eq!(object.variations[v].label, *label, "{what}");
+            let mut found = demo_objects::study::changed_parts(object, v);
+            let mut want: Vec<String> = changed.iter().map(|s| s.to_string()).collect();
+            found.sort();
+            want.sort();
+            assert_eq!(found, want, "{what}: the parts that differ");
+            let text = demo_objects::study_obj_text(object, v);
+            let named = text.lines().nth(2).unwrap().split(": ").last().unwrap();
+            let mut named: Vec<String> = named.split(", ").map(String::from).collect();
+            named.sort();
+            assert_eq!(named, want, "{what}: the header's parts");
+            let (mesh, edges) = load_and_graph(stem, &text, &[]);
+            check_closed(&mesh);
+            // every part touches another: one connected graph
+            let mut reached = BTreeSet::from([mesh.part_names[0].clone()]);
+            loop {
+                let before = reached.len();
+                for (a, b) in &edges {
+                    if reached.contains(a) || reached.contains(b) {
+                        reached.insert(a.clone());
+                        reached.insert(b.clone());
+                    }
+                }
+                if reached.len() == before {
+                    break;
+                }
+            }
+            assert_eq!(reached.len(), mesh.part_names.len(), "{what}: parts not connected: {edges:?}");
+            // a real size: between a 20 cm jug and a 90 cm table (load-mesh turns y up to z up)
+            let (lo, hi) = mesh.vertices.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), v| {
+                ([0, 1, 2].map(|k| lo[k].min(v[k])), [0, 1, 2].map(|k| hi[k].max(v[k])))
+            });
+            let longest = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f32::max);
+            assert!((19.0..=95.0).contains(&longest), "{what}: {longest} cm long");
+            let floor = object.variations[v].parts.iter().flat_map(|p| &p.vertices).map(|q| q[2]).min();
+            // on the floor (the small cushions' headphones 0.8 cm above it, as the large ones stand)
+            assert!(floor.is_some_and(|z| (0..=8000).contains(&z)), "{what}: lowest point {floor:?}");
+        }
+    }
 }

@@ -13,286 +13,12 @@ use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::fmt::Write;
 
-type P = [f64; 3];
+#[path = "shapes.rs"]
+pub mod shapes;
+#[path = "study.rs"]
+pub mod study;
 
-fn add(a: P, b: P) -> P {
-    [a[0] + b[0], a[1] + b[1], a[2] + b[2]]
-}
-fn sub(a: P, b: P) -> P {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn mul(s: f64, a: P) -> P {
-    [s * a[0], s * a[1], s * a[2]]
-}
-fn dot(a: P, b: P) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-fn cross(a: P, b: P) -> P {
-    [
-        a[1] * b[2] - a[2] * b[1],
-        a[2] * b[0] - a[0] * b[2],
-        a[0] * b[1] - a[1] * b[0],
-    ]
-}
-fn unit(a: P) -> P {
-    mul(1.0 / dot(a, a).sqrt(), a)
-}
-
-/// Coordinates are kept as integers of 1e-4 cm: equal points weld, output is exact.
-const QUANTUM: f64 = 1e4;
-
-/// One named part: welded vertices and triangles (counter-clockwise seen from outside).
-pub struct Part {
-    pub name: String,
-    vertices: Vec<[i64; 3]>,
-    index: HashMap<[i64; 3], u32>,
-    triangles: Vec<[u32; 3]>,
-}
-
-impl Part {
-    fn new(name: &str) -> Part {
-        Part {
-            name: name.to_string(),
-            vertices: Vec::new(),
-            index: HashMap::new(),
-            triangles: Vec::new(),
-        }
-    }
-
-    fn vertex(&mut self, p: P) -> u32 {
-        let q = p.map(|x| (x * QUANTUM).round() as i64);
-        let next = self.vertices.len() as u32;
-        *self.index.entry(q).or_insert_with(|| {
-            self.vertices.push(q);
-            next
-        })
-    }
-
-    /// A triangle; dropped when two corners weld (the poles of revolved profiles).
-    fn tri(&mut self, a: P, b: P, c: P) {
-        let t = [self.vertex(a), self.vertex(b), self.vertex(c)];
-        if t[0] != t[1] && t[1] != t[2] && t[0] != t[2] {
-            self.triangles.push(t);
-        }
-    }
-
-    fn quad(&mut self, a: P, b: P, c: P, d: P) {
-        self.tri(a, b, c);
-        self.tri(a, c, d);
-    }
-
-    /// Quads between consecutive rows of a grid whose rows are closed rings; the outside is
-    /// on the side of (along the ring) x (along the rows).
-    fn rings(&mut self, rows: &[Vec<P>]) {
-        for w in rows.windows(2) {
-            let n = w[0].len();
-            for j in 0..n {
-                let k = (j + 1) % n;
-                self.quad(w[0][j], w[0][k], w[1][k], w[1][j]);
-            }
-        }
-    }
-
-    /// Moves the part rigidly: `f` must be a rotation plus translation (keeps the winding).
-    fn moved(&self, name: &str, f: impl Fn(P) -> P) -> Part {
-        let mut out = Part::new(name);
-        for t in &self.triangles {
-            let [a, b, c] = t.map(|i| f(self.vertices[i as usize].map(|q| q as f64 / QUANTUM)));
-            out.tri(a, b, c);
-        }
-        out
-    }
-
-    /// Adds all of `other`'s triangles (a second component of the same part).
-    fn absorb(&mut self, other: &Part) {
-        for t in &other.triangles {
-            let [a, b, c] = t.map(|i| other.vertices[i as usize].map(|q| q as f64 / QUANTUM));
-            self.tri(a, b, c);
-        }
-    }
-
-    pub fn triangle_count(&self) -> usize {
-        self.triangles.len()
-    }
-}
-
-/// An axis-aligned box from `lo` to `hi`, each face cut into cells no longer than `cell`.
-fn cuboid(part: &mut Part, lo: P, hi: P, cell: f64) {
-    let n = [0, 1, 2].map(|a| (((hi[a] - lo[a]) / cell).ceil() as usize).max(1));
-    let at = |a: usize, i: usize| lo[a] + (hi[a] - lo[a]) * (i as f64 / n[a] as f64);
-    // each face: the fixed axis and its side, then axes (u, v) with u x v the outward normal
-    for (fixed, high, u, v) in [
-        (2, false, 1, 0),
-        (2, true, 0, 1),
-        (1, false, 0, 2),
-        (1, true, 2, 0),
-        (0, false, 2, 1),
-        (0, true, 1, 2),
-    ] {
-        let f = if high { hi[fixed] } else { lo[fixed] };
-        let point = |i: usize, j: usize| {
-            let mut p = [0.0; 3];
-            p[fixed] = f;
-            p[u] = at(u, i);
-            p[v] = at(v, j);
-            p
-        };
-        for i in 0..n[u] {
-            for j in 0..n[v] {
-                part.quad(point(i, j), point(i + 1, j), point(i + 1, j + 1), point(i, j + 1));
-            }
-        }
-    }
-}
-
-/// Splits each segment of a polyline into pieces no longer than `step`.
-fn refine(points: &[[f64; 2]], step: f64) -> Vec<[f64; 2]> {
-    let mut out = vec![points[0]];
-    for w in points.windows(2) {
-        let d = ((w[1][0] - w[0][0]).powi(2) + (w[1][1] - w[0][1]).powi(2)).sqrt();
-        let n = ((d / step).ceil() as usize).max(1);
-        for k in 1..=n {
-            let t = k as f64 / n as f64;
-            out.push([
-                w[0][0] + t * (w[1][0] - w[0][0]),
-                w[0][1] + t * (w[1][1] - w[0][1]),
-            ]);
-        }
-    }
-    out
-}
-
-/// A surface of revolution: `profile` is (radius, height along `axis`) from a point on the
-/// axis to another point on the axis, outside on the left of the profile's direction in the
-/// (radius, height) plane (for a solid: bottom centre, outwards, up, back to the top centre).
-fn revolve(part: &mut Part, origin: P, axis: P, reference: P, profile: &[[f64; 2]], segments: usize) {
-    let w = unit(axis);
-    let u = unit(sub(reference, mul(dot(reference, w), w)));
-    let v = cross(w, u);
-    let rows: Vec<Vec<P>> = profile
-        .iter()
-        .map(|&[r, h]| {
-            (0..segments)
-                .map(|j| {
-                    let phi = 2.0 * PI * j as f64 / segments as f64;
-                    add(
-                        add(origin, mul(h, w)),
-                        add(mul(r * phi.cos(), u), mul(r * phi.sin(), v)),
-                    )
-                })
-                .collect()
-        })
-        .collect();
-    part.rings(&rows);
-}
-
-/// A closed cylinder of radius `r` from `a` to `b`.
-fn cylinder(part: &mut Part, a: P, b: P, r: f64, segments: usize, step: f64) {
-    let axis = sub(b, a);
-    let len = dot(axis, axis).sqrt();
-    let reference = if axis[2].abs() < 0.9 * len {
-        [0.0, 0.0, 1.0]
-    } else {
-        [1.0, 0.0, 0.0]
-    };
-    let profile = refine(&[[0.0, 0.0], [r, 0.0], [r, len], [0.0, len]], step);
-    revolve(part, a, axis, reference, &profile, segments);
-}
-
-/// A UV sphere.
-fn sphere(part: &mut Part, center: P, r: f64, segments: usize) {
-    let rings = segments / 2;
-    let profile: Vec<[f64; 2]> = (0..=rings)
-        .map(|i| {
-            let t = PI * i as f64 / rings as f64;
-            [r * t.sin(), -r * t.cos()]
-        })
-        .collect();
-    revolve(part, center, [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], &profile, segments);
-}
-
-/// A path point with its unit tangent.
-type Station = (P, P);
-
-/// A straight piece from `a` to `b` in pieces no longer than `step` (without `a`).
-fn line(a: P, b: P, step: f64) -> Vec<Station> {
-    let d = sub(b, a);
-    let n = ((dot(d, d).sqrt() / step).ceil() as usize).max(1);
-    let t = unit(d);
-    (1..=n)
-        .map(|k| (add(a, mul(k as f64 / n as f64, d)), t))
-        .collect()
-}
-
-/// An arc around `center` in the plane of unit vectors (e1, e2), angles `from` to `to`
-/// (radians, either direction), in `n` pieces (with both ends).
-fn arc(center: P, e1: P, e2: P, radius: f64, from: f64, to: f64, n: usize) -> Vec<Station> {
-    let sign = if to >= from { 1.0 } else { -1.0 };
-    (0..=n)
-        .map(|k| {
-            let a = from + (to - from) * k as f64 / n as f64;
-            let p = add(center, add(mul(radius * a.cos(), e1), mul(radius * a.sin(), e2)));
-            let t = mul(sign, add(mul(-a.sin(), e1), mul(a.cos(), e2)));
-            (p, t)
-        })
-        .collect()
-}
-
-/// A tube swept along `path` with the counter-clockwise cross-section `section` (in the
-/// (normal, binormal) plane, star-shaped around its origin), closed by flat caps. `normal`
-/// starts the parallel-transported frame (it is made orthogonal to the first tangent).
-fn sweep(part: &mut Part, path: &[Station], section: &[[f64; 2]], normal: P) {
-    let mut n = unit(sub(normal, mul(dot(normal, path[0].1), path[0].1)));
-    let mut rows = Vec::with_capacity(path.len());
-    for &(p, t) in path {
-        n = unit(sub(n, mul(dot(n, t), t)));
-        let b = cross(t, n);
-        rows.push(
-            section
-                .iter()
-                .map(|&[x, y]| add(p, add(mul(x, n), mul(y, b))))
-                .collect::<Vec<_>>(),
-        );
-    }
-    part.rings(&rows);
-    let (first, last) = (&rows[0], &rows[rows.len() - 1]);
-    let (c0, c1) = (path[0].0, path[path.len() - 1].0);
-    let m = section.len();
-    for j in 0..m {
-        let k = (j + 1) % m;
-        part.tri(c0, first[k], first[j]);
-        part.tri(c1, last[j], last[k]);
-    }
-}
-
-fn circle(r: f64, n: usize) -> Vec<[f64; 2]> {
-    (0..n)
-        .map(|j| {
-            let a = 2.0 * PI * j as f64 / n as f64;
-            [r * a.cos(), r * a.sin()]
-        })
-        .collect()
-}
-
-/// A rectangle `w` x `h` with corners rounded by `r`, counter-clockwise.
-fn rounded_rect(w: f64, h: f64, r: f64, per_corner: usize) -> Vec<[f64; 2]> {
-    let mut out = Vec::new();
-    for (k, (cx, cy)) in [
-        (w / 2.0 - r, h / 2.0 - r),
-        (-w / 2.0 + r, h / 2.0 - r),
-        (-w / 2.0 + r, -h / 2.0 + r),
-        (w / 2.0 - r, -h / 2.0 + r),
-    ]
-    .into_iter()
-    .enumerate()
-    {
-        for i in 0..=per_corner {
-            let a = PI / 2.0 * (k as f64 + i as f64 / per_corner as f64);
-            out.push([cx + r * a.cos(), cy + r * a.sin()]);
-        }
-    }
-    out
-}
+use shapes::*;
 
 /// Chair: seat and back boxes, four round legs under the seat's corners.
 fn chair() -> Vec<Part> {
@@ -719,10 +445,31 @@ fn coord(q: i64, out: &mut String) {
 /// The OBJ text of an object: one `o` per part, y up: a z-up point (x, y, z) is written as
 /// (x, z, -y), which load-mesh's default y-up turn maps back.
 pub fn obj_text(stem: &str, parts: &[Part]) -> String {
-    let mut out = format!(
+    let header = format!(
         "# stylfab demo object \"{stem}\": generated by nodes/examples/demo_objects.rs (ours, CC0);\n\
          # y up, centimetres, one `o` per part, closed outward-wound triangle meshes\n"
     );
+    obj_body(header, parts)
+}
+
+/// The OBJ text of one variation of a study object, its header naming the variation and the
+/// parts that differ from the other two.
+pub fn study_obj_text(object: &study::StudyObject, v: usize) -> String {
+    let changed = study::changed_parts(object, v);
+    let header = format!(
+        "# stylfab study object \"{}\", variation {} of 3: {} (thesis 4.4, User Study 3{});\n\
+         # generated by nodes/examples/demo_objects (ours, CC0); y up, centimetres, one `o` per part,\n\
+         # closed outward-wound triangle meshes; parts that differ from the other variations: {}\n",
+        object.stem,
+        v + 1,
+        object.variations[v].label,
+        if v == 1 { "; the one the sheets draw" } else { "" },
+        if changed.is_empty() { "none".to_string() } else { changed.join(", ") },
+    );
+    obj_body(header, &object.variations[v].parts)
+}
+
+fn obj_body(mut out: String, parts: &[Part]) -> String {
     let mut base = 1usize;
     for part in parts {
         let _ = writeln!(out, "o {}", part.name);
@@ -749,7 +496,8 @@ pub fn obj_text(stem: &str, parts: &[Part]) -> String {
     out
 }
 
-/// Writes every demo object as `<dir>/<stem>.obj`; returns the file names.
+/// Writes every demo object as `<dir>/<stem>.obj` and every study object's variations as
+/// `<dir>/study/<stem>--<variation>.obj`; returns the file names (relative to `dir`).
 pub fn write_all(dir: &std::path::Path) -> std::io::Result<Vec<String>> {
     std::fs::create_dir_all(dir)?;
     let mut names = Vec::new();
@@ -758,11 +506,24 @@ pub fn write_all(dir: &std::path::Path) -> std::io::Result<Vec<String>> {
         std::fs::write(dir.join(&name), obj_text(stem, &parts))?;
         names.push(name);
     }
+    let study_dir = dir.join(STUDY_DIR);
+    std::fs::create_dir_all(&study_dir)?;
+    for object in study::study_objects() {
+        for v in 0..3 {
+            let name = format!("{STUDY_DIR}/{}.obj", object.file_stem(v));
+            std::fs::write(dir.join(&name), study_obj_text(&object, v))?;
+            names.push(name);
+        }
+    }
     Ok(names)
 }
 
+/// The folder (under the demo objects' one) of the study objects' variations.
+pub const STUDY_DIR: &str = "study";
+
 /// `demo_objects [DIR] [--benchmark]`: writes the demo objects into DIR (default
-/// `recipes/objects`); `--benchmark` also writes the chess set as `chess-set.obj`.
+/// `recipes/objects`) and the study objects' variations into DIR/study; `--benchmark` also
+/// writes the chess set as `chess-set.obj`.
 #[allow(dead_code)]
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -771,28 +532,37 @@ fn main() {
         .find(|a| !a.starts_with("--"))
         .cloned()
         .unwrap_or_else(|| "recipes/objects".into());
-    let mut all = objects();
+    let mut files: Vec<(String, String, usize, usize)> = objects()
+        .iter()
+        .map(|(stem, parts)| {
+            let faces = parts.iter().map(Part::triangle_count).sum();
+            (format!("{stem}.obj"), obj_text(stem, parts), parts.len(), faces)
+        })
+        .collect();
     if args.iter().any(|a| a == "--benchmark") {
-        all.push(("chess-set", chess_set()));
+        let parts = chess_set();
+        let faces = parts.iter().map(Part::triangle_count).sum();
+        files.push(("chess-set.obj".into(), obj_text("chess-set", &parts), parts.len(), faces));
+    }
+    for object in study::study_objects() {
+        for v in 0..3 {
+            let parts = &object.variations[v].parts;
+            let faces = parts.iter().map(Part::triangle_count).sum();
+            let name = format!("{STUDY_DIR}/{}.obj", object.file_stem(v));
+            files.push((name, study_obj_text(&object, v), parts.len(), faces));
+        }
     }
     let dir_path = std::path::Path::new(&dir);
-    if let Err(e) = std::fs::create_dir_all(dir_path) {
-        eprintln!("cannot create {dir}: {e}");
-        std::process::exit(1);
-    }
-    for (stem, parts) in &all {
-        let path = dir_path.join(format!("{stem}.obj"));
-        let text = obj_text(stem, parts);
-        if let Err(e) = std::fs::write(&path, &text) {
+    for (name, text, parts, faces) in &files {
+        let path = dir_path.join(name);
+        let written = path
+            .parent()
+            .map_or(Ok(()), std::fs::create_dir_all)
+            .and_then(|_| std::fs::write(&path, text));
+        if let Err(e) = written {
             eprintln!("cannot write {}: {e}", path.display());
             std::process::exit(1);
         }
-        let faces: usize = parts.iter().map(Part::triangle_count).sum();
-        println!(
-            "{}: {} parts, {faces} triangles, {} bytes",
-            path.display(),
-            parts.len(),
-            text.len()
-        );
+        println!("{}: {parts} parts, {faces} triangles, {} bytes", path.display(), text.len());
     }
 }
