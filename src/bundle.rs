@@ -159,9 +159,12 @@ pub fn bundle(
 ) -> Result<Bundled> {
     let hasher = FileHasher::new(Some(store.memo_dir()));
     let graph = graph::load(recipe, set, &hasher)?;
+    // only the bundled outputs stay in memory (a study's 16 sheets of layers would not fit)
+    let finals: Vec<bool> = graph.dependents().iter().map(Vec::is_empty).collect();
     let opts = exec::Options {
         jobs,
-        keep_values: true,
+        keep_values: all,
+        keep_nodes: Some(finals),
         ..Default::default()
     };
     let result = exec::run(&graph, store, &opts, None)?;
@@ -253,18 +256,20 @@ pub fn bundle(
         for (p, spec) in node.kind.outputs.iter().enumerate() {
             let Some(v) = values.get(spec.name) else { continue };
             let name = export::file_name(&node.name, spec.name, p == 0, v);
-            export::write(&out.join(OUTPUTS), &name, v)?;
-            let files = export::encode_files(v)
-                .into_iter()
-                .map(|(rel, bytes)| FileEntry {
-                    path: if rel.is_empty() {
-                        format!("{OUTPUTS}/{name}")
-                    } else {
-                        format!("{OUTPUTS}/{name}/{rel}")
-                    },
+            // encoded once: written, and hashed for the manifest
+            let mut files = Vec::new();
+            for (rel, bytes) in export::encode_files(v) {
+                let path = if rel.is_empty() {
+                    format!("{OUTPUTS}/{name}")
+                } else {
+                    format!("{OUTPUTS}/{name}/{rel}")
+                };
+                put(&path, &bytes)?;
+                files.push(FileEntry {
+                    path,
                     blake3: hex(&bytes),
-                })
-                .collect();
+                });
+            }
             manifest.outputs.push(OutputEntry {
                 node: node.name.clone(),
                 port: spec.name.to_string(),
@@ -486,9 +491,11 @@ pub fn verify(dir: &Path, cache: Option<&Path>, jobs: Option<usize>) -> Result<V
         .collect::<Result<_>>()?;
     let recipe = tree.join(safe_path(&m.recipe)?);
     let graph = graph::load(&recipe, &set, &FileHasher::new(None))?;
+    let finals: Vec<bool> = graph.dependents().iter().map(Vec::is_empty).collect();
     let opts = exec::Options {
         jobs,
-        keep_values: true,
+        keep_values: m.all,
+        keep_nodes: Some(finals),
         ..Default::default()
     };
     let result = exec::run(&graph, &store, &opts, None)?;

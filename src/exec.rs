@@ -39,6 +39,10 @@ pub struct Options {
     pub force: Force,
     /// Keep every node's values in memory for the caller (for `--out` and golden tests).
     pub keep_values: bool,
+    /// Without `keep_values`: keep the values of the nodes marked here (by index; a bundle's
+    /// outputs, a test's checks), read back from the store when cached; the others are
+    /// dropped once their dependents have them.
+    pub keep_nodes: Option<Vec<bool>>,
     /// Once set, no further node is computed: nodes not yet started are skipped as
     /// cancelled (stored results are still looked up), nodes already computing finish.
     pub cancel: Option<Arc<AtomicBool>>,
@@ -281,7 +285,7 @@ impl<'a> Exec<'a> {
             ups.sort();
             ups.dedup();
             for u in ups {
-                if self.slots[u].pending_dependents.fetch_sub(1, Ordering::SeqCst) == 1 {
+                if self.slots[u].pending_dependents.fetch_sub(1, Ordering::SeqCst) == 1 && !self.marked(u) {
                     *self.slots[u].values.lock().unwrap() = None;
                 }
             }
@@ -344,11 +348,19 @@ impl<'a> Exec<'a> {
         Ok(KeyMaterial::new(node, inputs, self.graph.print))
     }
 
+    /// Whether the caller asked for node `i`'s values in `keep_nodes`.
+    fn marked(&self, i: usize) -> bool {
+        self.opts
+            .keep_nodes
+            .as_ref()
+            .is_some_and(|k| k.get(i) == Some(&true))
+    }
+
     /// Node `i`'s `run` (status cached) with the outputs of a stored `record`, its values
     /// read back when the caller keeps values.
     fn reuse(&self, i: usize, mut run: NodeRun, record: Record, key: &str) -> NodeRun {
         run.outputs = record.outputs;
-        if self.opts.keep_values {
+        if self.opts.keep_values || self.marked(i) {
             self.materialize(i, &run.outputs, key)
                 .map_err(|e| e.into_store_error())
                 .ok();
@@ -625,7 +637,10 @@ impl<'a> Exec<'a> {
             }
             values
         };
-        if self.opts.keep_values || self.slots[j].pending_dependents.load(Ordering::SeqCst) > 0 {
+        if self.opts.keep_values
+            || self.marked(j)
+            || self.slots[j].pending_dependents.load(Ordering::SeqCst) > 0
+        {
             *slot = Some(values.clone());
         }
         Ok(values)
@@ -804,5 +819,32 @@ mod tests {
         let cached = run(&graph, &store, &opts, None).unwrap();
         assert!(!cached.cancelled);
         assert_eq!(cached.count(Status::Cached), 2);
+    }
+
+    #[test]
+    fn only_the_marked_nodes_keep_their_values() {
+        // a -> b -> c, and d beside them: b and d marked
+        let graph = graph(vec![
+            node("a", &SOURCE, vec![]),
+            node("b", &PASS, wire(0)),
+            node("c", &PASS, wire(1)),
+            node("d", &SLOW, vec![]),
+        ]);
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let opts = Options {
+            keep_nodes: Some(vec![false, true, false, true]),
+            ..Default::default()
+        };
+        let kept = |r: &RunResult| r.values.iter().map(Option::is_some).collect::<Vec<_>>();
+        let fresh = run(&graph, &store, &opts, None).unwrap();
+        // a is dropped once b has it; b is kept though c has it too
+        assert_eq!(&kept(&fresh)[..2], [false, true]);
+        assert!(kept(&fresh)[3]);
+        // cached: only the marked ones are read back
+        let cached = run(&graph, &store, &opts, None).unwrap();
+        assert_eq!(cached.count(Status::Cached), 4);
+        assert_eq!(kept(&cached), [false, true, false, true]);
+        assert_eq!(fresh.values[1], cached.values[1]);
     }
 }

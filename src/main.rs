@@ -256,6 +256,7 @@ fn real_main(cli: Cli) -> Result<u8> {
                 jobs,
                 force: parse_force(force, &graph)?,
                 keep_values: out.is_some(),
+                keep_nodes: None,
                 cancel: None,
             };
             let progress = Progress::new(graph.nodes.len());

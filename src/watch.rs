@@ -210,6 +210,7 @@ impl Session {
             force: exec::Force::Nothing,
             keep_values: self.args.out.is_some() || self.server.is_some(),
             cancel: Some(self.cancel.clone()),
+            ..Default::default()
         };
         let result = match exec::run(&graph, &self.store, &opts, Some(&observer)) {
             Ok(r) => r,

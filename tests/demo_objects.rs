@@ -284,7 +284,9 @@ fn chess_set_is_the_benchmark_object() {
 
 /// Each study object (in the order presented, the jug last): its variations' labels and the
 /// parts that differ in each.
-const STUDY: &[(&str, [(&str, &[&str]); 3])] = &[
+type Variations<'a> = [(&'a str, &'a [&'a str]); 3];
+
+const STUDY: &[(&str, Variations)] = &[
     (
         "monitor-1",
         [
@@ -300,15 +302,30 @@ const STUDY: &[(&str, [(&str, &[&str]); 3])] = &[
             ("cylindrical legs", &["leg-1", "leg-2", "leg-3", "leg-4"]),
             (
                 "cylindrical legs with connectors",
-                &["leg-1", "leg-2", "leg-3", "leg-4", "connector-1", "connector-2", "connector-3", "connector-4"],
+                &[
+                    "leg-1",
+                    "leg-2",
+                    "leg-3",
+                    "leg-4",
+                    "connector-1",
+                    "connector-2",
+                    "connector-3",
+                    "connector-4",
+                ],
             ),
         ],
     ),
     (
         "headphones",
         [
-            ("small cushions", &["earpiece-left", "earpiece-right", "cushion-left", "cushion-right"]),
-            ("large cushions", &["earpiece-left", "earpiece-right", "cushion-left", "cushion-right"]),
+            (
+                "small cushions",
+                &["earpiece-left", "earpiece-right", "cushion-left", "cushion-right"],
+            ),
+            (
+                "large cushions",
+                &["earpiece-left", "earpiece-right", "cushion-left", "cushion-right"],
+            ),
             (
                 "large cushions with flat earpieces",
                 &["earpiece-left", "earpiece-right", "cushion-left", "cushion-right"],
@@ -325,7 +342,11 @@ const STUDY: &[(&str, [(&str, &[&str]); 3])] = &[
     ),
     (
         "monitor-2",
-        [("flat screen", &["screen"]), ("curved screen", &["screen"]), ("CRT", &["screen"])],
+        [
+            ("flat screen", &["screen"]),
+            ("curved screen", &["screen"]),
+            ("CRT", &["screen"]),
+        ],
     ),
     (
         "table-2",
@@ -390,16 +411,34 @@ fn study_objects_are_closed_connected_and_differ_where_they_say() {
                     break;
                 }
             }
-            assert_eq!(reached.len(), mesh.part_names.len(), "{what}: parts not connected: {edges:?}");
+            assert_eq!(
+                reached.len(),
+                mesh.part_names.len(),
+                "{what}: parts not connected: {edges:?}"
+            );
             // a real size: between a 20 cm jug and a 90 cm table (load-mesh turns y up to z up)
-            let (lo, hi) = mesh.vertices.iter().fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), v| {
-                ([0, 1, 2].map(|k| lo[k].min(v[k])), [0, 1, 2].map(|k| hi[k].max(v[k])))
-            });
+            let (lo, hi) = mesh
+                .vertices
+                .iter()
+                .fold(([f32::MAX; 3], [f32::MIN; 3]), |(lo, hi), v| {
+                    (
+                        [0, 1, 2].map(|k| lo[k].min(v[k])),
+                        [0, 1, 2].map(|k| hi[k].max(v[k])),
+                    )
+                });
             let longest = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f32::max);
             assert!((19.0..=95.0).contains(&longest), "{what}: {longest} cm long");
-            let floor = object.variations[v].parts.iter().flat_map(|p| &p.vertices).map(|q| q[2]).min();
+            let floor = object.variations[v]
+                .parts
+                .iter()
+                .flat_map(|p| &p.vertices)
+                .map(|q| q[2])
+                .min();
             // on the floor (the small cushions' headphones 0.8 cm above it, as the large ones stand)
-            assert!(floor.is_some_and(|z| (0..=8000).contains(&z)), "{what}: lowest point {floor:?}");
+            assert!(
+                floor.is_some_and(|z| (0..=8000).contains(&z)),
+                "{what}: lowest point {floor:?}"
+            );
         }
     }
 }

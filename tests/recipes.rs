@@ -194,8 +194,13 @@ fn every_recipe_runs_is_cached_and_passes_its_fabrication_checks() {
         if checks.is_empty() {
             continue;
         }
+        // only the checks' values are read back (a study's 16 sheets of layers would not fit)
+        let mut marked = vec![false; g.nodes.len()];
+        for &(i, _, _) in &checks {
+            marked[i] = true;
+        }
         let opts = exec::Options {
-            keep_values: true,
+            keep_nodes: Some(marked),
             ..Default::default()
         };
         let result = exec::run(&g, &store, &opts, None).unwrap();

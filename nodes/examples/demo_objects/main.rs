@@ -13,6 +13,8 @@ use std::collections::HashMap;
 use std::f64::consts::PI;
 use std::fmt::Write;
 
+#[path = "picture.rs"]
+pub mod picture;
 #[path = "shapes.rs"]
 pub mod shapes;
 #[path = "study.rs"]
@@ -464,7 +466,11 @@ pub fn study_obj_text(object: &study::StudyObject, v: usize) -> String {
         v + 1,
         object.variations[v].label,
         if v == 1 { "; the one the sheets draw" } else { "" },
-        if changed.is_empty() { "none".to_string() } else { changed.join(", ") },
+        if changed.is_empty() {
+            "none".to_string()
+        } else {
+            changed.join(", ")
+        },
     );
     obj_body(header, &object.variations[v].parts)
 }
@@ -521,9 +527,10 @@ pub fn write_all(dir: &std::path::Path) -> std::io::Result<Vec<String>> {
 /// The folder (under the demo objects' one) of the study objects' variations.
 pub const STUDY_DIR: &str = "study";
 
-/// `demo_objects [DIR] [--benchmark]`: writes the demo objects into DIR (default
-/// `recipes/objects`) and the study objects' variations into DIR/study; `--benchmark` also
-/// writes the chess set as `chess-set.obj`.
+/// `demo_objects [DIR] [--benchmark] [--picture=FILE]`: writes the demo objects into DIR
+/// (default `recipes/objects`) and the study objects' variations into DIR/study;
+/// `--benchmark` also writes the chess set as `chess-set.obj`, `--picture` a PNG of the study
+/// objects as figure 4.13 draws them.
 #[allow(dead_code)]
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
@@ -542,7 +549,12 @@ fn main() {
     if args.iter().any(|a| a == "--benchmark") {
         let parts = chess_set();
         let faces = parts.iter().map(Part::triangle_count).sum();
-        files.push(("chess-set.obj".into(), obj_text("chess-set", &parts), parts.len(), faces));
+        files.push((
+            "chess-set.obj".into(),
+            obj_text("chess-set", &parts),
+            parts.len(),
+            faces,
+        ));
     }
     for object in study::study_objects() {
         for v in 0..3 {
@@ -550,6 +562,12 @@ fn main() {
             let faces = parts.iter().map(Part::triangle_count).sum();
             let name = format!("{STUDY_DIR}/{}.obj", object.file_stem(v));
             files.push((name, study_obj_text(&object, v), parts.len(), faces));
+        }
+    }
+    if let Some(file) = args.iter().find_map(|a| a.strip_prefix("--picture=")) {
+        if let Err(e) = picture::study_picture(&study::study_objects()).save(file) {
+            eprintln!("cannot write {file}: {e}");
+            std::process::exit(1);
         }
     }
     let dir_path = std::path::Path::new(&dir);
@@ -563,6 +581,10 @@ fn main() {
             eprintln!("cannot write {}: {e}", path.display());
             std::process::exit(1);
         }
-        println!("{}: {parts} parts, {faces} triangles, {} bytes", path.display(), text.len());
+        println!(
+            "{}: {parts} parts, {faces} triangles, {} bytes",
+            path.display(),
+            text.len()
+        );
     }
 }

@@ -31,7 +31,13 @@ impl StudyObject {
         let label: String = self.variations[v]
             .label
             .chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
+            .map(|c| {
+                if c.is_ascii_alphanumeric() {
+                    c.to_ascii_lowercase()
+                } else {
+                    '-'
+                }
+            })
             .collect();
         format!("{}--{label}", self.stem)
     }
@@ -92,18 +98,15 @@ fn curved_slab(name: &str, width: f64, height: f64, depth: f64, radius: f64, y: 
     let mut p = Part::new(name);
     let half = (width / 2.0 / radius).asin();
     let centre = [0.0, y - radius, z];
-    let path = arc(
-        centre,
-        [0.0, 1.0, 0.0],
-        [1.0, 0.0, 0.0],
-        radius,
-        half,
-        -half,
-        24,
-    );
+    let path = arc(centre, [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], radius, half, -half, 24);
     // the section in the (normal, binormal) plane: the normal starts up (+z), the binormal is
     // then horizontal, across the slab
-    sweep(&mut p, &path, &rounded_rect(height, depth, 0.2, 2), [0.0, 0.0, 1.0]);
+    sweep(
+        &mut p,
+        &path,
+        &rounded_rect(height, depth, 0.2, 2),
+        [0.0, 0.0, 1.0],
+    );
     p
 }
 
@@ -131,7 +134,12 @@ fn monitor_1() -> StudyObject {
             var("square base", vec![screen(), neck(), square]),
             var(
                 "two-foot base",
-                vec![screen(), neck(), foot("foot-left", 210.0), foot("foot-right", 330.0)],
+                vec![
+                    screen(),
+                    neck(),
+                    foot("foot-left", 210.0),
+                    foot("foot-right", 330.0),
+                ],
             ),
         ],
     }
@@ -205,14 +213,26 @@ fn headphones(cushion: f64, flat: bool) -> Vec<Part> {
             .skip(1),
     );
     path.extend(line([rb, 0.0, 0.0], [rb, 0.0, -2.0], 0.5));
-    sweep(&mut band, &path, &rounded_rect(0.8, 3.0, 0.3, 3), [-1.0, 0.0, 0.0]);
+    sweep(
+        &mut band,
+        &path,
+        &rounded_rect(0.8, 3.0, 0.3, 3),
+        [-1.0, 0.0, 0.0],
+    );
     // the right earpiece's cup, revolved about -x from its outer face at x = rb + 1.5
     let (centre_z, re, depth) = (-7.0, 3.4, 2.2);
     let outer = rb + 1.5;
     let cup_profile: Vec<[f64; 2]> = if flat {
         vec![[0.0, 0.0], [re, 0.0], [re, depth], [0.0, depth]]
     } else {
-        vec![[0.0, 0.0], [1.8, 0.0], [2.9, 0.4], [re, 1.1], [re, depth], [0.0, depth]]
+        vec![
+            [0.0, 0.0],
+            [1.8, 0.0],
+            [2.9, 0.4],
+            [re, 1.1],
+            [re, depth],
+            [0.0, depth],
+        ]
     };
     let mut ear = Part::new("earpiece-right");
     revolve(
@@ -411,9 +431,17 @@ fn faucet() -> StudyObject {
         let mut path = vec![([0.0, 0.0, 13.0], [0.0, 0.0, 1.0])];
         path.extend(line([0.0, 0.0, 13.0], [0.0, 0.0, 16.0], 0.5));
         path.extend(
-            arc([4.5, 0.0, 16.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], 4.5, PI, 0.0, 30)
-                .into_iter()
-                .skip(1),
+            arc(
+                [4.5, 0.0, 16.0],
+                [1.0, 0.0, 0.0],
+                [0.0, 0.0, 1.0],
+                4.5,
+                PI,
+                0.0,
+                30,
+            )
+            .into_iter()
+            .skip(1),
         );
         path.extend(line([9.0, 0.0, 16.0], [9.0, 0.0, 14.5], 0.5));
         sweep(&mut s, &path, &circle(0.9, 16), [1.0, 0.0, 0.0]);
@@ -456,7 +484,10 @@ fn faucet() -> StudyObject {
         stem: "faucet",
         title: "faucet",
         variations: [
-            var("one lever", vec![base(), spout(), handle("handle-right", -1.0, &lever)]),
+            var(
+                "one lever",
+                vec![base(), spout(), handle("handle-right", -1.0, &lever)],
+            ),
             var(
                 "two levers",
                 vec![
@@ -525,7 +556,12 @@ fn jug(sides: usize) -> Vec<Part> {
         .skip(1),
     );
     path.extend(line([apothem + 2.0, 0.0, 6.0], [x0, 0.0, 6.0], 0.5));
-    sweep(&mut handle, &path, &rounded_rect(0.9, 1.6, 0.3, 2), [0.0, 0.0, 1.0]);
+    sweep(
+        &mut handle,
+        &path,
+        &rounded_rect(0.9, 1.6, 0.3, 2),
+        [0.0, 0.0, 1.0],
+    );
     vec![container, handle]
 }
 

@@ -11,8 +11,8 @@
 //! part and what is wrong; `report` writes it anyway and says so in the report. The facet
 //! normals are the triangles' own (right-hand rule), the 80-byte header names stylfab and
 //! the parts, and the attribute words are 0, so the bytes depend only on the mesh and
-//! parameters. `longest` scales the model to a printable size (a 75 cm table as a 120 mm
-//! reference: the report gives the scale, here 1:6.25). Beside the file, `report` gives per part the triangles, open, over-shared and
+//! parameters. `scale` prints a model (a 75 cm table at 0.125 is a 1:8 reference, 94 mm
+//! tall). Beside the file, `report` gives per part the triangles, open, over-shared and
 //! misoriented edges, volume (mm³) and box size (mm), and the whole model's size.
 
 use std::collections::HashMap;
@@ -43,11 +43,11 @@ pub const KIND: NodeKind = NodeKind {
             doc: "the unit of the mesh's coordinates (the demo objects are in cm)",
         },
         ParamSpec {
-            name: "longest",
-            ty: ParamType::Float { min: 0.0, max: 10_000.0 },
-            default: Default::Float(0.0),
-            unit: "mm",
-            doc: "the printed model's longest side (the mesh scaled to it, in proportion); 0: the mesh's own size in `unit`",
+            name: "scale",
+            ty: ParamType::Float { min: 1e-4, max: 1e4 },
+            default: Default::Float(1.0),
+            unit: "",
+            doc: "the printed size over the mesh's size in `unit`: 0.2 prints a 1:5 model (give an object's variations one scale, so they compare)",
         },
         ParamSpec {
             name: "parts",
@@ -166,8 +166,8 @@ fn normal(t: &[[f32; 3]; 3]) -> [f32; 3] {
 fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
     let mesh = inputs.mesh("mesh")?;
     let unit = params.choice("unit")?;
-    let longest = params.float("longest")?;
-    let mut k = mm_per(unit);
+    let scale = params.float("scale")?;
+    let k = mm_per(unit) * scale;
     let wanted = params.names("parts")?;
     for w in wanted {
         if !mesh.part_names.iter().any(|n| n == w) {
@@ -181,24 +181,6 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     let chosen: Vec<usize> = (0..mesh.part_names.len())
         .filter(|&j| wanted.is_empty() || wanted.contains(&mesh.part_names[j]))
         .collect();
-    if longest > 0.0 {
-        // the box of the chosen parts, in the mesh's unit
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for (t, &p) in mesh.triangles.iter().zip(&mesh.triangle_parts) {
-            if chosen.contains(&(p as usize)) {
-                for &v in t {
-                    for a in 0..3 {
-                        lo[a] = lo[a].min(f64::from(mesh.vertices[v as usize][a]));
-                        hi[a] = hi[a].max(f64::from(mesh.vertices[v as usize][a]));
-                    }
-                }
-            }
-        }
-        let side = (0..3).map(|a| hi[a] - lo[a]).fold(0.0, f64::max);
-        if side > 0.0 {
-            k = longest / side;
-        }
-    }
     // every chosen part's triangles in mm, in the mesh's order
     let mut per_part: Vec<Vec<[[f32; 3]; 3]>> = vec![Vec::new(); mesh.part_names.len()];
     for (t, &p) in mesh.triangles.iter().zip(&mesh.triangle_parts) {
@@ -300,7 +282,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     let report = json!({
         "unit": unit,
         "mm_per_unit": k,
-        "scale": format!("1:{}", r3(mm_per(unit) / k)),
+        "scale": format!("1:{}", r3(1.0 / scale)),
         "triangles": count,
         "size_mm": size,
         "closed": problems.is_empty(),
@@ -421,31 +403,26 @@ mod tests {
     }
 
     #[test]
-    fn longest_scales_the_model_in_proportion() {
-        // 5 x 3 x 7.5 cm at a longest side of 120 mm: 1:0.625, 80 x 48 x 120 mm
+    fn scale_prints_a_model_in_proportion() {
+        // 5 x 3 x 7.5 cm at 1:2.5: 20 x 12 x 30 mm
         let (bytes, r) = export(
             &two_boxes(),
             &[
                 ("unit", ParamValue::Choice("cm".into())),
-                ("longest", ParamValue::Float(120.0)),
+                ("scale", ParamValue::Float(0.4)),
             ],
         )
         .unwrap();
-        assert_eq!(r["size_mm"], json!([80.0, 48.0, 120.0]));
-        assert_eq!(r["scale"], json!("1:0.625"));
+        assert_eq!(r["size_mm"], json!([20.0, 12.0, 30.0]));
+        assert_eq!(r["scale"], json!("1:2.5"));
         let facets = read_stl(&bytes);
-        let top = facets.iter().flat_map(|f| f.1).map(|c| c[2]).fold(f32::MIN, f32::max);
-        assert!((top - 120.0).abs() < 0.01, "{top}");
-        // the scale of the chosen parts alone: the 7.5 cm post becomes 120 mm
-        let (_, r) = export(
-            &two_boxes(),
-            &[
-                ("parts", ParamValue::Names(vec!["base".into()])),
-                ("longest", ParamValue::Float(120.0)),
-            ],
-        )
-        .unwrap();
-        assert_eq!(r["size_mm"], json!([120.0, 90.0, 60.0]));
+        let top = facets
+            .iter()
+            .flat_map(|f| f.1)
+            .map(|c| c[2])
+            .fold(f32::MIN, f32::max);
+        assert!((top - 30.0).abs() < 0.01, "{top}");
+        assert_eq!(r["parts"][1]["volume_mm3"], json!(4.0 * 4.0 * 30.0));
     }
 
     #[test]
