@@ -601,12 +601,16 @@ pub fn convert_param(ty: &ParamType, item: &Item) -> Result<ParamValue, String> 
         }
         (ParamType::Color, Raw::Str(s)) => parse_color(s).map(ParamValue::Color),
         (ParamType::Color, _) => Err(format!("expected a colour like \"#e0a080\", found {got}")),
-        (ParamType::File, Raw::Str(s)) if !s.is_empty() => Ok(ParamValue::File(FileInput {
-            path: s.clone(),
-            bytes: Default::default(),
-            hash: String::new(),
-        })),
-        (ParamType::File, _) => Err(format!("expected a file path, found {got}")),
+        (ParamType::File | ParamType::Painting { .. }, Raw::Str(s)) if !s.is_empty() => {
+            Ok(ParamValue::File(FileInput {
+                path: s.clone(),
+                bytes: Default::default(),
+                hash: String::new(),
+            }))
+        }
+        (ParamType::File | ParamType::Painting { .. }, _) => {
+            Err(format!("expected a file path, found {got}"))
+        }
         (ParamType::Names, Raw::Array(items)) => {
             let mut names = Vec::new();
             for i in items {

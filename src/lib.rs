@@ -13,6 +13,7 @@
 
 pub mod bundle;
 pub mod diag;
+pub mod edit;
 pub mod exec;
 pub mod export;
 pub mod filehash;

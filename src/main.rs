@@ -315,6 +315,7 @@ fn real_main(cli: Cli) -> Result<u8> {
             let result = exec::run(&graph, &store, &opts, Some(&observer))?;
             progress.finish();
             let input = page::PageInput {
+                edit: None,
                 recipe: &recipe.recipe,
                 run: Some((&graph, &result)),
                 problems: None,

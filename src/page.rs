@@ -69,6 +69,9 @@ pub struct PageInput<'a> {
     pub run_number: u64,
     /// Served by `watch --serve`: subscribe to `/events` and refresh in place.
     pub live: bool,
+    /// What the page may edit (served by `watch --serve`): the scribble editor and the
+    /// parameter controls.
+    pub edit: Option<&'a crate::edit::Targets>,
 }
 
 /// Escapes text for HTML content and attribute values.
@@ -191,17 +194,34 @@ pub fn render(input: &PageInput<'_>, encoder: &mut Encoder) -> Page {
         body.push_str(&graph_svg(graph, result));
         body.push_str("</section>\n<section class=\"nodes\">\n");
         for i in 0..graph.nodes.len() {
-            node_html(&mut body, &mut files, encoder, graph, result, i, input.live);
+            node_html(
+                &mut body,
+                &mut files,
+                encoder,
+                graph,
+                result,
+                i,
+                input.live,
+                input.edit.is_some(),
+            );
         }
         body.push_str("</section>\n");
     }
     let title = title(input);
+    let (editor, edit_style, edit_script) = match (input.edit, input.run) {
+        (Some(targets), Some((graph, result))) => {
+            let (shell, config) = crate::edit::ui::shell(graph, result, targets);
+            body.push_str(&config);
+            (shell, crate::edit::ui::STYLE, crate::edit::ui::SCRIPT)
+        }
+        _ => (String::new(), "", ""),
+    };
     let script = if input.live { LIVE_SCRIPT } else { "" };
     let html = format!(
         "<!doctype html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\
 <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\
-<title>{}</title><style>{STYLE}</style></head>\n<body>\n<div id=\"root\" data-seq=\"{}\">\n{body}</div>\n\
-<div id=\"lightbox\" hidden><img alt=\"\"></div>\n<script>{LIGHTBOX_SCRIPT}{script}</script>\n</body></html>\n",
+<title>{}</title><style>{STYLE}{edit_style}</style></head>\n<body>\n{editor}<div id=\"root\" data-seq=\"{}\">\n{body}</div>\n\
+<div id=\"lightbox\" hidden><img alt=\"\"></div>\n<script>{LIGHTBOX_SCRIPT}{edit_script}{script}</script>\n</body></html>\n",
         esc(&title),
         input.seq
     );
@@ -213,6 +233,7 @@ pub fn render(input: &PageInput<'_>, encoder: &mut Encoder) -> Page {
     Page { files }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn node_html(
     body: &mut String,
     files: &mut BTreeMap<String, Arc<Vec<u8>>>,
@@ -221,6 +242,7 @@ fn node_html(
     result: &RunResult,
     i: usize,
     live: bool,
+    edit: bool,
 ) {
     let node = &graph.nodes[i];
     let run = &result.nodes[i];
@@ -265,11 +287,14 @@ fn node_html(
     if !node.kind.params.is_empty() {
         body.push_str("<table class=\"params\">\n");
         for spec in node.kind.params {
-            let Some(value) = node.params.get(spec.name) else {
+            let value = node.params.get(spec.name);
+            let auto = matches!(spec.default, stylfab_nodes::api::Default::Auto);
+            // an unset automatic parameter: shown only to be edited
+            if value.is_none() && !(edit && auto && crate::edit::editable_type(&spec.ty)) {
                 continue;
-            };
+            }
             let default = spec.default_value();
-            let changed = default.as_ref() != Some(value);
+            let changed = default.as_ref() != value;
             let default_text = match &default {
                 Some(d) if changed => format!("default {d}"),
                 Some(_) if node.explicit.contains(spec.name) => "set to the default".to_string(),
@@ -284,15 +309,22 @@ fn node_html(
             } else {
                 format!(" <span class=\"unit\">[{}]</span>", esc(spec.unit))
             };
+            let control = if edit {
+                crate::edit::ui::control(&node.name, spec, value, node.explicit.contains(spec.name))
+                    .map(|c| format!("<td class=\"edit\">{c}</td>"))
+                    .unwrap_or_default()
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 body,
-                "<tr class=\"{}\" data-param=\"{}\" title=\"{}\"><th>{}{}</th><td class=\"value\">{}{unit}</td><td class=\"default\">{}</td></tr>",
+                "<tr class=\"{}\" data-param=\"{}\" title=\"{}\"><th>{}{}</th><td class=\"value\">{}{unit}</td><td class=\"default\">{}</td>{control}</tr>",
                 if changed { "changed" } else { "unchanged" },
                 esc(spec.name),
                 esc(spec.doc),
                 if changed { "● " } else { "" },
                 esc(spec.name),
-                esc(&value.to_string()),
+                esc(&value.map_or_else(|| "auto".to_string(), |v| v.to_string())),
                 esc(&default_text)
             );
         }
@@ -352,7 +384,7 @@ fn mask_area<'m>(dim: (usize, usize), cells: impl Iterator<Item = &'m bool>, gra
 
 /// The `src` of a page file: the live page names the content so a browser never shows a
 /// stale image.
-fn src(name: &str, hash: &str, live: bool) -> String {
+pub(crate) fn src(name: &str, hash: &str, live: bool) -> String {
     if live {
         format!("{name}?v={}", &hash[..hash.len().min(16)])
     } else {
@@ -693,11 +725,13 @@ const LIVE_SCRIPT: &str = "
     fetch('/?seq='+want,{cache:'no-store'}).then(function(r){return r.text();}).then(function(t){
       var doc=new DOMParser().parseFromString(t,'text/html');
       var root=doc.getElementById('root');
-      if(root){document.getElementById('root').replaceWith(root);document.title=doc.title;}
+      if(root){document.getElementById('root').replaceWith(root);document.title=doc.title;
+        document.dispatchEvent(new CustomEvent('stylfab:page'));}
     }).finally(function(){busy=false;if(want>seq())setTimeout(refresh,50);});
   }
   function connect(){
     var es=new EventSource('/events');
+    document.dispatchEvent(new CustomEvent('stylfab:events',{detail:es}));
     es.onmessage=function(e){want=Math.max(want,+e.data);refresh();};
   }
   connect();

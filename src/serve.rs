@@ -5,12 +5,20 @@
 //! Bound to loopback (the default), it answers only requests whose `Host` names loopback
 //! (`127.0.0.1`, `localhost`, `[::1]`), so a web page elsewhere cannot read the report
 //! through DNS rebinding.
+//!
+//! With an [`Editor`], and only on loopback, it also takes the page's edits under `/edit/`
+//! (see [`crate::edit`]): `POST /edit/paint?target=NODE.PARAM` (a PNG),
+//! `POST /edit/param` and `POST /edit/region` (JSON), and `GET /edit/file?target=...` (the
+//! painted file as it is). Each needs the session's token in `X-Stylfab-Token`, a loopback
+//! `Origin` when one is sent, and a body within its size limit; a write is told to every
+//! page as an `edited` event on `/events`.
 
 use std::io::Write;
 use std::net::SocketAddr;
 use std::sync::{Arc, Mutex, RwLock};
 use std::time::Duration;
 
+use crate::edit::{EditError, Editor};
 use crate::page::{Page, INDEX};
 
 /// How often idle event streams get a comment line, so dead clients are noticed.
@@ -18,6 +26,7 @@ const HEARTBEAT: Duration = Duration::from_secs(15);
 
 struct Shared {
     page: RwLock<(u64, Page)>,
+    editor: Option<Arc<Editor>>,
     clients: Mutex<Vec<Box<dyn Write + Send>>>,
 }
 
@@ -30,7 +39,7 @@ pub struct Server {
 
 impl Server {
     /// Listens on `addr` (`127.0.0.1:0` picks a free port) and serves in the background.
-    pub fn start(addr: &str) -> Result<Server, String> {
+    pub fn start(addr: &str, editor: Option<Arc<Editor>>) -> Result<Server, String> {
         let http = tiny_http::Server::http(addr).map_err(|e| format!("cannot listen on {addr}: {e}"))?;
         let addr = http
             .server_addr()
@@ -38,6 +47,7 @@ impl Server {
             .ok_or_else(|| format!("{addr} is not an IP address"))?;
         let shared = Arc::new(Shared {
             page: RwLock::new((0, Page::default())),
+            editor,
             clients: Mutex::new(Vec::new()),
         });
         let s = shared.clone();
@@ -112,6 +122,10 @@ fn handle(shared: &Shared, request: tiny_http::Request, loopback: bool) {
         }
     }
     let get = matches!(request.method(), Method::Get | Method::Head);
+    if request.url().starts_with("/edit/") {
+        edit(shared, request, loopback);
+        return;
+    }
     if !get {
         let _ = request.respond(Response::from_string("only GET\n").with_status_code(405));
         return;
@@ -143,6 +157,124 @@ fn handle(shared: &Shared, request: tiny_http::Request, loopback: bool) {
             .with_header(header("Content-Type", "text/plain; charset=utf-8")),
     };
     let _ = request.respond(response);
+}
+
+fn header_value(request: &tiny_http::Request, name: &'static str) -> Option<String> {
+    request
+        .headers()
+        .iter()
+        .find(|h| h.field.equiv(name))
+        .map(|h| h.value.as_str().to_string())
+}
+
+/// The value of `key` in a URL's query (no escapes: the values asked for need none).
+fn query<'u>(url: &'u str, key: &str) -> Option<&'u str> {
+    let q = url.split_once('?')?.1;
+    q.split('&')
+        .find_map(|kv| kv.strip_prefix(key)?.strip_prefix('='))
+}
+
+fn json_response(status: u16, body: &serde_json::Value) -> tiny_http::Response<std::io::Cursor<Vec<u8>>> {
+    tiny_http::Response::from_data(body.to_string().into_bytes())
+        .with_status_code(status)
+        .with_header(header("Content-Type", "application/json"))
+        .with_header(header("Cache-Control", "no-store"))
+}
+
+/// The body of a request, refused when longer than `limit` bytes.
+fn read_body(request: &mut tiny_http::Request, limit: usize) -> Result<Vec<u8>, EditError> {
+    use std::io::Read;
+    let too_large = || EditError::TooLarge(format!("the request is larger than {limit} bytes"));
+    if request.body_length().is_some_and(|n| n > limit) {
+        return Err(too_large());
+    }
+    let mut body = Vec::new();
+    request
+        .as_reader()
+        .take(limit as u64 + 1)
+        .read_to_end(&mut body)
+        .map_err(|e| EditError::Invalid(format!("cannot read the request: {e}")))?;
+    if body.len() > limit {
+        return Err(too_large());
+    }
+    Ok(body)
+}
+
+/// What an edit request is answered with.
+enum Answer {
+    Json(serde_json::Value),
+    Png(Vec<u8>),
+}
+
+/// Answers a request under `/edit/`.
+fn edit(shared: &Shared, mut request: tiny_http::Request, loopback: bool) {
+    let result = edit_answer(shared, &mut request, loopback);
+    let _ = match result {
+        Ok(Answer::Json(body)) => request.respond(json_response(200, &body)),
+        Ok(Answer::Png(bytes)) => request.respond(
+            tiny_http::Response::from_data(bytes)
+                .with_header(header("Content-Type", "image/png"))
+                .with_header(header("Cache-Control", "no-store")),
+        ),
+        Err(e) => {
+            let body = serde_json::json!({"ok": false, "error": e.to_string()});
+            request.respond(json_response(e.status(), &body))
+        }
+    };
+}
+
+fn edit_answer(
+    shared: &Shared,
+    request: &mut tiny_http::Request,
+    loopback: bool,
+) -> Result<Answer, EditError> {
+    use tiny_http::Method;
+    let url = request.url().to_string();
+    let path = url.split(['?', '#']).next().unwrap_or("").to_string();
+    let post = *request.method() == Method::Post;
+    {
+        if !loopback {
+            return Err(EditError::Forbidden(
+                "editing is served on loopback only (serve on 127.0.0.1)".into(),
+            ));
+        }
+        let editor = shared
+            .editor
+            .as_ref()
+            .ok_or_else(|| EditError::NotFound("this page is not editable".into()))?;
+        if let Some(origin) = header_value(request, "Origin") {
+            let host = origin.strip_prefix("http://").unwrap_or("");
+            if !loopback_host(host) {
+                return Err(EditError::Forbidden(format!("edits from {origin} are refused")));
+            }
+        }
+        editor.check_token(header_value(request, "X-Stylfab-Token").as_deref())?;
+        let target = || {
+            query(&url, "target")
+                .map(str::to_string)
+                .ok_or_else(|| EditError::Invalid("no ?target=NODE.PARAM".into()))
+        };
+        let reply = match (path.as_str(), post) {
+            ("/edit/file", false) => return Ok(Answer::Png(editor.read_painting(&target()?)?)),
+            ("/edit/paint", true) => {
+                let body = read_body(request, crate::edit::MAX_PNG_BYTES)?;
+                editor.paint(&target()?, &body)?
+            }
+            ("/edit/param", true) => editor.param(&read_body(request, crate::edit::MAX_JSON_BYTES)?)?,
+            ("/edit/region", true) => editor.region(&read_body(request, crate::edit::MAX_JSON_BYTES)?)?,
+            _ => return Err(EditError::NotFound(format!("no edit {path}"))),
+        };
+        let tab: String = header_value(request, "X-Stylfab-Tab")
+            .unwrap_or_default()
+            .chars()
+            .filter(char::is_ascii_alphanumeric)
+            .take(32)
+            .collect();
+        let mut event = reply.event;
+        event["tab"] = serde_json::json!(tab);
+        broadcast(shared, &format!("event: edited\ndata: {event}\n\n"));
+        Ok(Answer::Json(reply.body))
+    }
 }
 
 #[cfg(test)]

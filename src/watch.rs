@@ -22,6 +22,7 @@ use notify::Watcher as _;
 use stylfab_nodes::api::ParamType;
 
 use crate::diag::Diagnostics;
+use crate::edit::{Editor, Targets};
 use crate::exec::{self, Event, RunResult, Status};
 use crate::filehash::{hash_file, FileHasher};
 use crate::graph::{self, Graph};
@@ -72,7 +73,7 @@ pub fn watch_list(path: &Path, overrides: &[Override]) -> Vec<PathBuf> {
             let (Some(spec), Raw::Str(s)) = (kind.param(key), &item.value) else {
                 continue;
             };
-            if !matches!(spec.ty, ParamType::File) || s.is_empty() {
+            if !matches!(spec.ty, ParamType::File | ParamType::Painting { .. }) || s.is_empty() {
                 continue;
             }
             // as graph::load resolves them: relative to the file that says it
@@ -166,6 +167,9 @@ struct Session {
     problems: Option<Diagnostics>,
     error: Option<String>,
     server: Option<Server>,
+    /// What the served page may edit, with the session's token.
+    editor: Option<Arc<Editor>>,
+    targets: Option<Targets>,
     encoder: Encoder,
     pages: u64,
 }
@@ -257,6 +261,11 @@ impl Session {
             }
         }
         let line = run_line(self.runs, &result, latency);
+        if let Some(editor) = &self.editor {
+            let targets = Targets::of(&graph, Some(&result));
+            editor.set_targets(targets.clone());
+            self.targets = Some(targets);
+        }
         self.last = Some((graph, result));
         self.publish();
         eprintln!("{line}");
@@ -274,6 +283,7 @@ impl Session {
             seq: self.pages,
             run_number: self.runs,
             live: true,
+            edit: self.targets.as_ref(),
         };
         let page = page::render(&input, &mut self.encoder);
         server.publish(self.pages, page);
@@ -302,6 +312,14 @@ pub fn run_line(run: u64, result: &RunResult, latency_ms: Option<f64>) -> String
         line += &format!("; first node started {l:.0} ms after the change");
     }
     line
+}
+
+/// Whether `host:port` names loopback (editing is offered only there).
+fn addr_is_loopback(addr: &str) -> bool {
+    use std::net::ToSocketAddrs;
+    addr.to_socket_addrs()
+        .map(|mut a| a.all(|a| a.ip().is_loopback()))
+        .unwrap_or(false)
 }
 
 /// Runs `stylfab watch` until the process is stopped.
@@ -334,18 +352,29 @@ pub fn watch(args: WatchArgs) -> Result<()> {
         })
         .context("cannot watch files")?
     };
-    let server = match &args.serve {
+    let (server, editor) = match &args.serve {
         Some(addr) => {
             let addr = if addr.contains(':') {
                 addr.clone()
             } else {
                 format!("127.0.0.1:{addr}")
             };
-            let server = Server::start(&addr).map_err(anyhow::Error::msg)?;
+            let loopback = addr_is_loopback(&addr);
+            let editor = loopback.then(|| Arc::new(Editor::new(crate::edit::new_token())));
+            let server = Server::start(&addr, editor.clone()).map_err(anyhow::Error::msg)?;
             eprintln!("serving the report page at http://{}/", server.addr);
-            Some(server)
+            match &editor {
+                Some(e) => eprintln!(
+                    "[serve] to edit scribbles and parameters, open http://{}/#token={} (the token is this session's; the page may write only the painted files and parameters of {})",
+                    server.addr,
+                    e.token,
+                    args.recipe.display()
+                ),
+                None => eprintln!("[serve] not on loopback: the page is read only"),
+            }
+            (Some(server), editor)
         }
-        None => None,
+        None => (None, None),
     };
     let mut session = Session {
         args,
@@ -364,6 +393,8 @@ pub fn watch(args: WatchArgs) -> Result<()> {
         problems: None,
         error: None,
         server,
+        editor,
+        targets: None,
         encoder: Encoder::default(),
         pages: 0,
     };

@@ -298,6 +298,15 @@ pub enum ParamType {
     Color,
     /// A file read by the engine, path relative to the recipe; the node sees its bytes.
     File,
+    /// A file like [`ParamType::File`] that a person paints: a PNG over the image on the
+    /// input `over`, drawn in flat colours that the colour-table parameter `colors` names,
+    /// on the colour parameter `blank` (the paper). The engine lets the live page edit it
+    /// (`watch --serve`) without knowing the kind.
+    Painting {
+        over: &'static str,
+        colors: &'static str,
+        blank: &'static str,
+    },
     /// A list of names, written `["sky", "water"]`.
     Names,
     /// A table of named colours, written `{ skin = "#e0a080", hair = "#402010" }` or as a
@@ -315,6 +324,7 @@ impl ParamType {
             ParamType::Length { .. } => "length",
             ParamType::Color => "color",
             ParamType::File => "file",
+            ParamType::Painting { .. } => "painted file",
             ParamType::Names => "names",
             ParamType::ColorTable => "colour table",
         }

@@ -138,4 +138,33 @@ mod tests {
             }
         }
     }
+
+    #[test]
+    fn painted_files_name_an_image_input_a_colour_table_and_a_colour() {
+        use crate::api::{ParamType, PortType};
+        let mut painted = 0;
+        for k in ALL {
+            for p in k.params {
+                let ParamType::Painting { over, colors, blank } = p.ty else {
+                    continue;
+                };
+                painted += 1;
+                let what = format!("{}.{}", k.name, p.name);
+                assert!(
+                    k.input(over).is_some_and(|i| i.ty == PortType::Image),
+                    "{what}: {over} is no image input"
+                );
+                assert!(
+                    k.param(colors)
+                        .is_some_and(|c| matches!(c.ty, ParamType::ColorTable)),
+                    "{what}: {colors} is no colour table"
+                );
+                assert!(
+                    k.param(blank).is_some_and(|c| matches!(c.ty, ParamType::Color)),
+                    "{what}: {blank} is no colour"
+                );
+            }
+        }
+        assert!(painted > 0, "some kind has a painted file");
+    }
 }

@@ -282,6 +282,8 @@ pub struct Served {
     pub addr: String,
     /// The watched copy of the demo, to edit.
     pub recipe: PathBuf,
+    /// The session's editing token, when watch printed one (serving on loopback).
+    pub token: Option<String>,
 }
 
 impl Served {
@@ -289,16 +291,83 @@ impl Served {
     /// (`--serve` or `--serve=ADDR`) and `extra`; returns once the first run is done.
     pub fn demo(dir: &Path, serve: &str, extra: &[&str]) -> Served {
         let recipe = demo_copy(dir);
+        Served::start(dir, &recipe, serve, extra)
+    }
+
+    /// Watches `recipe` (its store in `dir/cache`) with `serve` and `extra`; returns once the
+    /// first run is done.
+    pub fn start(dir: &Path, recipe: &Path, serve: &str, extra: &[&str]) -> Served {
         let mut args = vec![serve];
         args.extend_from_slice(extra);
-        let mut watch = Watch::start(&dir.join("cache"), &recipe, &args);
+        let mut watch = Watch::start(&dir.join("cache"), recipe, &args);
         let line = watch.wait_for("the page's address", |l| l.contains("http://"));
         let addr = line[line.find("http://").unwrap() + 7..]
             .trim_end_matches('/')
             .to_string();
+        let line = watch.wait_for("the editing line", |l| l.starts_with("[serve]"));
+        let token = line.split("#token=").nth(1).map(|t| {
+            t.chars()
+                .take_while(|c| c.is_ascii_hexdigit())
+                .collect::<String>()
+        });
         watch.run_line(1);
-        Served { watch, addr, recipe }
+        Served {
+            watch,
+            addr,
+            recipe: recipe.to_path_buf(),
+            token,
+        }
     }
+}
+
+/// The recipe the editor tests watch: the cat, its scribbles, the semantic map and the
+/// water map (a part of `recipes/watercolor-cat.toml`), with comments to keep.
+pub const EDIT_RECIPE: &str = "# editing test: the cat, its scribbles, the semantic and water maps
+[print]
+width_mm = 200.0
+
+[nodes.photo]
+kind = \"load-image\"
+path = \"assets/skimage_chelsea_cat.png\"
+
+[nodes.scribbles]
+kind = \"scribbles\"
+image = \"photo\"
+path = \"assets/cat-scribbles.png\"
+
+# the colours of the scribbles
+[nodes.scribbles.regions]
+fur = \"#c8965a\"
+eyes = \"#a0c828\"
+nose = \"#e65a50\"
+background = \"#ebe1d7\"
+
+[nodes.semantic]
+kind = \"crf\"
+image = \"photo\"
+scribbles = \"scribbles\"
+
+[nodes.smoothness]
+kind = \"smoothness\"
+image = \"photo\"
+
+# the water map: eyes and nose stay dry
+[nodes.water]
+kind = \"water-map\"
+smoothness = \"smoothness\"
+regions = \"semantic\"
+dry = [\"eyes\", \"nose\"] # small and dark
+";
+
+/// [`EDIT_RECIPE`] with the cat and its scribbles in `dir` (as `dir/edit.toml`).
+pub fn edit_copy(dir: &Path) -> PathBuf {
+    std::fs::create_dir_all(dir.join("assets")).unwrap();
+    for f in ["skimage_chelsea_cat.png", "cat-scribbles.png"] {
+        std::fs::copy(repo().join("recipes/assets").join(f), dir.join("assets").join(f)).unwrap();
+    }
+    let recipe = dir.join("edit.toml");
+    std::fs::write(&recipe, EDIT_RECIPE).unwrap();
+    recipe
 }
 
 // ---------------------------------------------------------------------------------------
@@ -343,6 +412,46 @@ pub fn request_with_host(addr: &str, method: &str, target: &str, host: &str) -> 
     (status, head, body)
 }
 
+/// A raw HTTP/1.1 request with the given headers (`Host` first) and body: status, headers,
+/// body.
+pub fn send(
+    addr: &str,
+    method: &str,
+    target: &str,
+    headers: &[(&str, &str)],
+    body: &[u8],
+) -> (u16, String, Vec<u8>) {
+    let s = TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
+    let mut head = format!(
+        "{method} {target} HTTP/1.1\r\nConnection: close\r\nContent-Length: {}\r\n",
+        body.len()
+    );
+    if !headers.iter().any(|(k, _)| k.eq_ignore_ascii_case("host")) {
+        head += &format!("Host: {addr}\r\n");
+    }
+    for (k, v) in headers {
+        head += &format!("{k}: {v}\r\n");
+    }
+    head += "\r\n";
+    (&s).write_all(head.as_bytes()).unwrap();
+    // a server may answer (413) before reading a large body and close
+    let _ = (&s).write_all(body);
+    let mut r = BufReader::new(s);
+    let mut head = String::new();
+    loop {
+        let mut line = String::new();
+        if r.read_line(&mut line).unwrap() == 0 || line == "\r\n" {
+            break;
+        }
+        head.push_str(&line);
+    }
+    let status = head.split(' ').nth(1).expect("a status line").parse().unwrap();
+    let mut body = Vec::new();
+    let _ = r.read_to_end(&mut body);
+    (status, head, body)
+}
+
 /// [`request_with_host`] with the address as the `Host`.
 pub fn request(addr: &str, method: &str, target: &str) -> (u16, String, Vec<u8>) {
     request_with_host(addr, method, target, addr)
@@ -366,16 +475,39 @@ impl Events {
         Events(BufReader::new(s))
     }
 
-    /// The next `data:` value.
-    pub fn next(&mut self) -> u64 {
+    /// The next event: its name (`message` when unnamed) and data.
+    pub fn next_event(&mut self) -> (String, String) {
+        let mut name = "message".to_string();
         loop {
             let mut line = String::new();
             assert!(
                 self.0.read_line(&mut line).unwrap() > 0,
                 "the event stream closed"
             );
-            if let Some(d) = line.strip_prefix("data: ") {
-                return d.trim().parse().unwrap();
+            if let Some(n) = line.strip_prefix("event: ") {
+                name = n.trim().to_string();
+            } else if let Some(d) = line.strip_prefix("data: ") {
+                return (name, d.trim().to_string());
+            }
+        }
+    }
+
+    /// The next page number (`edited` events are passed over).
+    pub fn next(&mut self) -> u64 {
+        loop {
+            let (name, data) = self.next_event();
+            if name == "message" {
+                return data.parse().unwrap();
+            }
+        }
+    }
+
+    /// The next `edited` event's data (page numbers are passed over).
+    pub fn next_edit(&mut self) -> Value {
+        loop {
+            let (name, data) = self.next_event();
+            if name == "edited" {
+                return serde_json::from_str(&data).unwrap();
             }
         }
     }
@@ -483,6 +615,99 @@ impl Browser {
             std::thread::sleep(Duration::from_millis(5));
         }
         panic!("the page title never changed as awaited; it is {last:?}");
+    }
+}
+
+/// A DevTools protocol session with the first page of a [`Browser`], over its WebSocket.
+pub struct Devtools {
+    ws: tungstenite::WebSocket<tungstenite::stream::MaybeTlsStream<TcpStream>>,
+    id: u64,
+}
+
+impl Devtools {
+    pub fn connect(browser: &Browser) -> Devtools {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        let url = loop {
+            let (_, _, body) = request(&browser.devtools, "GET", "/json/list");
+            let targets: Value = serde_json::from_slice(&body).unwrap_or(Value::Null);
+            let page = targets.as_array().and_then(|t| {
+                t.iter()
+                    .find(|t| t["type"] == "page")
+                    .and_then(|t| t["webSocketDebuggerUrl"].as_str().map(str::to_string))
+            });
+            if let Some(url) = page {
+                break url;
+            }
+            assert!(Instant::now() < deadline, "no page target in {targets}");
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        let (ws, _) = tungstenite::connect(url.as_str()).expect("the DevTools WebSocket opens");
+        Devtools { ws, id: 0 }
+    }
+
+    /// Calls a protocol method and returns its result (events in between are dropped).
+    pub fn call(&mut self, method: &str, params: Value) -> Value {
+        self.id += 1;
+        let msg = serde_json::json!({"id": self.id, "method": method, "params": params});
+        self.ws.send(tungstenite::Message::text(msg.to_string())).unwrap();
+        loop {
+            let m = self.ws.read().expect("a DevTools message");
+            let Ok(text) = m.to_text() else { continue };
+            let v: Value = serde_json::from_str(text).unwrap_or(Value::Null);
+            if v["id"] == self.id {
+                assert!(v["error"].is_null(), "{method}: {}", v["error"]);
+                return v["result"].clone();
+            }
+        }
+    }
+
+    /// Evaluates JavaScript in the page (promises awaited) and returns its value.
+    pub fn eval(&mut self, expression: &str) -> Value {
+        let r = self.call(
+            "Runtime.evaluate",
+            serde_json::json!({"expression": expression, "returnByValue": true, "awaitPromise": true}),
+        );
+        assert!(
+            r["exceptionDetails"].is_null(),
+            "{expression}: {}",
+            r["exceptionDetails"]
+        );
+        r["result"]["value"].clone()
+    }
+
+    /// Waits (up to 30 s) until `expression` is true in the page; when it became so.
+    pub fn wait(&mut self, what: &str, expression: &str) -> Instant {
+        let deadline = Instant::now() + Duration::from_secs(30);
+        while Instant::now() < deadline {
+            if self.eval(expression) == Value::Bool(true) {
+                return Instant::now();
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        panic!("the page never showed {what} ({expression})");
+    }
+
+    /// A mouse event at page coordinates (`mousePressed`, `mouseMoved`, `mouseReleased`).
+    pub fn mouse(&mut self, kind: &str, x: f64, y: f64) {
+        let buttons = if kind == "mouseReleased" { 0 } else { 1 };
+        self.call(
+            "Input.dispatchMouseEvent",
+            serde_json::json!({"type": kind, "x": x, "y": y, "button": "left", "buttons": buttons, "clickCount": 1}),
+        );
+    }
+
+    /// A PNG screenshot of the viewport.
+    pub fn screenshot(&mut self, clip: Option<Value>) -> Vec<u8> {
+        let mut params = serde_json::json!({"format": "png"});
+        if let Some(c) = clip {
+            params["clip"] = c;
+        }
+        let r = self.call("Page.captureScreenshot", params);
+        let data = r["data"].as_str().expect("screenshot data");
+        use base64::Engine as _;
+        base64::engine::general_purpose::STANDARD
+            .decode(data)
+            .expect("base64 screenshot")
     }
 }
 

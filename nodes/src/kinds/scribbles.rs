@@ -49,7 +49,11 @@ pub const KIND: NodeKind = NodeKind {
     params: &[
         ParamSpec {
             name: "path",
-            ty: ParamType::File,
+            ty: ParamType::Painting {
+                over: "image",
+                colors: "regions",
+                blank: "blank",
+            },
             default: Default::Required,
             unit: "",
             doc: "a PNG over the photo (its size or the original file's, the same aspect), drawn with a hard brush, one colour per region on white or transparent",
