@@ -679,7 +679,12 @@ impl Devtools {
     pub fn wait(&mut self, what: &str, expression: &str) -> Instant {
         let deadline = Instant::now() + Duration::from_secs(30);
         while Instant::now() < deadline {
-            if self.eval(expression) == Value::Bool(true) {
+            // an exception (the page not there yet) is a no
+            let r = self.call(
+                "Runtime.evaluate",
+                serde_json::json!({"expression": expression, "returnByValue": true}),
+            );
+            if r["result"]["value"] == Value::Bool(true) {
                 return Instant::now();
             }
             std::thread::sleep(Duration::from_millis(5));
