@@ -58,8 +58,8 @@ fn a_stroke_and_a_parameter_typed_in_the_browser_reach_the_files_and_the_run() {
     assert_eq!((width, height), (451.0, 300.0));
     let semantic_before = dt.eval("document.querySelector('#node-semantic img.map').getAttribute('src')");
 
-    // a stroke along row 280 from x = 300 to 340
-    let (y, x0, x1) = (280u32, 300u32, 340u32);
+    // a stroke along row 254 from x = 280 to 320, on the paper
+    let (y, x0, x1) = (254u32, 280u32, 320u32);
     let at = |x: u32| (left + x as f64 + 0.5, top + y as f64 + 0.5);
     let (px, py) = at(x0);
     dt.mouse("mousePressed", px, py);
@@ -73,14 +73,16 @@ fn a_stroke_and_a_parameter_typed_in_the_browser_reach_the_files_and_the_run() {
 
     // the file gains exactly the discs along the stroke, in the region's colour
     let r = 2.0 * (451.0 / 200.0) / 2.0;
+    let stroke = |px: u32, py: u32| in_stroke(px, py, (x0, x1, y), r);
+    assert!(
+        base.enumerate_pixels()
+            .all(|(px, py, p)| !stroke(px, py) || p.0 == [255; 3]),
+        "the stroke is drawn on the paper"
+    );
     let mut want = base.clone();
-    for cx in x0..=x1 {
-        for dy in -3i32..=3 {
-            for dx in -3i32..=3 {
-                if (dx * dx + dy * dy) as f64 <= r * r {
-                    want.put_pixel((cx as i32 + dx) as u32, (y as i32 + dy) as u32, image::Rgb(NOSE));
-                }
-            }
+    for (px, py, p) in want.enumerate_pixels_mut() {
+        if stroke(px, py) {
+            *p = image::Rgb(NOSE);
         }
     }
     assert_ne!(want, base);
@@ -125,6 +127,67 @@ fn a_stroke_and_a_parameter_typed_in_the_browser_reach_the_files_and_the_run() {
         "(function(){var r=document.querySelector('#node-water tr[data-param=threshold]');return !!r&&r.className==='changed';})()",
     );
 
+    // undo and redo, fill and erase: each saved, each exactly
+    let saved_after = |dt: &mut Devtools, action: &str| {
+        dt.eval(&format!(
+            "(function(){{document.getElementById('editor').dataset.state='busy';{action}}})()"
+        ));
+        dt.wait(
+            "the save",
+            "document.getElementById('editor').dataset.state==='saved'",
+        );
+        image::open(&scribbles).unwrap().to_rgb8()
+    };
+    assert_eq!(
+        saved_after(&mut dt, "document.getElementById('edit-undo').click();"),
+        base
+    );
+    assert_eq!(
+        saved_after(&mut dt, "document.getElementById('edit-redo').click();"),
+        want
+    );
+    dt.eval(
+        "(function(){document.querySelector('input[name=edit-tool][value=fill]').click();\
+         document.querySelector('#edit-regions [data-region=fur] input').click();})()",
+    );
+    let (px, py) = at(300);
+    dt.eval("document.getElementById('editor').dataset.state='busy'");
+    dt.mouse("mousePressed", px, py);
+    dt.mouse("mouseReleased", px, py);
+    dt.wait(
+        "the save",
+        "document.getElementById('editor').dataset.state==='saved'",
+    );
+    // the stroke lies on the paper here, so the fill takes exactly its pixels
+    let mut fur = want.clone();
+    for (px, py, p) in fur.enumerate_pixels_mut() {
+        if stroke(px, py) {
+            *p = image::Rgb([0xc8, 0x96, 0x5a]);
+        }
+    }
+    assert_eq!(
+        image::open(&scribbles).unwrap().to_rgb8(),
+        fur,
+        "the stroke filled with fur"
+    );
+    dt.eval("document.querySelector('input[name=edit-tool][value=erase]').click()");
+    dt.eval("document.getElementById('editor').dataset.state='busy'");
+    let (px, py) = at(x0);
+    dt.mouse("mousePressed", px, py);
+    let (px, py) = at(x1);
+    dt.mouse("mouseMoved", px, py);
+    dt.mouse("mouseReleased", px, py);
+    dt.wait(
+        "the save",
+        "document.getElementById('editor').dataset.state==='saved'",
+    );
+    assert_eq!(
+        image::open(&scribbles).unwrap().to_rgb8(),
+        base,
+        "the stroke erased to paper"
+    );
+    dt.eval("document.querySelector('input[name=edit-tool][value=paint]').click()");
+
     if let Some(path) = std::env::var_os("STYLFAB_SCREENSHOT") {
         dt.eval(
             "(function(){var c=document.querySelector('#edit-overlays input[data-overlay=\"semantic.labels\"]');c.click();})()",
@@ -138,4 +201,14 @@ fn a_stroke_and_a_parameter_typed_in_the_browser_reach_the_files_and_the_run() {
         ));
         std::fs::write(&path, shot).unwrap();
     }
+}
+
+/// Whether pixel (x, y) is under a stroke along row `y0` from `x0` to `x1` with a brush of
+/// radius `r` px: within `r` of a pixel of the row, as the editor stamps it.
+fn in_stroke(x: u32, y: u32, (x0, x1, y0): (u32, u32, u32), r: f64) -> bool {
+    let dy = y as f64 - y0 as f64;
+    (x0..=x1).any(|cx| {
+        let dx = x as f64 - cx as f64;
+        dx * dx + dy * dy <= r * r
+    })
 }
