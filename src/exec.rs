@@ -95,6 +95,9 @@ pub enum Event<'a> {
         node: &'a NodeRun,
         done: usize,
         total: usize,
+        /// Its values, when it succeeded and they are kept (`keep_values`, or dependents
+        /// still to run).
+        values: Option<Arc<Values>>,
     },
 }
 
@@ -272,6 +275,7 @@ impl<'a> Exec<'a> {
                 node: &result,
                 done,
                 total: self.graph.nodes.len(),
+                values: self.slots[i].values.lock().unwrap().clone(),
             });
         }
         *self.slots[i].run.lock().unwrap() = Some(result);

@@ -623,7 +623,9 @@ impl Progress {
                     }
                 }
             }
-            Event::Finished { node, done, total } => {
+            Event::Finished {
+                node, done, total, ..
+            } => {
                 running.retain(|r| r.0 != node.name);
                 match &self.bar {
                     Some(bar) => {

@@ -7,7 +7,8 @@
 //! through DNS rebinding.
 //!
 //! With an [`Editor`], and only on loopback, it also takes the page's edits under `/edit/`
-//! (see [`crate::edit`]): `POST /edit/paint?target=NODE.PARAM` (a PNG),
+//! (see [`crate::edit`]): `POST /edit/paint?target=NODE.PARAM` (a PNG, or raw RGB rows as
+//! `application/octet-stream`),
 //! `POST /edit/param` and `POST /edit/region` (JSON), and `GET /edit/file?target=...` (the
 //! painted file as it is). Each needs the session's token in `X-Stylfab-Token`, a loopback
 //! `Origin` when one is sent, and a body within its size limit; a write is told to every
@@ -75,6 +76,20 @@ impl Server {
     pub fn publish(&self, seq: u64, page: Page) {
         *self.shared.page.write().unwrap() = (seq, page);
         broadcast(&self.shared, &format!("data: {seq}\n\n"));
+    }
+}
+
+impl Server {
+    /// Shows a new output before its run ends: serves its picture as `live/<node>.<port>.png`
+    /// beside the current page and tells every page (an `output` event with its address), so
+    /// the editor's overlays and the node's figure change while later nodes still run.
+    pub fn push_output(&self, node: &str, port: &str, hash: &str, value: &stylfab_nodes::api::Value) {
+        let bytes = std::sync::Arc::new(crate::export::encode_file(value));
+        let name = format!("live/{node}.{port}.png");
+        let src = crate::page::src(&name, hash, true);
+        self.shared.page.write().unwrap().1.files.insert(name, bytes);
+        let event = serde_json::json!({"node": node, "port": port, "src": src});
+        broadcast(&self.shared, &format!("event: output\ndata: {event}\n\n"));
     }
 }
 
@@ -258,7 +273,9 @@ fn edit_answer(
             ("/edit/file", false) => return Ok(Answer::Png(editor.read_painting(&target()?)?)),
             ("/edit/paint", true) => {
                 let body = read_body(request, crate::edit::MAX_PNG_BYTES)?;
-                editor.paint(&target()?, &body)?
+                let raw = header_value(request, "Content-Type")
+                    .is_some_and(|t| t.starts_with("application/octet-stream"));
+                editor.paint(&target()?, &body, raw)?
             }
             ("/edit/param", true) => editor.param(&read_body(request, crate::edit::MAX_JSON_BYTES)?)?,
             ("/edit/region", true) => editor.region(&read_body(request, crate::edit::MAX_JSON_BYTES)?)?,

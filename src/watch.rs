@@ -201,13 +201,35 @@ impl Session {
         self.problems = None;
         self.cancel.store(false, Ordering::SeqCst);
         let first_start: Mutex<Option<(Instant, SystemTime)>> = Mutex::new(None);
-        let observer = |e: Event<'_>| {
-            if let Event::Started { .. } = e {
+        // the editor's overlays are shown as soon as they are computed, not at the run's end
+        let live = self
+            .targets
+            .as_ref()
+            .map(Targets::overlay_outputs)
+            .unwrap_or_default();
+        let server = self.server.clone();
+        let observer = |e: Event<'_>| match e {
+            Event::Started { .. } => {
                 first_start
                     .lock()
                     .unwrap()
                     .get_or_insert_with(|| (Instant::now(), SystemTime::now()));
             }
+            Event::Finished {
+                node,
+                values: Some(values),
+                ..
+            } if node.status == Status::Ran => {
+                let Some(server) = &server else { return };
+                for (port, value) in values.iter() {
+                    let hash = node.outputs.get(*port);
+                    if let (true, Some(hash)) = (live.contains(&(node.name.clone(), port.to_string())), hash)
+                    {
+                        server.push_output(&node.name, port, hash, value);
+                    }
+                }
+            }
+            _ => {}
         };
         let opts = exec::Options {
             jobs: self.args.jobs,

@@ -86,7 +86,7 @@ fn a_stroke_and_a_parameter_typed_in_the_browser_reach_the_files_and_the_run() {
         }
     }
     assert_ne!(want, base);
-    dt.wait(
+    let saved = dt.wait(
         "the save",
         "document.getElementById('editor').dataset.state==='saved'",
     );
@@ -96,6 +96,11 @@ fn a_stroke_and_a_parameter_typed_in_the_browser_reach_the_files_and_the_run() {
         "exactly the stroke's pixels"
     );
     let line = served.watch.run_line(2);
+    eprintln!(
+        "stroke release -> saved: {:?}; in the page: {}; {line}",
+        saved - released,
+        dt.eval("JSON.stringify(stylfabEditor.times)")
+    );
     assert!(line.contains("3 ran [scribbles, semantic, water]"), "{line}");
     let shown = dt.wait(
         "the new semantic map",

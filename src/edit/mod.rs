@@ -33,6 +33,8 @@ pub const MAX_PNG_BYTES: usize = 32 << 20;
 pub const MAX_JSON_BYTES: usize = 64 << 10;
 /// The largest painted raster accepted, in pixels (before any is decoded).
 pub const MAX_PIXELS: u64 = 64 << 20;
+/// How many overlays a painted file offers at most.
+pub const MAX_OVERLAYS: usize = 4;
 /// At most this many colours of a painted file that no region names are kept as regions.
 const MAX_EXTRA_COLORS: usize = 64;
 
@@ -90,6 +92,9 @@ pub struct PaintTarget {
     pub extra: Vec<String>,
     /// Why the page may not write it, when it may not.
     pub refused: Option<String>,
+    /// The outputs laid over it (node, port), shown as soon as they are computed.
+    #[serde(skip)]
+    pub overlays: Vec<(String, String)>,
 }
 
 /// What the page may edit in the current graph.
@@ -179,7 +184,10 @@ impl Targets {
                     values.get(w.output)?.raster_size()
                 });
                 let Some(photo) = photo else { continue };
-                let _ = i;
+                let layers = match result {
+                    Some(r) => overlays(graph, r, i, MAX_OVERLAYS),
+                    None => Vec::new(),
+                };
                 let size = image::image_dimensions(&file.path)
                     .map(|(w, h)| (w as usize, h as usize))
                     .unwrap_or(photo);
@@ -224,6 +232,10 @@ impl Targets {
                     colors_param: colors.to_string(),
                     extra: extra_colors(&file.path, &known),
                     refused,
+                    overlays: layers
+                        .into_iter()
+                        .map(|(j, port)| (graph.nodes[j].name.clone(), port.to_string()))
+                        .collect(),
                 });
             }
         }
@@ -232,6 +244,14 @@ impl Targets {
             paints,
             params,
         }
+    }
+
+    /// Every (node, port) laid over a painted file.
+    pub fn overlay_outputs(&self) -> BTreeSet<(String, String)> {
+        self.paints
+            .iter()
+            .flat_map(|p| p.overlays.iter().cloned())
+            .collect()
     }
 
     fn paint(&self, id: &str) -> Result<&PaintTarget, EditError> {
@@ -316,13 +336,18 @@ impl Editor {
         std::fs::read(&path).map_err(|e| EditError::Io(format!("cannot read {}: {e}", path.display())))
     }
 
-    /// Writes a painted file: `bytes` must be a PNG of the target's size in its colours.
-    pub fn paint(&self, id: &str, bytes: &[u8]) -> Result<Reply, EditError> {
+    /// Writes a painted file: `bytes` must be a PNG (or, `raw`, 8-bit RGB rows: what the
+    /// page sends, as browsers encode PNGs slowly) of the target's size in its colours.
+    pub fn paint(&self, id: &str, bytes: &[u8], raw: bool) -> Result<Reply, EditError> {
         let target = self.targets.read().unwrap().paint(id)?.clone();
         if let Some(why) = &target.refused {
             return Err(EditError::Forbidden(why.clone()));
         }
-        let png = clean_png(bytes, &target)?;
+        let png = if raw {
+            clean_rgb(bytes, &target)?
+        } else {
+            clean_png(bytes, &target)?
+        };
         let _lock = self.write.lock().unwrap();
         write_with_backup(&target.path, &png)?;
         let hash = blake3::hash(&png).to_hex().to_string();
@@ -563,23 +588,55 @@ pub fn clean_png(bytes: &[u8], target: &PaintTarget) -> Result<Vec<u8>, EditErro
         )));
     }
     let img = image::DynamicImage::from_decoder(decoder).map_err(|e| bad(format!("not a PNG: {e}")))?;
-    let rgba = img.to_rgba8();
-    let mut allowed: BTreeSet<String> = target.regions.values().cloned().collect();
-    allowed.extend(target.extra.iter().cloned());
-    allowed.insert(target.blank.clone());
+    clean(img.to_rgba8(), target)
+}
+
+/// Checks raw 8-bit RGB rows against the target (size, exact colours) and encodes them.
+pub fn clean_rgb(bytes: &[u8], target: &PaintTarget) -> Result<Vec<u8>, EditError> {
+    let want = target.width * target.height * 3;
+    if bytes.len() != want {
+        return Err(EditError::Invalid(format!(
+            "{}: {} bytes of RGB; {}x{} px take {want}",
+            target.file,
+            bytes.len(),
+            target.width,
+            target.height
+        )));
+    }
+    let rgba: Vec<u8> = bytes
+        .chunks_exact(3)
+        .flat_map(|p| [p[0], p[1], p[2], 255])
+        .collect();
+    let img = image::RgbaImage::from_raw(target.width as u32, target.height as u32, rgba)
+        .expect("the length was checked");
+    clean(img, target)
+}
+
+/// Checks pixels against the target's colours (no partial transparency) and encodes them
+/// plainly: 8-bit RGB, or RGBA when some pixel is transparent.
+fn clean(rgba: image::RgbaImage, target: &PaintTarget) -> Result<Vec<u8>, EditError> {
+    let bad = |why: String| EditError::Invalid(format!("{}: {why}", target.file));
+    let parse = |h: &String| crate::graph::parse_color(h).ok();
+    let mut allowed: Vec<[u8; 3]> = target.regions.values().filter_map(parse).collect();
+    allowed.extend(target.extra.iter().filter_map(parse));
+    allowed.extend(parse(&target.blank));
+    allowed.sort_unstable();
     let mut transparent = false;
-    for (x, y, p) in rgba.enumerate_pixels() {
-        let [r, g, b, a] = p.0;
-        match a {
+    // the last colour found allowed: strokes are runs of one colour
+    let mut last = None;
+    for (i, p) in rgba.as_raw().chunks_exact(4).enumerate() {
+        let (x, y) = (i % target.width, i / target.width);
+        let c = [p[0], p[1], p[2]];
+        match p[3] {
             0 => transparent = true,
+            255 if last == Some(c) => {}
+            255 if allowed.binary_search(&c).is_ok() => last = Some(c),
             255 => {
-                let c = hex([r, g, b]);
-                if !allowed.contains(&c) {
-                    return Err(bad(format!(
-                        "pixel ({x}, {y}) is {c}, which is neither a region's colour nor the paper's \
-                         (a soft, anti-aliased brush?)"
-                    )));
-                }
+                return Err(bad(format!(
+                    "pixel ({x}, {y}) is {}, which is neither a region's colour nor the paper's \
+                     (a soft, anti-aliased brush?)",
+                    hex(c)
+                )));
             }
             a => {
                 return Err(bad(format!(
@@ -757,6 +814,7 @@ mod tests {
             colors_param: "regions".into(),
             extra: vec!["#102030".into()],
             refused: None,
+            overlays: Vec::new(),
         }
     }
 
@@ -795,6 +853,24 @@ mod tests {
         );
         refused(b"\x89PNG\r\n\x1a\nnonsense".to_vec(), "not a PNG");
         refused(vec![0; MAX_PNG_BYTES + 1], "more than");
+        // raw RGB, as the page sends it: the same checks
+        let raw: Vec<u8> = (0..12)
+            .flat_map(|i| if i == 5 { [0x80, 0xc0, 0xff] } else { [255; 3] })
+            .collect();
+        let img = image::load_from_memory(&clean_rgb(&raw, &t).unwrap())
+            .unwrap()
+            .to_rgb8();
+        assert_eq!(img.get_pixel(1, 1).0, [0x80, 0xc0, 0xff]);
+        assert!(clean_rgb(&raw[3..], &t)
+            .unwrap_err()
+            .to_string()
+            .contains("33 bytes of RGB"));
+        let mut soft = raw.clone();
+        soft[0] = 254;
+        assert!(clean_rgb(&soft, &t)
+            .unwrap_err()
+            .to_string()
+            .contains("pixel (0, 0) is #feffff"));
         // transparent pixels are kept (not drawn), so the file stays RGBA
         let clear = clean_png(&png(4, 3, |_, _| [0, 0, 0, 0]), &t).unwrap();
         assert!(matches!(

@@ -9,13 +9,10 @@ use std::fmt::Write as _;
 use serde_json::{json, Value as Json};
 use stylfab_nodes::api::{ParamSpec, ParamType, ParamValue};
 
-use super::{control_value, editable_type, overlays, Targets};
+use super::{control_value, editable_type, overlays, Targets, MAX_OVERLAYS};
 use crate::exec::RunResult;
 use crate::graph::Graph;
 use crate::page::esc;
-
-/// How many overlays the editor offers at most.
-const MAX_OVERLAYS: usize = 4;
 
 /// The page file (with its version) that shows output `port` of node `i`, when it has one.
 fn output_src(graph: &Graph, result: &RunResult, i: usize, port: &str) -> Option<String> {
@@ -206,7 +203,8 @@ pub const SCRIPT: &str = r#"
   function state(s){var ed=$('editor');if(ed)ed.dataset.state=s;}
   function post(path,body,type){
     return fetch(path,{method:'POST',headers:{'X-Stylfab-Token':token||'','X-Stylfab-Tab':tab,'Content-Type':type},body:body})
-      .then(function(r){return r.json().catch(function(){return {ok:false,error:r.status+' '+r.statusText};});});
+      .then(function(r){return r.json().catch(function(){return {ok:false,error:r.status+' '+r.statusText};});})
+      .catch(function(e){return {ok:false,error:String(e)};});
   }
   function config(){var c=$('edit-config');return c?JSON.parse(c.textContent):{paints:[]};}
   function rgb(h){return [parseInt(h.substr(1,2),16),parseInt(h.substr(3,2),16),parseInt(h.substr(5,2),16)];}
@@ -317,17 +315,17 @@ pub const SCRIPT: &str = r#"
     clearTimeout(E.timer);
     if(!E.t||!token||E.t.refused)return;
     if(E.saving){E.again=true;return;}
-    E.saving=true;E.dirty=false;state('saving');
-    var o=document.createElement('canvas');o.width=E.w;o.height=E.h;var x=o.getContext('2d'),img=x.createImageData(E.w,E.h),d=img.data;
-    for(var i=0;i<E.lab.length;i++){var q=E.pal[E.lab[i]].rgb;d[4*i]=q[0];d[4*i+1]=q[1];d[4*i+2]=q[2];d[4*i+3]=255;}
-    x.putImageData(img,0,0);
-    o.toBlob(function(b){
-      post('/edit/paint?target='+encodeURIComponent(E.t.id),b,'image/png').then(function(j){
-        E.saving=false;
+    E.saving=true;E.dirty=false;state('saving');if(E.times)E.times.save=performance.now();
+    // raw RGB rows: the server checks and encodes them (a browser's PNG encoder takes a second)
+    var d=new Uint8Array(E.w*E.h*3);
+    for(var i=0;i<E.lab.length;i++){var q=E.pal[E.lab[i]].rgb;d[3*i]=q[0];d[3*i+1]=q[1];d[3*i+2]=q[2];}
+    (function(){
+      post('/edit/paint?target='+encodeURIComponent(E.t.id),d,'application/octet-stream').then(function(j){
+        E.saving=false;if(E.times)E.times.answer=performance.now();
         if(j.ok){E.loaded=j.hash;state('saved');status('saved '+E.t.file);}else{E.dirty=true;state('error');status('not saved: '+j.error,true);}
         if(E.again){E.again=false;save();}
       });
-    },'image/png');
+    })();
   }
   function snapshot(){E.undo.push(E.lab.slice());if(E.undo.length>50)E.undo.shift();E.redo=[];}
   function undo(){if(!E.undo.length)return;E.redo.push(E.lab);E.lab=E.undo.pop();changed();}
@@ -343,7 +341,7 @@ pub const SCRIPT: &str = r#"
       last=p;stamp(p[0],p[1],v);draw();
     });
     c.addEventListener('pointermove',function(e){if(!last)return;var p=at(e);line(last,p,tool()==='erase'?0:E.cur);last=p;draw();});
-    function up(){if(!last)return;last=null;changed();}
+    function up(){if(!last)return;last=null;E.times={up:performance.now()};changed();}
     c.addEventListener('pointerup',up);c.addEventListener('pointercancel',up);
     $('edit-undo').onclick=undo;$('edit-redo').onclick=redo;$('edit-save').onclick=save;
     $('edit-zoom').onchange=zoom;window.addEventListener('resize',zoom);
@@ -386,6 +384,13 @@ pub const SCRIPT: &str = r#"
   });
   document.addEventListener('stylfab:page',refreshed);
   document.addEventListener('stylfab:events',function(e){
+    // an output shown before its run ends: the overlay and the node's figure
+    e.detail.addEventListener('output',function(m){
+      var d=JSON.parse(m.data),name=d.node+'.'+d.port;
+      document.querySelectorAll('img.overlay').forEach(function(i){if(i.dataset.overlay===name)i.src=d.src;});
+      var f=document.querySelector('#node-'+CSS.escape(d.node)+' figure[data-port="'+CSS.escape(d.port)+'"] img.map');
+      if(f)f.src=d.src;
+    });
     e.detail.addEventListener('edited',function(m){
       var d=JSON.parse(m.data);if(d.tab===tab)return;
       if(d.what==='paint'&&E.t&&d.target===E.t.id){
