@@ -1,7 +1,7 @@
 //! Editor latency (`cargo bench --bench editor`): `stylfab watch --serve` on the editor
 //! tests' recipe (photo, scribbles, semantic map, smoothness, water map) with the cat
 //! resized to 800x600 px. Measured: (a) in headless Chromium, a stroke's pointer release to
-//! the new semantic map loaded on the page (the editor saves 300 ms after the last
+//! the new semantic map loaded on the page (the editor saves 150 ms after the last
 //! change), with the release to the save's answer on its own; (b) a parameter change as the
 //! page sends it (a POST to `/edit/param`) to the first re-run node starting (the `--report`
 //! file's `watch.first_start_unix_ms`). Goals (issue 18): under 1.5 s and under 150 ms. A
@@ -14,7 +14,7 @@ use serde_json::json;
 #[path = "../tests/common/mod.rs"]
 mod common;
 
-use common::{chromium, edit_copy, read_json, send, Browser, Devtools, Served};
+use common::{chromium, edit_copy, get_text, read_json, send, Browser, Devtools, Served};
 
 const STROKES: usize = 10;
 const PARAMS: usize = 20;
@@ -106,11 +106,26 @@ fn main() {
                 saved.push((s - t0).as_secs_f64() * 1000.0);
                 shown.push((seen - t0).as_secs_f64() * 1000.0);
                 run += 1;
-                served.watch.run_line(run);
-                // the next stroke starts from a settled page
+                let line = served.watch.run_line(run);
+                if round == STROKES - 1 {
+                    println!("(the last stroke's run: {line})");
+                }
+                // the next stroke starts from a settled page: the browser shows the served one
+                let page = get_text(&served.addr, "/");
+                let at = page.find("id=\"node-semantic\"").unwrap();
+                let src = &page[at..];
+                let src = &src[src.find("src=\"").unwrap() + 5..];
+                let src = src[..src.find('"').unwrap()].replace("&amp;", "&");
+                dt.wait(
+                    "the served page",
+                    &format!(
+                        "(function(){{var i=document.querySelector('#node-semantic img.map');return !!i&&i.getAttribute('src')==={};}})()",
+                        json!(src)
+                    ),
+                );
                 dt.eval("document.getElementById('editor').dataset.state='ready'");
             }
-            stats("stroke release -> saved (incl. 300 ms pause)", saved);
+            stats("stroke release -> saved (incl. 150 ms pause)", saved);
             stats("stroke release -> new semantic map shown", shown);
         }
     }

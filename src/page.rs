@@ -208,13 +208,15 @@ pub fn render(input: &PageInput<'_>, encoder: &mut Encoder) -> Page {
         body.push_str("</section>\n");
     }
     let title = title(input);
-    let (editor, edit_style, edit_script) = match (input.edit, input.run) {
-        (Some(targets), Some((graph, result))) => {
-            let (shell, config) = crate::edit::ui::shell(graph, result, targets);
+    // the editor is on every page of an editing session, from the first: a refresh
+    // replaces only the root, so a script missing from the first page would never run
+    let (editor, edit_style, edit_script) = match input.edit {
+        Some(targets) => {
+            let (shell, config) = crate::edit::ui::shell(input.run, targets);
             body.push_str(&config);
             (shell, crate::edit::ui::STYLE, crate::edit::ui::SCRIPT)
         }
-        _ => (String::new(), "", ""),
+        None => (String::new(), "", ""),
     };
     let script = if input.live { LIVE_SCRIPT } else { "" };
     let html = format!(

@@ -415,8 +415,9 @@ pub fn watch(args: WatchArgs) -> Result<()> {
         problems: None,
         error: None,
         server,
+        // an editing page from the first, with nothing to edit until the first run
+        targets: editor.as_ref().map(|_| Targets::default()),
         editor,
-        targets: None,
         encoder: Encoder::default(),
         pages: 0,
     };

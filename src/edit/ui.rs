@@ -57,17 +57,22 @@ pub fn config(graph: &Graph, result: &RunResult, targets: &Targets) -> Json {
     json!({"paints": paints})
 }
 
-/// The editor's shell (outside the refreshed root) and its configuration (inside it).
-pub fn shell(graph: &Graph, result: &RunResult, targets: &Targets) -> (String, String) {
-    let cfg = config(graph, result, targets).to_string();
+/// The editor's shell (outside the refreshed root, hidden while there is nothing to paint)
+/// and its configuration (inside the root, read again after each refresh).
+pub fn shell(run: Option<(&Graph, &RunResult)>, targets: &Targets) -> (String, String) {
+    let cfg = match run {
+        Some((graph, result)) => config(graph, result, targets),
+        None => json!({"paints": []}),
+    };
+    let shown = cfg["paints"].as_array().is_some_and(|p| !p.is_empty());
+    let cfg = cfg.to_string();
     // inside a script element: no "</" may end it early
     let cfg = cfg.replace("</", "<\\/");
     let config = format!("<script type=\"application/json\" id=\"edit-config\">{cfg}</script>\n");
-    let shell = if targets.paints.is_empty() {
-        "<section id=\"editor\" hidden></section>\n<div id=\"edit-status\" class=\"edit-status\"></div>\n"
-            .to_string()
-    } else {
+    let shell = if shown {
         EDITOR_HTML.to_string()
+    } else {
+        EDITOR_HTML.replacen("<section id=\"editor\"", "<section id=\"editor\" hidden", 1)
     };
     (shell, config)
 }
@@ -280,6 +285,7 @@ pub const SCRIPT: &str = r#"
     var c=config(),t=null;
     c.paints.forEach(function(p){if(E.t&&p.id===E.t.id)t=p;});
     var sel=$('edit-target');if(!sel)return;
+    $('editor').hidden=!c.paints.length;
     var ids=c.paints.map(function(p){return p.id;}).join();
     if(sel.dataset.ids!==ids){sel.innerHTML='';c.paints.forEach(function(p){var o=document.createElement('option');o.textContent=p.id;sel.appendChild(o);});sel.dataset.ids=ids;sel.hidden=c.paints.length<2;}
     if(!t){if(c.paints.length)load(c.paints[0]);return;}
@@ -310,7 +316,9 @@ pub const SCRIPT: &str = r#"
       if(y<h-1&&E.lab[i+w]===from){E.lab[i+w]=v;stack.push(i+w);}}
   }
   function tool(){var t=document.querySelector('input[name=edit-tool]:checked');return t?t.value:'paint';}
-  function changed(){E.dirty=true;draw();clearTimeout(E.timer);E.timer=setTimeout(save,300);status('unsaved changes');}
+  // saved after a short pause (a new stroke within it waits for its own end)
+  var PAUSE=150;
+  function changed(){E.dirty=true;draw();clearTimeout(E.timer);E.timer=setTimeout(save,PAUSE);status('unsaved changes');}
   function save(){
     clearTimeout(E.timer);
     if(!E.t||!token||E.t.refused)return;
@@ -335,7 +343,7 @@ pub const SCRIPT: &str = r#"
     var last=null;
     c.addEventListener('pointerdown',function(e){
       if(!E.lab||!token||(E.t&&E.t.refused))return;
-      e.preventDefault();var p=at(e),v=tool()==='erase'?0:E.cur;snapshot();
+      e.preventDefault();clearTimeout(E.timer);var p=at(e),v=tool()==='erase'?0:E.cur;snapshot();
       if(tool()==='fill'){if(p[0]>=0&&p[1]>=0&&p[0]<E.w&&p[1]<E.h)fill(p,v);changed();return;}
       try{c.setPointerCapture(e.pointerId);}catch(_){}
       last=p;stamp(p[0],p[1],v);draw();
