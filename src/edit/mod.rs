@@ -521,12 +521,16 @@ pub fn set_param(
     let mut doc = parse_doc(text)?;
     let table = node_table(&mut doc, node)?;
     match value {
-        Some(mut v) => {
-            if let Some(old) = table.get(param).and_then(|i| i.as_value()) {
+        Some(mut v) => match table.get_mut(param).and_then(|i| i.as_value_mut()) {
+            // replaced in place: the key, the comments above it and the value's own stay
+            Some(old) => {
                 *v.decor_mut() = old.decor().clone();
+                *old = v;
             }
-            table.insert(param, toml_edit::Item::Value(v));
-        }
+            None => {
+                table.insert(param, toml_edit::Item::Value(v));
+            }
+        },
         None => {
             table.remove(param);
         }
