@@ -2,7 +2,8 @@
 //! stroke painted with synthetic pointer events lands in the scribble PNG as exactly the
 //! brush's pixels, the run re-runs what depends on it and the page shows the new semantic
 //! map; a parameter typed into its control lands in the recipe with the comments kept and
-//! re-runs only its node. Skips, saying why, when Chromium is not installed (`.ci/run`
+//! re-runs only its node; undo, redo, fill and erase are saved exactly; another tab's save is
+//! told and loaded. Skips, saying why, when Chromium is not installed (`.ci/run`
 //! installs Debian's `chromium`). With `STYLFAB_SCREENSHOT=<file.png>` it also saves a
 //! screenshot of the editor there (the README's `docs/editor.png`).
 
@@ -12,7 +13,7 @@ use serde_json::json;
 
 mod common;
 
-use common::{chromium, edit_copy, Browser, Devtools, Served, EDIT_RECIPE};
+use common::{chromium, edit_copy, send, Browser, Devtools, Served, EDIT_RECIPE};
 
 /// The `nose` region's colour.
 const NOSE: [u8; 3] = [0xe6, 0x5a, 0x50];
@@ -192,6 +193,27 @@ fn a_stroke_and_a_parameter_typed_in_the_browser_reach_the_files_and_the_run() {
         "the stroke erased to paper"
     );
     dt.eval("document.querySelector('input[name=edit-tool][value=paint]').click()");
+
+    // another tab saves: this one is told and, with nothing unsaved, loads that version
+    let mut other = base.clone();
+    for dx in 0..4 {
+        other.put_pixel(100 + dx, 250, image::Rgb([0xc8, 0x96, 0x5a]));
+    }
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    other.write_to(&mut bytes, image::ImageFormat::Png).unwrap();
+    let (status, _, _) = send(
+        &served.addr,
+        "POST",
+        "/edit/paint?target=scribbles.path",
+        &[("X-Stylfab-Token", &token), ("X-Stylfab-Tab", "othertab")],
+        bytes.get_ref(),
+    );
+    assert_eq!(status, 200);
+    dt.wait(
+        "the other tab's save told and loaded",
+        "(function(){var E=stylfabEditor;return document.getElementById('edit-status').textContent.indexOf('another tab saved')===0\
+         &&E.lab[250*E.w+101]===E.pal.findIndex(function(p){return p.name==='fur';});})()",
+    );
 
     if let Some(path) = std::env::var_os("STYLFAB_SCREENSHOT") {
         dt.eval(

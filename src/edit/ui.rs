@@ -255,7 +255,7 @@ pub const SCRIPT: &str = r#"
       l.appendChild(cb);l.appendChild(document.createTextNode(' '+o.name));box.appendChild(l);
     });
   }
-  function load(t){
+  function load(t,told){
     E.t=t;E.w=t.width;E.h=t.height;
     $('edit-file').textContent=t.file+' · '+t.width+'×'+t.height+' px · '+t.px_per_mm.toFixed(2)+' px/mm'+(t.refused?' · read only: '+t.refused:'');
     var c=$('edit-canvas');c.width=E.w;c.height=E.h;
@@ -272,7 +272,7 @@ pub const SCRIPT: &str = r#"
         var d=x.getImageData(0,0,E.w,E.h).data,idx={};
         E.pal.forEach(function(p,i){idx[p.rgb.join(',')]=i;});
         for(var i=0;i<E.lab.length;i++){E.lab[i]=d[4*i+3]<128?0:(idx[d[4*i]+','+d[4*i+1]+','+d[4*i+2]]||0);}
-        E.loaded=t.hash;E.dirty=false;E.undo=[];E.redo=[];draw();state('ready');status('');
+        E.loaded=t.hash;E.dirty=false;E.undo=[];E.redo=[];draw();state('ready');status(told||'');
       }).catch(function(e){status(e.message,true);state('error');});
   }
   function remap(t){
@@ -403,7 +403,7 @@ pub const SCRIPT: &str = r#"
       var d=JSON.parse(m.data);if(d.tab===tab)return;
       if(d.what==='paint'&&E.t&&d.target===E.t.id){
         if(E.dirty||E.saving)status('another tab saved '+E.t.file+'; your next save replaces it (last write wins)',true);
-        else{status('another tab saved '+E.t.file+': loaded');load(E.t);}
+        else load(E.t,'another tab saved '+E.t.file+': loaded');
       }else status('another tab changed '+d.target);
     });
   });
