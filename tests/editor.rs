@@ -228,6 +228,8 @@ fn the_page_writes_only_the_named_files_and_parameters_with_the_token() {
     assert!(!quiet.iter().any(|l| l.starts_with("[watch] run")), "{quiet:?}");
 
     // a good save: exactly those pixels, the old file kept, only what depends on it re-runs
+    let mut events = Events::open(&addr);
+    let first_page = events.next();
     let (status, reply) = post(&client, paint, &[], &good);
     assert_eq!(status, 200, "{reply}");
     let saved = image::open(&scribbles).unwrap();
@@ -241,6 +243,34 @@ fn the_page_writes_only_the_named_files_and_parameters_with_the_token() {
     );
     let line = served.watch.run_line(2);
     assert!(line.contains("3 ran [scribbles, semantic, water]"), "{line}");
+    // the maps laid over the scribbles are pushed as they are computed, before the run's page
+    let mut pushed = Vec::new();
+    loop {
+        let (name, data) = events.next_event();
+        match name.as_str() {
+            "output" => {
+                let d: Value = serde_json::from_str(&data).unwrap();
+                let src = d["src"].as_str().unwrap().to_string();
+                assert!(
+                    src.starts_with(&format!(
+                        "live/{}.{}.png?v=",
+                        d["node"].as_str().unwrap(),
+                        d["port"].as_str().unwrap()
+                    )),
+                    "{d}"
+                );
+                pushed.push(format!(
+                    "{}.{}",
+                    d["node"].as_str().unwrap(),
+                    d["port"].as_str().unwrap()
+                ));
+            }
+            "message" if data.parse::<u64>().unwrap() > first_page => break,
+            _ => {}
+        }
+    }
+    // (a node's outputs by port name)
+    assert_eq!(pushed, ["semantic.labels", "water.unprinted", "water.water"]);
 
     // a parameter: written with the comments kept, only its node re-runs
     let (status, reply) = param(&client, "water", "threshold", json!(0.4));
