@@ -316,6 +316,7 @@ fn real_main(cli: Cli) -> Result<u8> {
             let result = exec::run(&graph, &store, &opts, Some(&observer))?;
             progress.finish();
             let input = page::PageInput {
+                edit: None,
                 recipe: &recipe.recipe,
                 run: Some((&graph, &result)),
                 problems: None,
@@ -623,7 +624,9 @@ impl Progress {
                     }
                 }
             }
-            Event::Finished { node, done, total } => {
+            Event::Finished {
+                node, done, total, ..
+            } => {
                 running.retain(|r| r.0 != node.name);
                 match &self.bar {
                     Some(bar) => {
