@@ -723,6 +723,10 @@ const LIVE_SCRIPT: &str = "
   function seq(){return +document.getElementById('root').dataset.seq;}
   function refresh(){
     if(busy||want<=seq())return;
+    // a control being edited is not swept away: the refresh waits until it is left
+    var a=document.activeElement;
+    if(a&&a.closest&&a.closest('#root')&&/^(INPUT|SELECT|TEXTAREA)$/.test(a.tagName)){
+      a.addEventListener('blur',function(){setTimeout(refresh,0);},{once:true});return;}
     busy=true;
     fetch('/?seq='+want,{cache:'no-store'}).then(function(r){return r.text();}).then(function(t){
       var doc=new DOMParser().parseFromString(t,'text/html');

@@ -112,7 +112,12 @@ fn a_stroke_and_a_parameter_typed_in_the_browser_reach_the_files_and_the_run() {
     );
     eprintln!("stroke release -> new semantic map shown: {:?}", shown - released);
 
-    // a parameter typed into its control
+    // a parameter typed into its control, once the page of run 2 is in (the overlay shows
+    // before it)
+    dt.wait(
+        "the page of run 2",
+        "document.title.indexOf('run 2 ')>=0&&document.title.indexOf('running')<0",
+    );
     dt.eval(
         "(function(){var e=document.querySelector('input.pe[data-node=water][data-param=threshold]');e.focus();e.select();})()",
     );
