@@ -236,6 +236,8 @@ pub fn bundle(
         });
     }
     let dependents = graph.dependents();
+    // the bundled outputs, in graph and port order
+    let mut todo = Vec::new();
     for (i, (node, run)) in graph.nodes.iter().zip(&result.nodes).enumerate() {
         let bundled = all || dependents[i].is_empty();
         manifest.nodes.push(NodeEntry {
@@ -254,9 +256,18 @@ pub fn bundle(
             bail!("node {:?} has no values to bundle", node.name);
         };
         for (p, spec) in node.kind.outputs.iter().enumerate() {
-            let Some(v) = values.get(spec.name) else { continue };
-            let name = export::file_name(&node.name, spec.name, p == 0, v);
-            // encoded once: written, and hashed for the manifest
+            if let Some(v) = values.get(spec.name) {
+                let name = export::file_name(&node.name, spec.name, p == 0, v);
+                todo.push((node, run, spec.name, name, v));
+            }
+        }
+    }
+    // encoded in parallel (a study's 300 dpi rasters are most of a warm bundle's time), once
+    // each: written, and hashed for the manifest
+    use rayon::prelude::*;
+    let encoded: Vec<Result<OutputEntry>> = todo
+        .par_iter()
+        .map(|(node, run, port, name, v)| {
             let mut files = Vec::new();
             for (rel, bytes) in export::encode_files(v) {
                 let path = if rel.is_empty() {
@@ -270,13 +281,16 @@ pub fn bundle(
                     blake3: hex(&bytes),
                 });
             }
-            manifest.outputs.push(OutputEntry {
+            Ok(OutputEntry {
                 node: node.name.clone(),
-                port: spec.name.to_string(),
-                hash: run.outputs.get(spec.name).cloned().unwrap_or_default(),
+                port: port.to_string(),
+                hash: run.outputs.get(*port).cloned().unwrap_or_default(),
                 files,
-            });
-        }
+            })
+        })
+        .collect();
+    for e in encoded {
+        manifest.outputs.push(e?);
     }
     put(MANIFEST, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     put(INDEX, index_html(&manifest).as_bytes())?;
