@@ -548,7 +548,7 @@ pub fn convert_param(ty: &ParamType, item: &Item) -> Result<ParamValue, String> 
             }
         }
         (ParamType::Int { .. }, _) => Err(format!("expected an integer, found {got}")),
-        (ParamType::Float { min, max }, Raw::Int(_) | Raw::Float(_)) => {
+        (ParamType::Float { min, max } | ParamType::Turn { min, max, .. }, Raw::Int(_) | Raw::Float(_)) => {
             let v = match item.value {
                 Raw::Int(i) => i as f64,
                 Raw::Float(f) => f,
@@ -562,7 +562,7 @@ pub fn convert_param(ty: &ParamType, item: &Item) -> Result<ParamValue, String> 
                 Ok(ParamValue::Float(v))
             }
         }
-        (ParamType::Float { .. }, _) => Err(format!("expected a number, found {got}")),
+        (ParamType::Float { .. } | ParamType::Turn { .. }, _) => Err(format!("expected a number, found {got}")),
         (ParamType::Bool, Raw::Bool(b)) => Ok(ParamValue::Bool(*b)),
         (ParamType::Bool, _) => Err(format!("expected true or false, found {got}")),
         (ParamType::Choice(options), Raw::Str(s)) => {
@@ -611,7 +611,7 @@ pub fn convert_param(ty: &ParamType, item: &Item) -> Result<ParamValue, String> 
         (ParamType::File | ParamType::Painting { .. }, _) => {
             Err(format!("expected a file path, found {got}"))
         }
-        (ParamType::Names, Raw::Array(items)) => {
+        (ParamType::Names | ParamType::Parts(_), Raw::Array(items)) => {
             let mut names = Vec::new();
             for i in items {
                 match &i.value {
@@ -626,8 +626,8 @@ pub fn convert_param(ty: &ParamType, item: &Item) -> Result<ParamValue, String> 
             }
             Ok(ParamValue::Names(names))
         }
-        (ParamType::Names, Raw::Str(s)) => Ok(ParamValue::Names(vec![s.clone()])),
-        (ParamType::Names, _) => Err(format!("expected a list of names like [\"sky\"], found {got}")),
+        (ParamType::Names | ParamType::Parts(_), Raw::Str(s)) => Ok(ParamValue::Names(vec![s.clone()])),
+        (ParamType::Names | ParamType::Parts(_), _) => Err(format!("expected a list of names like [\"sky\"], found {got}")),
         (ParamType::ColorTable, Raw::Table(t)) => {
             let mut table = BTreeMap::new();
             for (name, v) in t {

@@ -154,6 +154,7 @@ fn type_json(t: &ParamType) -> serde_json::Value {
     match t {
         ParamType::Int { min, max } => json!({"type": "integer", "min": min, "max": max}),
         ParamType::Float { min, max } => json!({"type": "float", "min": min, "max": max}),
+        ParamType::Turn { min, max, .. } => json!({"type": "angle", "min": min, "max": max}),
         ParamType::Length { min, max } => json!({"type": "length", "min": min, "max": max}),
         ParamType::Choice(c) => json!({"type": "choice", "choices": c}),
         other => json!({"type": other.name()}),
@@ -208,7 +209,9 @@ pub fn kind_text(k: &NodeKind) -> String {
         };
         let range = match p.ty {
             ParamType::Int { min, max } => format!(" {min}..={max}"),
-            ParamType::Float { min, max } | ParamType::Length { min, max } => format!(" {min}..={max}"),
+            ParamType::Float { min, max } | ParamType::Length { min, max } | ParamType::Turn { min, max, .. } => {
+                format!(" {min}..={max}")
+            }
             ParamType::Choice(c) => format!(" {}", c.join("|")),
             _ => String::new(),
         };

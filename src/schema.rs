@@ -58,7 +58,7 @@ fn param_schema(p: &ParamSpec) -> Value {
                 s.insert("maximum".into(), json!(max));
             }
         }
-        ParamType::Float { min, max } => {
+        ParamType::Float { min, max } | ParamType::Turn { min, max, .. } => {
             s.insert("type".into(), json!("number"));
             bounds(&mut s, min, max);
         }
@@ -86,7 +86,7 @@ fn param_schema(p: &ParamSpec) -> Value {
             s.insert("type".into(), json!("string"));
             s.insert("minLength".into(), json!(1));
         }
-        ParamType::Names => {
+        ParamType::Names | ParamType::Parts(_) => {
             s.insert(
                 "anyOf".into(),
                 json!([
@@ -105,7 +105,7 @@ fn param_schema(p: &ParamSpec) -> Value {
     }
     let range = match p.ty {
         ParamType::Int { min, max } => format!(", {min}..={max}"),
-        ParamType::Float { min, max } => format!(", {min}..={max}"),
+        ParamType::Float { min, max } | ParamType::Turn { min, max, .. } => format!(", {min}..={max}"),
         ParamType::Length { min, max } => format!(", {min}..={max} (mm, or px when written \"N px\")"),
         _ => String::new(),
     };

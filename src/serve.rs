@@ -9,7 +9,7 @@
 //! With an [`Editor`], and only on loopback, it also takes the page's edits under `/edit/`
 //! (see [`crate::edit`]): `POST /edit/paint?target=NODE.PARAM` (a PNG, or raw RGB rows as
 //! `application/octet-stream`),
-//! `POST /edit/param` and `POST /edit/region` (JSON), and `GET /edit/file?target=...` (the
+//! `POST /edit/param`, `POST /edit/parts` and `POST /edit/region` (JSON), and `GET /edit/file?target=...` (the
 //! painted file as it is). Each needs the session's token in `X-Stylfab-Token`, a loopback
 //! `Origin` when one is sent, and a body within its size limit; a write is told to every
 //! page as an `edited` event on `/events`.
@@ -278,6 +278,7 @@ fn edit_answer(
                 editor.paint(&target()?, &body, raw)?
             }
             ("/edit/param", true) => editor.param(&read_body(request, crate::edit::MAX_JSON_BYTES)?)?,
+            ("/edit/parts", true) => editor.parts(&read_body(request, crate::edit::MAX_JSON_BYTES)?)?,
             ("/edit/region", true) => editor.region(&read_body(request, crate::edit::MAX_JSON_BYTES)?)?,
             _ => return Err(EditError::NotFound(format!("no edit {path}"))),
         };

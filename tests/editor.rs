@@ -428,3 +428,184 @@ fn files_outside_the_recipe_folder_and_pages_off_loopback_are_read_only() {
         std::fs::read_to_string(common::demo()).unwrap()
     );
 }
+
+/// A small tactile recipe: the demo chair, its master camera, layout and sheet, with
+/// comments to keep.
+const TACTILE_RECIPE: &str = "# editing test: the chair's master camera, layout and sheet
+[print]
+width_mm = 279.4
+height_mm = 292.1
+
+[nodes.mesh]
+kind = \"load-mesh\"
+path = \"chair.obj\"
+
+[nodes.graph]
+kind = \"parts\"
+mesh = \"mesh\"
+
+[nodes.skeleton]
+kind = \"skeleton\"
+mesh = \"mesh\"
+
+# few candidates, small rasters: quick
+[nodes.cameras]
+kind = \"cameras\"
+mesh = \"mesh\"
+graph = \"graph\"
+skeleton = \"skeleton\"
+candidates = 8 # every 45 degrees
+resolution = 64
+
+[nodes.layout]
+kind = \"layout\"
+mesh = \"mesh\"
+graph = \"graph\"
+cameras = \"cameras\"
+paper = \"braille\"
+
+[nodes.sheet]
+kind = \"composite\"
+mesh = \"mesh\"
+cameras = \"cameras\"
+layout = \"layout\"
+resolution = 2.0 # px/mm
+";
+
+fn page_config(addr: &str) -> Value {
+    let page = get_text(addr, "/");
+    let at = page.find("id=\"edit-config\">").unwrap() + "id=\"edit-config\">".len();
+    serde_json::from_str(&page[at..at + page[at..].find("</script>").unwrap()]).unwrap()
+}
+
+#[test]
+fn tactile_edits_turn_the_master_and_order_and_explode_parts() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        common::repo().join("recipes/objects/chair.obj"),
+        dir.path().join("chair.obj"),
+    )
+    .unwrap();
+    let recipe = dir.path().join("tactile.toml");
+    std::fs::write(&recipe, TACTILE_RECIPE).unwrap();
+    let mut served = Served::start(dir.path(), &recipe, "--serve", &[]);
+    let client = Client::of(&served);
+
+    // the page offers the master view to drag, from the azimuth the attribute chose, and
+    // the sheet's parts to click
+    let cfg = page_config(&served.addr);
+    let turn = &cfg["turns"][0];
+    assert_eq!(
+        (&turn["node"], &turn["param"], &turn["view"]),
+        (&json!("cameras"), &json!("azimuth"), &json!("master-view"))
+    );
+    assert_eq!(turn["set"], json!(false));
+    let chosen = turn["value"].as_f64().expect("the chosen azimuth");
+    assert_eq!(chosen % 45.0, 0.0, "one of the 8 candidates: {chosen}");
+    let pickers = cfg["parts"]["pickers"].as_array().unwrap();
+    assert_eq!(pickers.len(), 1);
+    let picker = &pickers[0];
+    assert_eq!((&picker["node"], &picker["port"]), (&json!("sheet"), &json!("layers")));
+    assert!(picker["figures"].as_array().unwrap().contains(&json!("picture")));
+    let parts: Vec<String> = picker["parts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap().to_string())
+        .collect();
+    assert!(parts.len() >= 4, "{parts:?}");
+    // the picture's cells pick parts, and every part somewhere
+    let mut seen = std::collections::BTreeSet::new();
+    for row in picker["rows"].as_array().unwrap() {
+        let runs = row.as_array().unwrap();
+        let total: i64 = runs.iter().skip(1).step_by(2).map(|n| n.as_i64().unwrap()).sum();
+        assert_eq!(total as usize, picker["width"].as_u64().unwrap().div_ceil(picker["cell"].as_u64().unwrap()) as usize);
+        seen.extend(runs.iter().step_by(2).map(|p| p.as_i64().unwrap()).filter(|&p| p >= 0));
+    }
+    assert_eq!(seen.len(), parts.len());
+    let lists: Vec<(&str, &str)> = cfg["parts"]["lists"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|l| (l["param"].as_str().unwrap(), l["edit"].as_str().unwrap()))
+        .collect();
+    assert_eq!(lists, [("order", "order"), ("explode_parts", "set")]);
+
+    // a dragged azimuth: written with the comments kept; the graph and skeleton stay cached
+    let (status, reply) = param(&client, "cameras", "azimuth", json!(100.5));
+    assert_eq!(status, 200, "{reply}");
+    let want = TACTILE_RECIPE.replace(
+        "resolution = 64\n",
+        "resolution = 64\nazimuth = 100.5\n",
+    );
+    assert_eq!(std::fs::read_to_string(&recipe).unwrap(), want);
+    let line = served.watch.run_line(2);
+    assert!(line.contains("3 ran [cameras, layout, sheet]"), "{line}");
+    let cfg = page_config(&served.addr);
+    assert_eq!(cfg["turns"][0]["value"], json!(100.5));
+    assert_eq!(cfg["turns"][0]["set"], json!(true));
+    let (status, _) = param(&client, "cameras", "azimuth", json!(400));
+    assert_eq!(status, 400, "out of range");
+
+    // a part sent to the back: the order names every part, it first; only what is placed
+    // re-runs
+    let parts: Vec<String> = cfg["parts"]["pickers"][0]["parts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap().to_string())
+        .collect();
+    let last = parts.last().unwrap().clone();
+    let parts_edit = |param: &str, part: &str, what: &str| {
+        let body = json!({"node": "layout", "param": param, "part": part, "do": what}).to_string();
+        post(&client, "/edit/parts", &[], body.as_bytes())
+    };
+    let (status, reply) = parts_edit("order", &last, "back");
+    assert_eq!(status, 200, "{reply}");
+    let mut order = vec![last.clone()];
+    order.extend(parts[..parts.len() - 1].iter().cloned());
+    let written = format!(
+        "paper = \"braille\"\norder = [{}]\n",
+        order.iter().map(|p| format!("\"{p}\"")).collect::<Vec<_>>().join(", ")
+    );
+    let want = want.replace("paper = \"braille\"\n", &written);
+    assert_eq!(std::fs::read_to_string(&recipe).unwrap(), want);
+    let line = served.watch.run_line(3);
+    assert!(line.contains("2 ran [layout, sheet]"), "{line}");
+    let cfg = page_config(&served.addr);
+    let now: Vec<&str> = cfg["parts"]["pickers"][0]["parts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p.as_str().unwrap())
+        .collect();
+    assert_eq!(now, order, "the sheet paints in the new order");
+
+    // explode one part, then take it back: the list goes and the recipe is as before
+    let (status, reply) = parts_edit("explode_parts", &last, "toggle");
+    assert_eq!(status, 200, "{reply}");
+    let exploded = want.replace(&written, &format!("{written}explode_parts = [\"{last}\"]\n"));
+    assert_eq!(std::fs::read_to_string(&recipe).unwrap(), exploded);
+    let line = served.watch.run_line(4);
+    assert!(line.contains("2 ran [layout, sheet]"), "{line}");
+    let (status, _) = parts_edit("explode_parts", &last, "toggle");
+    assert_eq!(status, 200);
+    assert_eq!(std::fs::read_to_string(&recipe).unwrap(), want);
+    served.watch.run_line(5);
+
+    // refused: no part of the mesh, a wrong action, a list the page does not edit
+    for (param, part, what) in [
+        ("order", "wing", "front"),
+        ("order", last.as_str(), "toggle"),
+        ("explode_parts", last.as_str(), "front"),
+    ] {
+        let (status, reply) = parts_edit(param, part, what);
+        assert_eq!(status, 400, "{param} {part} {what}: {reply}");
+    }
+    let body = json!({"node": "sheet", "param": "texture", "part": last, "do": "front"}).to_string();
+    assert_eq!(post(&client, "/edit/parts", &[], body.as_bytes()).0, 404);
+    let body = json!({"node": "layout", "param": "order", "part": last, "do": "front"}).to_string();
+    let (status, _, _) = send(&served.addr, "POST", "/edit/parts", &[], body.as_bytes());
+    assert_eq!(status, 403, "no token");
+    assert_eq!(std::fs::read_to_string(&recipe).unwrap(), want);
+}

@@ -309,6 +309,22 @@ pub enum ParamType {
     },
     /// A list of names, written `["sky", "water"]`.
     Names,
+    /// A float like [`ParamType::Float`]: an angle turning what the node's image output
+    /// `view` shows, which the live page sets by dragging across that image (a drag across
+    /// its whole width adds `per_width`; the value is wrapped into `[min, max)`). Unset
+    /// ([`Default::Auto`]), the node chooses it and reports its choice at the JSON pointer
+    /// `chosen.1` of its data output `chosen.0`, where the page's drag starts from.
+    Turn {
+        min: f64,
+        max: f64,
+        view: &'static str,
+        per_width: f64,
+        chosen: (&'static str, &'static str),
+    },
+    /// A list of names like [`ParamType::Names`] naming parts, as [`Layer::part`] does, which
+    /// the live page edits by clicking a part on a picture of layers that name parts (an
+    /// output downstream of the node).
+    Parts(PartsEdit),
     /// A table of named colours, written `{ skin = "#e0a080", hair = "#402010" }` or as a
     /// `[nodes.<name>.<param>]` sub-table.
     ColorTable,
@@ -326,9 +342,23 @@ impl ParamType {
             ParamType::File => "file",
             ParamType::Painting { .. } => "painted file",
             ParamType::Names => "names",
+            ParamType::Turn { .. } => "angle",
+            ParamType::Parts(_) => "part names",
             ParamType::ColorTable => "colour table",
         }
     }
+}
+
+/// How the live page edits a [`ParamType::Parts`] list.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PartsEdit {
+    /// Every part, the first painted first (the farthest): the page brings a clicked part
+    /// to the front or sends it to the back. When the list is empty (the node's own order)
+    /// the page starts from the order in which the clicked picture's layers name the parts.
+    Order,
+    /// Some parts: the page adds a clicked part or takes it away; `action` says what listing
+    /// does to a part ("explode").
+    Set { action: &'static str },
 }
 
 /// A parameter's default as written in a node kind's declaration.

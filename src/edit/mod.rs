@@ -15,12 +15,12 @@ pub mod ui;
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::Cursor;
 use std::path::{Path, PathBuf};
-use std::sync::{Mutex, RwLock};
+use std::sync::{Arc, Mutex, RwLock};
 
 use image::{ImageDecoder, ImageFormat, ImageReader};
 use serde::Serialize;
 use serde_json::{json, Value as Json};
-use stylfab_nodes::api::{Default as ParamDefault, ParamType, ParamValue, PixelScale, Value};
+use stylfab_nodes::api::{Default as ParamDefault, ParamType, ParamValue, PartsEdit, PixelScale, Value};
 
 use crate::diag::Loc;
 use crate::exec::RunResult;
@@ -105,6 +105,176 @@ pub struct Targets {
     pub paints: Vec<PaintTarget>,
     /// (node, param) -> the parameter's type and default, for every editable parameter.
     pub params: BTreeMap<(String, String), (ParamType, ParamDefault)>,
+    /// The part lists the page edits by clicking a part on a picture.
+    pub parts: Vec<PartsTarget>,
+}
+
+/// A list of parts ([`ParamType::Parts`]) the page edits by clicking a part.
+#[derive(Clone, Debug)]
+pub struct PartsTarget {
+    pub node: String,
+    pub param: String,
+    pub edit: PartsEdit,
+    /// The list as the recipe (or the kind's default) sets it.
+    pub current: Vec<String>,
+    /// Every part, in the order the picture's layers name them (its painting order).
+    pub all: Vec<String>,
+    /// Where the parts are picked.
+    pub picker: Arc<Picker>,
+}
+
+/// A picture of layers naming parts, coarsened to a grid: per cell, the part drawn topmost
+/// there (the last layer naming one), else the nearest within a few cells.
+#[derive(Debug, Serialize)]
+pub struct Picker {
+    /// The node and output of the layers.
+    pub node: String,
+    pub port: String,
+    /// The node's raster outputs of the layers' size, where a click picks a part too.
+    pub figures: Vec<String>,
+    /// The raster's size and the cell's side, in pixels.
+    pub width: usize,
+    pub height: usize,
+    pub cell: usize,
+    /// The parts, in the order the layers first name them.
+    pub parts: Vec<String>,
+    /// Per row of cells, runs of (part index or -1, length).
+    pub rows: Vec<Vec<i64>>,
+}
+
+/// At most this many cells on a picker's longer side.
+const PICKER_CELLS: usize = 200;
+/// A cell no part is drawn in picks the nearest part within this many cells.
+const PICKER_REACH: usize = 6;
+
+/// The picker of a layers value whose layers name parts, or `None` when none does.
+pub fn picker(node: &str, port: &str, layers: &[stylfab_nodes::api::Layer]) -> Option<Picker> {
+    let mut parts: Vec<String> = Vec::new();
+    for l in layers {
+        if let Some(p) = l.part() {
+            if !parts.iter().any(|q| q == p) {
+                parts.push(p.to_string());
+            }
+        }
+    }
+    let first = layers.first()?;
+    if parts.is_empty() {
+        return None;
+    }
+    let (h, w) = first.mask.dim();
+    let cell = w.max(h).div_ceil(PICKER_CELLS).max(1);
+    let (cols, rows) = (w.div_ceil(cell), h.div_ceil(cell));
+    let mut grid = vec![-1i64; cols * rows];
+    for l in layers {
+        let Some(p) = l.part().and_then(|p| parts.iter().position(|q| q == p)) else {
+            continue;
+        };
+        if l.mask.dim() != (h, w) {
+            continue;
+        }
+        for (r, row) in l.mask.rows().into_iter().enumerate() {
+            let base = (r / cell) * cols;
+            for (c, &on) in row.iter().enumerate() {
+                if on {
+                    grid[base + c / cell] = p as i64;
+                }
+            }
+        }
+    }
+    // the empty cells near a part pick it: breadth first from every drawn cell
+    let mut dist = vec![usize::MAX; grid.len()];
+    let mut queue = std::collections::VecDeque::new();
+    for (i, &g) in grid.iter().enumerate() {
+        if g >= 0 {
+            dist[i] = 0;
+            queue.push_back(i);
+        }
+    }
+    while let Some(i) = queue.pop_front() {
+        if dist[i] >= PICKER_REACH {
+            continue;
+        }
+        let (r, c) = (i / cols, i % cols);
+        let near = [
+            (r > 0).then(|| i - cols),
+            (r + 1 < rows).then(|| i + cols),
+            (c > 0).then(|| i - 1),
+            (c + 1 < cols).then(|| i + 1),
+        ];
+        for j in near.into_iter().flatten() {
+            if dist[j] == usize::MAX {
+                dist[j] = dist[i] + 1;
+                grid[j] = grid[i];
+                queue.push_back(j);
+            }
+        }
+    }
+    let rows = grid
+        .chunks(cols)
+        .map(|row| {
+            let mut runs: Vec<i64> = Vec::new();
+            for &g in row {
+                match runs.len() {
+                    n if n >= 2 && runs[n - 2] == g => runs[n - 1] += 1,
+                    _ => runs.extend([g, 1]),
+                }
+            }
+            runs
+        })
+        .collect();
+    Some(Picker {
+        node: node.to_string(),
+        port: port.to_string(),
+        figures: Vec::new(),
+        width: w,
+        height: h,
+        cell,
+        parts,
+        rows,
+    })
+}
+
+/// The nearest layers output downstream of node `i` whose layers name parts, as a picker.
+fn picker_below(graph: &Graph, result: &RunResult, node: usize) -> Option<Picker> {
+    let dependents = graph.dependents();
+    let mut below = vec![false; graph.nodes.len()];
+    below[node] = true;
+    for i in node..graph.nodes.len() {
+        if !below[i] {
+            continue;
+        }
+        for &d in &dependents[i] {
+            below[d] = true;
+        }
+        if i == node {
+            continue;
+        }
+        let Some(values) = result.values.get(i).and_then(|v| v.as_ref()) else {
+            continue;
+        };
+        for spec in graph.nodes[i].kind.outputs {
+            let Some(Value::Layers(layers)) = values.get(spec.name).map(|v| &**v) else {
+                continue;
+            };
+            let Some(mut p) = picker(&graph.nodes[i].name, spec.name, layers) else {
+                continue;
+            };
+            p.figures = graph.nodes[i]
+                .kind
+                .outputs
+                .iter()
+                .filter(|o| {
+                    values
+                        .get(o.name)
+                        .and_then(|v| v.raster_size())
+                        .is_some_and(|s| s == (p.width, p.height))
+                })
+                .map(|o| o.name.to_string())
+                .collect();
+            return Some(p);
+        }
+    }
+    None
 }
 
 /// Whether the page offers a control for parameters of this type.
@@ -116,6 +286,7 @@ pub fn editable_type(ty: &ParamType) -> bool {
             | ParamType::Bool
             | ParamType::Choice(_)
             | ParamType::Length { .. }
+            | ParamType::Turn { .. }
     )
 }
 
@@ -160,8 +331,29 @@ impl Targets {
             .unwrap_or_default();
         let mut params = BTreeMap::new();
         let mut paints = Vec::new();
+        let mut parts = Vec::new();
         for (i, node) in graph.nodes.iter().enumerate() {
+            let mut picked: Option<Option<Arc<Picker>>> = None;
             for spec in node.kind.params {
+                if let (ParamType::Parts(edit), Some(result)) = (spec.ty, result) {
+                    let picker = picked
+                        .get_or_insert_with(|| picker_below(graph, result, i).map(Arc::new))
+                        .clone();
+                    if let Some(picker) = picker {
+                        let current = match node.params.get(spec.name) {
+                            Some(ParamValue::Names(n)) => n.clone(),
+                            _ => Vec::new(),
+                        };
+                        parts.push(PartsTarget {
+                            node: node.name.clone(),
+                            param: spec.name.to_string(),
+                            edit,
+                            current,
+                            all: picker.parts.clone(),
+                            picker,
+                        });
+                    }
+                }
                 if editable_type(&spec.ty) {
                     params.insert(
                         (node.name.clone(), spec.name.to_string()),
@@ -243,6 +435,7 @@ impl Targets {
             recipe,
             paints,
             params,
+            parts,
         }
     }
 
@@ -388,6 +581,46 @@ impl Editor {
         })
     }
 
+    /// Edits a list of parts in the recipe for a part clicked on the page: `"do"` is `front`
+    /// or `back` (a painting order: the part painted last or first, every part named) or
+    /// `toggle` (a set of parts: the part added or taken away; an empty set is unset).
+    pub fn parts(&self, request: &[u8]) -> Result<Reply, EditError> {
+        let req: Json = serde_json::from_slice(request)
+            .map_err(|e| EditError::Invalid(format!("not a JSON request: {e}")))?;
+        let (Some(node), Some(param), Some(part), Some(what)) = (
+            req["node"].as_str(),
+            req["param"].as_str(),
+            req["part"].as_str(),
+            req["do"].as_str(),
+        ) else {
+            return Err(EditError::Invalid(
+                "the request needs \"node\", \"param\", \"part\" and \"do\"".into(),
+            ));
+        };
+        let targets = self.targets();
+        let Some(t) = targets.parts.iter().find(|t| t.node == node && t.param == param) else {
+            return Err(EditError::NotFound(format!(
+                "{node}.{param} is not a list of parts the page edits"
+            )));
+        };
+        let list = parts_edited(t, part, what)?;
+        let value = (!list.is_empty()).then(|| {
+            let mut a = toml_edit::Array::new();
+            a.extend(list.iter().map(String::as_str));
+            toml_edit::Value::Array(a)
+        });
+        let _lock = self.write.lock().unwrap();
+        let text = read_recipe(&targets.recipe)?;
+        let new = set_param(&text, node, param, value.clone())?;
+        crate::store::write_atomic(&targets.recipe, new.as_bytes())
+            .map_err(|e| EditError::Io(format!("cannot write {}: {e}", targets.recipe.display())))?;
+        let shown = value.map(|v| v.to_string().trim().to_string());
+        Ok(Reply {
+            body: json!({"ok": true, "node": node, "param": param, "value": shown, "parts": list}),
+            event: json!({"what": "param", "target": format!("{node}.{param}"), "value": shown}),
+        })
+    }
+
     /// Adds a named colour to a painted file's colour table, in the recipe.
     pub fn region(&self, request: &[u8]) -> Result<Reply, EditError> {
         let req: Json = serde_json::from_slice(request)
@@ -445,6 +678,44 @@ impl Editor {
     }
 }
 
+/// The list of a parts target after doing `what` to `part`.
+pub fn parts_edited(t: &PartsTarget, part: &str, what: &str) -> Result<Vec<String>, EditError> {
+    if !t.all.iter().any(|p| p == part) {
+        return Err(EditError::Invalid(format!(
+            "{part:?} is not a part of {}.{}",
+            t.node, t.param
+        )));
+    }
+    let mut list = t.current.clone();
+    match (t.edit, what) {
+        (PartsEdit::Order, "front" | "back") => {
+            if list.is_empty() {
+                list = t.all.clone();
+            }
+            list.retain(|p| p != part);
+            if what == "front" {
+                list.push(part.to_string());
+            } else {
+                list.insert(0, part.to_string());
+            }
+        }
+        (PartsEdit::Set { .. }, "toggle") => {
+            if list.iter().any(|p| p == part) {
+                list.retain(|p| p != part);
+            } else {
+                list.push(part.to_string());
+            }
+        }
+        _ => {
+            return Err(EditError::Invalid(format!(
+                "{}.{} cannot do {what:?} (an order: front or back; a set: toggle)",
+                t.node, t.param
+            )))
+        }
+    }
+    Ok(list)
+}
+
 fn read_recipe(path: &Path) -> Result<String, EditError> {
     std::fs::read_to_string(path).map_err(|e| EditError::Io(format!("cannot read {}: {e}", path.display())))
 }
@@ -471,7 +742,9 @@ pub fn toml_value(ty: &ParamType, v: &Json) -> Result<toml_edit::Value, String> 
     Ok(match (ty, raw) {
         (_, Raw::Bool(b)) => b.into(),
         // a float parameter given a whole number stays a float in the recipe
-        (ParamType::Float { .. } | ParamType::Length { .. }, Raw::Int(i)) => (i as f64).into(),
+        (ParamType::Float { .. } | ParamType::Length { .. } | ParamType::Turn { .. }, Raw::Int(i)) => {
+            (i as f64).into()
+        }
         (_, Raw::Int(i)) => i.into(),
         (_, Raw::Float(f)) => f.into(),
         (_, Raw::Str(s)) => s.into(),

@@ -7,7 +7,7 @@
 use std::fmt::Write as _;
 
 use serde_json::{json, Value as Json};
-use stylfab_nodes::api::{ParamSpec, ParamType, ParamValue};
+use stylfab_nodes::api::{ParamSpec, ParamType, ParamValue, PartsEdit};
 
 use super::{control_value, editable_type, overlays, Targets, MAX_OVERLAYS};
 use crate::exec::RunResult;
@@ -54,7 +54,67 @@ pub fn config(graph: &Graph, result: &RunResult, targets: &Targets) -> Json {
             .map(|f| f.hash.clone()));
         paints.push(v);
     }
-    json!({"paints": paints})
+    json!({"paints": paints, "turns": turns(graph, result), "parts": parts_config(targets)})
+}
+
+/// The parameters the page turns by dragging across an image ([`ParamType::Turn`]): the
+/// node, the image's port, the range, and the value now (set, else the node's choice).
+fn turns(graph: &Graph, result: &RunResult) -> Vec<Json> {
+    let mut out = Vec::new();
+    for (i, node) in graph.nodes.iter().enumerate() {
+        for spec in node.kind.params {
+            let ParamType::Turn {
+                min,
+                max,
+                view,
+                per_width,
+                chosen: (port, pointer),
+            } = spec.ty
+            else {
+                continue;
+            };
+            let value = match node.params.get(spec.name) {
+                Some(v) => control_value(v).as_f64(),
+                None => result
+                    .values
+                    .get(i)
+                    .and_then(|v| v.as_ref())
+                    .and_then(|v| match v.get(port).map(|v| &**v) {
+                        Some(stylfab_nodes::api::Value::Data(d)) => d.pointer(pointer)?.as_f64(),
+                        _ => None,
+                    }),
+            };
+            out.push(json!({
+                "node": node.name, "param": spec.name, "view": view, "min": min, "max": max,
+                "per_width": per_width, "value": value, "set": node.params.contains_key(spec.name),
+                "unit": spec.unit,
+            }));
+        }
+    }
+    out
+}
+
+/// The part lists the page edits by clicking a part, each with its picker.
+fn parts_config(targets: &Targets) -> Json {
+    let mut pickers: Vec<Json> = Vec::new();
+    let mut lists = Vec::new();
+    for t in &targets.parts {
+        let id = format!("{}.{}", t.picker.node, t.picker.port);
+        if !pickers.iter().any(|p| p["id"] == json!(id)) {
+            let mut p = serde_json::to_value(&*t.picker).expect("pickers serialize");
+            p["id"] = json!(id);
+            pickers.push(p);
+        }
+        let (kind, action) = match t.edit {
+            PartsEdit::Order => ("order", String::new()),
+            PartsEdit::Set { action } => ("set", action.to_string()),
+        };
+        lists.push(json!({
+            "node": t.node, "param": t.param, "edit": kind, "action": action,
+            "current": t.current, "picker": id,
+        }));
+    }
+    json!({"pickers": pickers, "lists": lists})
 }
 
 /// The editor's shell (outside the refreshed root, hidden while there is nothing to paint)
@@ -62,7 +122,7 @@ pub fn config(graph: &Graph, result: &RunResult, targets: &Targets) -> Json {
 pub fn shell(run: Option<(&Graph, &RunResult)>, targets: &Targets) -> (String, String) {
     let cfg = match run {
         Some((graph, result)) => config(graph, result, targets),
-        None => json!({"paints": []}),
+        None => json!({"paints": [], "turns": [], "parts": {"pickers": [], "lists": []}}),
     };
     let shown = cfg["paints"].as_array().is_some_and(|p| !p.is_empty());
     let cfg = cfg.to_string();
@@ -112,7 +172,7 @@ pub fn control(node: &str, spec: &ParamSpec, value: Option<&ParamValue>, explici
                 shown(&current),
             );
         }
-        ParamType::Float { min, max } | ParamType::Length { min, max } => {
+        ParamType::Float { min, max } | ParamType::Length { min, max } | ParamType::Turn { min, max, .. } => {
             let bound = |name: &str, v: f64| {
                 if v.is_finite() {
                     format!(" {name}=\"{v}\"")
@@ -120,7 +180,7 @@ pub fn control(node: &str, spec: &ParamSpec, value: Option<&ParamValue>, explici
                     String::new()
                 }
             };
-            let kind = if matches!(spec.ty, ParamType::Float { .. }) {
+            let kind = if matches!(spec.ty, ParamType::Float { .. } | ParamType::Turn { .. }) {
                 "float"
             } else {
                 "length"
@@ -169,6 +229,11 @@ pub const STYLE: &str = "
 .edit-status{font-size:13px;color:#555;min-height:1.2em}
 .edit-status.error{color:#a02015;font-weight:600}
 input.pe[type=number]{width:7em}button.pe-reset{font-size:11px;padding:0 4px}
+figure.turn img.map{cursor:ew-resize;touch-action:none}figure.pick img.map{cursor:pointer}
+figure.turn,figure.pick{position:relative}
+.turn-label{position:absolute;left:8px;top:8px;background:#1d4f91;color:#fff;padding:2px 6px;border-radius:4px;font-size:13px;pointer-events:none}
+#part-menu{position:fixed;z-index:20;background:#fff;border:1px solid #888;border-radius:4px;padding:6px;box-shadow:0 2px 8px rgba(0,0,0,.25);font-size:13px}
+#part-menu button{display:block;width:100%;margin:2px 0;text-align:left}
 ";
 
 const EDITOR_HTML: &str = "<section id=\"editor\" data-state=\"loading\">
@@ -390,6 +455,70 @@ pub const SCRIPT: &str = r#"
     var el=e.target;if(!el.classList||!el.classList.contains('pe-reset'))return;
     param(el.dataset.node,el.dataset.param,null);
   });
+  // tactile controls: drag across an image to turn a parameter, click a part to order it
+  function figImg(node,port){return document.querySelector('#node-'+CSS.escape(node)+' figure[data-port="'+CSS.escape(port)+'"] img.map');}
+  function marks(){
+    var c=config();
+    (c.turns||[]).forEach(function(t){var i=figImg(t.node,t.view);if(i){i.parentNode.classList.add('turn');i.dataset.turn=t.node+'.'+t.param;i.title='drag sideways to turn '+t.node+'.'+t.param;}});
+    var P=c.parts||{pickers:[]};
+    P.pickers.forEach(function(p){p.figures.concat([p.port]).forEach(function(port){var i=figImg(p.node,port);if(i){i.parentNode.classList.add('pick');i.dataset.pick=p.id;i.title='click a part to change its painting order';}});});
+  }
+  function wrap(v,t){var span=t.max-t.min;v=t.min+((v-t.min)%span+span)%span;return Math.round(v*10)/10;}
+  var D=null,dragged=0;
+  window.addEventListener('pointerdown',function(e){
+    var el=e.target;if(!el.dataset||!el.dataset.turn)return;
+    var t=null;(config().turns||[]).forEach(function(x){if(x.node+'.'+x.param===el.dataset.turn)t=x;});
+    if(!t||t.value===null)return;
+    e.preventDefault();try{el.setPointerCapture(e.pointerId);}catch(_){}
+    var lab=document.createElement('span');lab.className='turn-label';el.parentNode.appendChild(lab);
+    D={t:t,el:el,x:e.clientX,w:el.getBoundingClientRect().width||1,v:t.value,lab:lab};lab.textContent=t.param+' '+t.value+'°';
+  },true);
+  window.addEventListener('pointermove',function(e){
+    if(!D)return;D.v=wrap(D.t.value+(e.clientX-D.x)/D.w*D.t.per_width,D.t);D.lab.textContent=D.t.param+' '+D.v+(D.t.unit==='degrees'?'°':' '+D.t.unit);
+  },true);
+  function release(e){
+    if(!D)return;var d=D;D=null;d.lab.remove();
+    if(Math.abs(e.clientX-d.x)<3)return;
+    dragged=Date.now();param(d.t.node,d.t.param,d.v);
+  }
+  window.addEventListener('pointerup',release,true);window.addEventListener('pointercancel',release,true);
+  function closeMenu(){var m=$('part-menu');if(m)m.remove();}
+  function partAt(p,el,e){
+    var r=el.getBoundingClientRect(),x=Math.floor((e.clientX-r.left)*p.width/r.width/p.cell),y=Math.floor((e.clientY-r.top)*p.height/r.height/p.cell);
+    var row=p.rows[y];if(!row)return null;
+    for(var k=0,c=0;k<row.length;k+=2){c+=row[k+1];if(x<c)return row[k]<0?null:p.parts[row[k]];}
+    return null;
+  }
+  function partEdit(l,part,what){
+    if(!token){status('read only: open the address with #token=… to edit',true);return;}
+    closeMenu();status('changing '+l.node+'.'+l.param+' …');
+    post('/edit/parts',JSON.stringify({node:l.node,param:l.param,part:part,'do':what}),'application/json').then(function(j){
+      status(j.ok?'set '+l.node+'.'+l.param+' = '+(j.value===null?'(default)':j.value):'not set: '+j.error,!j.ok);
+    });
+  }
+  function menu(p,part,e){
+    closeMenu();var m=document.createElement('div');m.id='part-menu';m.dataset.part=part;
+    var h=document.createElement('b');h.textContent=part;m.appendChild(h);
+    (config().parts.lists||[]).forEach(function(l){
+      if(l.picker!==p.id)return;
+      function btn(text,what,act){var b=document.createElement('button');b.type='button';b.textContent=text;b.dataset['do']=act;b.onclick=function(){partEdit(l,part,what);};m.appendChild(b);}
+      if(l.edit==='order'){btn('bring to front','front','front');btn('send to back','back','back');}
+      else{var on=l.current.indexOf(part)>=0;btn((on?'no longer ':'')+l.action+' this part','toggle',l.action);}
+    });
+    m.style.left=e.clientX+'px';m.style.top=e.clientY+'px';document.body.appendChild(m);
+  }
+  window.addEventListener('click',function(e){
+    var el=e.target;
+    if(el.dataset&&el.dataset.turn){e.stopPropagation();e.preventDefault();return;}
+    if(el.dataset&&el.dataset.pick){
+      e.stopPropagation();e.preventDefault();
+      var p=null;(config().parts.pickers||[]).forEach(function(x){if(x.id===el.dataset.pick)p=x;});
+      var part=p&&partAt(p,el,e);if(part)menu(p,part,e);else{closeMenu();status('no part there');}
+      return;
+    }
+    var m=$('part-menu');if(m&&!m.contains(el))closeMenu();
+  },true);
+  document.addEventListener('stylfab:page',function(){marks();});
   document.addEventListener('stylfab:page',refreshed);
   document.addEventListener('stylfab:events',function(e){
     // an output shown before its run ends: the overlay and the node's figure
@@ -407,6 +536,6 @@ pub const SCRIPT: &str = r#"
       }else status('another tab changed '+d.target);
     });
   });
-  setup();refreshed();
+  setup();refreshed();marks();
 })();
 "#;

@@ -77,7 +77,7 @@ pub const KIND: NodeKind = NodeKind {
         KEY_SPACE_PARAM,
         ParamSpec {
             name: "order",
-            ty: ParamType::Names,
+            ty: ParamType::Parts(PartsEdit::Order),
             default: Default::Empty,
             unit: "",
             doc: "painting order, farthest first, naming every part (empty: by depth from the master camera)",
@@ -88,6 +88,13 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Float(0.0),
             unit: "",
             doc: "exploded view: push each part away from its parent by this share of the drawing's diagonal",
+        },
+        ParamSpec {
+            name: "explode_parts",
+            ty: ParamType::Parts(PartsEdit::Set { action: "explode" }),
+            default: Default::Empty,
+            unit: "",
+            doc: "explode only these parts, each by `explode` (0: by 0.2) away from its parent (a farthest part: its children away from it); empty: every part by `explode`",
         },
         ParamSpec {
             name: "components",
@@ -113,6 +120,9 @@ pub const KIND: NodeKind = NodeKind {
     ],
     run,
 };
+
+/// The share of the drawing's diagonal a part `explode_parts` names moves when `explode` is 0.
+pub const PART_EXPLODE: f64 = 0.2;
 
 /// One connection between parts i and j at the 3D point a.
 #[derive(Clone, Copy, Debug)]
@@ -357,6 +367,7 @@ pub(crate) fn place(
     mesh: &Mesh,
     order: &[String],
     explode: f64,
+    explode_parts: &[String],
     side_by_side: bool,
     separate: Option<f64>,
 ) -> Result<Placement, NodeError> {
@@ -453,6 +464,18 @@ pub(crate) fn place(
         b
     };
     // explode: each part and the parts hanging from it move away from its parent
+    let mut listed = vec![explode_parts.is_empty(); n];
+    for name in explode_parts {
+        let p = s.names.iter().position(|m| m == name).ok_or_else(|| {
+            NodeError::new(format!("explode_parts names a part {name:?} the mesh does not have"))
+        })?;
+        listed[p] = true;
+    }
+    let explode = if explode == 0.0 && !explode_parts.is_empty() {
+        PART_EXPLODE
+    } else {
+        explode
+    };
     if explode > 0.0 {
         let b = union(&offset, &mut (0..n));
         let diag = ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt();
@@ -461,6 +484,10 @@ pub(crate) fn place(
         for comp in &components {
             for &p in comp {
                 let Some(q) = parent[p] else { continue };
+                if !(listed[p] || (listed[q] && parent[q].is_none())) {
+                    shift[p] = shift[q];
+                    continue;
+                }
                 let eps = 1e-9 * diag.max(1e-300);
                 let step =
                     away_from_parent(s, &adj, &offset, p, q, eps).map_or(DVec2::ZERO, |d| d * explode * diag);
@@ -683,6 +710,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         mesh,
         params.names("order")?,
         params.float("explode")?,
+        params.names("explode_parts")?,
         params.choice("components")? == "side-by-side",
         match params.choice("overlap")? {
             "separate" => Some(params.float("overlap_limit")?),
@@ -1242,6 +1270,41 @@ pub(crate) mod tests {
         for k in l["connections"].as_array().unwrap() {
             assert!(k["miss_mm"].as_f64().unwrap() > 5.0, "{k}");
         }
+    }
+
+    #[test]
+    fn explode_parts_moves_only_the_parts_named() {
+        let (m, g, c) = table();
+        // (parts kept where their connections put them, so only the explosion moves them)
+        let miss = |over: &[(&str, ParamValue)]| -> BTreeMap<String, f64> {
+            let mut over = over.to_vec();
+            over.push(("overlap", ParamValue::Choice("keep".into())));
+            let out = run_layout(&m, &g, &c, &over).unwrap();
+            layout_of(&out)["connections"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|k| (strs(&k["parts"])[1].to_string(), k["miss_mm"].as_f64().unwrap()))
+                .collect()
+        };
+        let names = |n: &[&str]| ParamValue::Names(n.iter().map(|s| s.to_string()).collect());
+        // one leg: it alone comes off the top, by the default share when explode is 0
+        let one = miss(&[("explode_parts", names(&["leg-b"]))]);
+        assert!(one["leg-b"] > 5.0, "{one:?}");
+        for leg in ["leg-a", "leg-c", "leg-d"] {
+            assert!(one[leg] < 1e-6, "{leg}: {one:?}");
+        }
+        // a farther share moves it farther
+        let far = miss(&[
+            ("explode_parts", names(&["leg-b"])),
+            ("explode", ParamValue::Float(0.4)),
+        ]);
+        assert!(far["leg-b"] > 1.5 * one["leg-b"], "{far:?} {one:?}");
+        // the top has no parent: naming it pushes every leg off it
+        let top = miss(&[("explode_parts", names(&["top"]))]);
+        assert!(top.values().all(|&d| d > 5.0), "{top:?}");
+        let e = run_layout(&m, &g, &c, &[("explode_parts", names(&["seat"]))]).unwrap_err();
+        assert!(e.message.contains("\"seat\""), "{}", e.message);
     }
 
     #[test]

@@ -273,7 +273,15 @@ pub(super) struct Master {
     pub(super) candidates: Vec<(f64, f64)>,
 }
 
-pub(super) fn master_camera(scene: &Scene, attribute: &str, n: usize, resolution: usize) -> Master {
+/// The master camera: the best scored of `n` candidates on the ring, or, `fixed`, the view at
+/// that azimuth (degrees, scored too); every candidate's score is kept either way.
+pub(super) fn master_camera(
+    scene: &Scene,
+    attribute: &str,
+    n: usize,
+    resolution: usize,
+    fixed: Option<f64>,
+) -> Master {
     let candidates: Vec<(f64, f64)> = (0..n)
         .into_par_iter()
         .map(|k| {
@@ -291,7 +299,13 @@ pub(super) fn master_camera(scene: &Scene, attribute: &str, n: usize, resolution
             best = k;
         }
     }
-    let (azimuth, score) = candidates[best];
+    let (azimuth, score) = match fixed {
+        Some(az) => {
+            let az = az.rem_euclid(360.0);
+            (az, score(scene, &ring_view(scene.center, az), attribute, resolution))
+        }
+        None => candidates[best],
+    };
     Master {
         view: ring_view(scene.center, azimuth),
         azimuth,

@@ -162,6 +162,21 @@ pub const KIND: NodeKind = NodeKind {
             doc: "the viewpoint attribute (thesis appendix A.1) the master camera maximises",
         },
         ParamSpec {
+            name: "azimuth",
+            ty: ParamType::Turn {
+                min: 0.0,
+                max: 360.0,
+                view: "master-view",
+                // dragging the view to the right turns the object's front to the right: the eye
+                // goes the other way round
+                per_width: -180.0,
+                chosen: ("cameras", "/master/azimuth_deg"),
+            },
+            default: Default::Auto,
+            unit: "degrees",
+            doc: "the master camera's azimuth, fixed (0 = eye at -y, 90 = eye at +x); unset (auto), the candidate the attribute scores highest",
+        },
+        ParamSpec {
             name: "resolution",
             ty: ParamType::Int { min: 16, max: 4096 },
             default: Default::Int(256),
@@ -338,7 +353,11 @@ fn compute(mesh: &Mesh, graph: &Json, skeleton: &Json, params: &Params) -> Resul
     let sc = scene(mesh)?;
     let g = read_graph(graph, &mesh.part_names)?;
     let sk = read_skeleton(skeleton, &mesh.part_names)?;
-    let master = master_camera(&sc, &attribute, n, resolution);
+    let fixed = match params.get("azimuth") {
+        Some(_) => Some(params.float("azimuth")?),
+        None => None,
+    };
+    let master = master_camera(&sc, &attribute, n, resolution, fixed);
     let tris = ortho::part_triangles(mesh);
     let geoms: Vec<PartGeom> = tris
         .into_par_iter()
@@ -376,6 +395,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     master["attribute"] = json!(params.choice("attribute")?);
     master["score"] = json!(r6(c.master.score));
     master["azimuth_deg"] = json!(r6(c.master.azimuth));
+    if params.get("azimuth").is_some() {
+        master["fixed"] = json!(true);
+    }
     master["candidates"] = c
         .master
         .candidates

@@ -183,6 +183,59 @@ fn master_looks_at_the_long_side_of_an_elongated_box() {
 }
 
 #[test]
+fn a_fixed_azimuth_is_the_masters_and_unset_the_attribute_chooses() {
+    let m = boxes(&[(0, [-2.0, -0.5, -0.5], [2.0, 0.5, 0.5])], &["bar"]);
+    let sk = line_skeleton(
+        &m,
+        &[Some((DVec3::new(-2.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0)))],
+    );
+    assert!(
+        KIND.default_params().get("azimuth").is_none(),
+        "unset by default"
+    );
+    let run = |over: &[(&str, ParamValue)]| {
+        let out = run_kind(
+            &KIND,
+            vec![
+                ("mesh", Value::Mesh(m.clone())),
+                ("graph", Value::Data(graph_of(&m))),
+                ("skeleton", Value::Data(sk.clone())),
+            ],
+            over,
+        );
+        match &out["cameras"] {
+            Value::Data(d) => d.clone(),
+            _ => unreachable!(),
+        }
+    };
+    let auto = run(&[]);
+    assert_eq!(auto["master"]["azimuth_deg"], json!(10.0));
+    assert!(auto["master"].get("fixed").is_none());
+    // an azimuth between the candidates, and one beyond a turn (wrapped)
+    for (given, want) in [(123.0, 123.0), (360.0, 0.0)] {
+        let fixed = run(&[("azimuth", ParamValue::Float(given))]);
+        let master = &fixed["master"];
+        assert_eq!(master["azimuth_deg"], json!(want), "{given}");
+        assert_eq!(master["fixed"], json!(true));
+        let a = f64::to_radians(want);
+        let dir: Vec<f64> = master["direction"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
+        // the eye at azimuth a is (sin a, -cos a, 0): the camera looks the other way
+        assert!((dir[0] + a.sin()).abs() < 1e-6 && (dir[1] - a.cos()).abs() < 1e-6, "{dir:?}");
+        // the candidates are scored as before
+        assert_eq!(master["candidates"], auto["master"]["candidates"]);
+    }
+    // the parts' cameras follow the master
+    let c = cams(&m, &sk, &[("azimuth", ParamValue::Float(90.0))]);
+    assert_eq!(c.master.azimuth, 90.0);
+    assert!((c.master.view.direction - DVec3::new(-1.0, 0.0, 0.0)).length() < 1e-9);
+}
+
+#[test]
 fn long_thin_parts_are_seen_across_their_length() {
     // a post along z and a rail along x, touching; skeletons along their lengths
     let m = boxes(
@@ -882,7 +935,7 @@ fn chess_board_timing() {
     // where the time goes, and how close the look-alike parts come
     let t = std::time::Instant::now();
     let sc = scene(&m).unwrap();
-    let master = master_camera(&sc, "silhouette-length", 36, 256);
+    let master = master_camera(&sc, "silhouette-length", 36, 256, None);
     let t4 = std::time::Instant::now();
     let geoms: Vec<PartGeom> = ortho::part_triangles(&m)
         .into_par_iter()
