@@ -562,7 +562,9 @@ pub fn convert_param(ty: &ParamType, item: &Item) -> Result<ParamValue, String> 
                 Ok(ParamValue::Float(v))
             }
         }
-        (ParamType::Float { .. } | ParamType::Turn { .. }, _) => Err(format!("expected a number, found {got}")),
+        (ParamType::Float { .. } | ParamType::Turn { .. }, _) => {
+            Err(format!("expected a number, found {got}"))
+        }
         (ParamType::Bool, Raw::Bool(b)) => Ok(ParamValue::Bool(*b)),
         (ParamType::Bool, _) => Err(format!("expected true or false, found {got}")),
         (ParamType::Choice(options), Raw::Str(s)) => {
@@ -627,7 +629,9 @@ pub fn convert_param(ty: &ParamType, item: &Item) -> Result<ParamValue, String> 
             Ok(ParamValue::Names(names))
         }
         (ParamType::Names | ParamType::Parts(_), Raw::Str(s)) => Ok(ParamValue::Names(vec![s.clone()])),
-        (ParamType::Names | ParamType::Parts(_), _) => Err(format!("expected a list of names like [\"sky\"], found {got}")),
+        (ParamType::Names | ParamType::Parts(_), _) => {
+            Err(format!("expected a list of names like [\"sky\"], found {got}"))
+        }
         (ParamType::ColorTable, Raw::Table(t)) => {
             let mut table = BTreeMap::new();
             for (name, v) in t {

@@ -209,7 +209,9 @@ pub fn kind_text(k: &NodeKind) -> String {
         };
         let range = match p.ty {
             ParamType::Int { min, max } => format!(" {min}..={max}"),
-            ParamType::Float { min, max } | ParamType::Length { min, max } | ParamType::Turn { min, max, .. } => {
+            ParamType::Float { min, max }
+            | ParamType::Length { min, max }
+            | ParamType::Turn { min, max, .. } => {
                 format!(" {min}..={max}")
             }
             ParamType::Choice(c) => format!(" {}", c.join("|")),

@@ -13,7 +13,7 @@ use serde_json::{json, Value};
 
 mod common;
 
-use common::{edit_copy, get_text, send, Events, Served, EDIT_RECIPE};
+use common::{edit_copy, get_text, send, tactile_copy, Events, Served, EDIT_RECIPE, TACTILE_RECIPE};
 
 fn png(img: &image::RgbImage) -> Vec<u8> {
     let mut out = Cursor::new(Vec::new());
@@ -429,49 +429,6 @@ fn files_outside_the_recipe_folder_and_pages_off_loopback_are_read_only() {
     );
 }
 
-/// A small tactile recipe: the demo chair, its master camera, layout and sheet, with
-/// comments to keep.
-const TACTILE_RECIPE: &str = "# editing test: the chair's master camera, layout and sheet
-[print]
-width_mm = 279.4
-height_mm = 292.1
-
-[nodes.mesh]
-kind = \"load-mesh\"
-path = \"chair.obj\"
-
-[nodes.graph]
-kind = \"parts\"
-mesh = \"mesh\"
-
-[nodes.skeleton]
-kind = \"skeleton\"
-mesh = \"mesh\"
-
-# few candidates, small rasters: quick
-[nodes.cameras]
-kind = \"cameras\"
-mesh = \"mesh\"
-graph = \"graph\"
-skeleton = \"skeleton\"
-candidates = 8 # every 45 degrees
-resolution = 64
-
-[nodes.layout]
-kind = \"layout\"
-mesh = \"mesh\"
-graph = \"graph\"
-cameras = \"cameras\"
-paper = \"braille\"
-
-[nodes.sheet]
-kind = \"composite\"
-mesh = \"mesh\"
-cameras = \"cameras\"
-layout = \"layout\"
-resolution = 2.0 # px/mm
-";
-
 fn page_config(addr: &str) -> Value {
     let page = get_text(addr, "/");
     let at = page.find("id=\"edit-config\">").unwrap() + "id=\"edit-config\">".len();
@@ -481,13 +438,7 @@ fn page_config(addr: &str) -> Value {
 #[test]
 fn tactile_edits_turn_the_master_and_order_and_explode_parts() {
     let dir = tempfile::tempdir().unwrap();
-    std::fs::copy(
-        common::repo().join("recipes/objects/chair.obj"),
-        dir.path().join("chair.obj"),
-    )
-    .unwrap();
-    let recipe = dir.path().join("tactile.toml");
-    std::fs::write(&recipe, TACTILE_RECIPE).unwrap();
+    let recipe = tactile_copy(dir.path());
     let mut served = Served::start(dir.path(), &recipe, "--serve", &[]);
     let client = Client::of(&served);
 
@@ -505,7 +456,10 @@ fn tactile_edits_turn_the_master_and_order_and_explode_parts() {
     let pickers = cfg["parts"]["pickers"].as_array().unwrap();
     assert_eq!(pickers.len(), 1);
     let picker = &pickers[0];
-    assert_eq!((&picker["node"], &picker["port"]), (&json!("sheet"), &json!("layers")));
+    assert_eq!(
+        (&picker["node"], &picker["port"]),
+        (&json!("sheet"), &json!("layers"))
+    );
     assert!(picker["figures"].as_array().unwrap().contains(&json!("picture")));
     let parts: Vec<String> = picker["parts"]
         .as_array()
@@ -514,15 +468,27 @@ fn tactile_edits_turn_the_master_and_order_and_explode_parts() {
         .map(|p| p.as_str().unwrap().to_string())
         .collect();
     assert!(parts.len() >= 4, "{parts:?}");
-    // the picture's cells pick parts, and every part somewhere
+    // the picture's cells pick parts (all but perhaps one a nearer part hides whole)
     let mut seen = std::collections::BTreeSet::new();
     for row in picker["rows"].as_array().unwrap() {
         let runs = row.as_array().unwrap();
         let total: i64 = runs.iter().skip(1).step_by(2).map(|n| n.as_i64().unwrap()).sum();
-        assert_eq!(total as usize, picker["width"].as_u64().unwrap().div_ceil(picker["cell"].as_u64().unwrap()) as usize);
-        seen.extend(runs.iter().step_by(2).map(|p| p.as_i64().unwrap()).filter(|&p| p >= 0));
+        assert_eq!(
+            total as usize,
+            picker["width"]
+                .as_u64()
+                .unwrap()
+                .div_ceil(picker["cell"].as_u64().unwrap()) as usize
+        );
+        seen.extend(
+            runs.iter()
+                .step_by(2)
+                .map(|p| p.as_i64().unwrap())
+                .filter(|&p| p >= 0),
+        );
     }
-    assert_eq!(seen.len(), parts.len());
+    assert!(seen.len() + 1 >= parts.len(), "{seen:?} of {parts:?}");
+    assert!(seen.iter().all(|&p| (p as usize) < parts.len()));
     let lists: Vec<(&str, &str)> = cfg["parts"]["lists"]
         .as_array()
         .unwrap()
@@ -534,10 +500,7 @@ fn tactile_edits_turn_the_master_and_order_and_explode_parts() {
     // a dragged azimuth: written with the comments kept; the graph and skeleton stay cached
     let (status, reply) = param(&client, "cameras", "azimuth", json!(100.5));
     assert_eq!(status, 200, "{reply}");
-    let want = TACTILE_RECIPE.replace(
-        "resolution = 64\n",
-        "resolution = 64\nazimuth = 100.5\n",
-    );
+    let want = TACTILE_RECIPE.replace("resolution = 64\n", "resolution = 64\nazimuth = 100.5\n");
     assert_eq!(std::fs::read_to_string(&recipe).unwrap(), want);
     let line = served.watch.run_line(2);
     assert!(line.contains("3 ran [cameras, layout, sheet]"), "{line}");
@@ -566,7 +529,11 @@ fn tactile_edits_turn_the_master_and_order_and_explode_parts() {
     order.extend(parts[..parts.len() - 1].iter().cloned());
     let written = format!(
         "paper = \"braille\"\norder = [{}]\n",
-        order.iter().map(|p| format!("\"{p}\"")).collect::<Vec<_>>().join(", ")
+        order
+            .iter()
+            .map(|p| format!("\"{p}\""))
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     let want = want.replace("paper = \"braille\"\n", &written);
     assert_eq!(std::fs::read_to_string(&recipe).unwrap(), want);

@@ -3,7 +3,8 @@
 //! brush's pixels, the run re-runs what depends on it and the page shows the new semantic
 //! map; a parameter typed into its control lands in the recipe with the comments kept and
 //! re-runs only its node; undo, redo, fill and erase are saved exactly; another tab's save is
-//! told and loaded. Skips, saying why, when Chromium is not installed (`.ci/run`
+//! told and loaded; on a tactile sheet, a drag across the master view turns the master
+//! camera's azimuth and a part clicked on the sheet is sent to the back. Skips, saying why, when Chromium is not installed (`.ci/run`
 //! installs Debian's `chromium`). With `STYLFAB_SCREENSHOT=<file.png>` it also saves a
 //! screenshot of the editor there (the README's `docs/editor.png`).
 
@@ -13,7 +14,7 @@ use serde_json::json;
 
 mod common;
 
-use common::{chromium, edit_copy, send, Browser, Devtools, Served, EDIT_RECIPE};
+use common::{chromium, edit_copy, send, tactile_copy, Browser, Devtools, Served, EDIT_RECIPE};
 
 /// The `nose` region's colour.
 const NOSE: [u8; 3] = [0xe6, 0x5a, 0x50];
@@ -238,4 +239,94 @@ fn in_stroke(x: u32, y: u32, (x0, x1, y0): (u32, u32, u32), r: f64) -> bool {
         let dx = x as f64 - cx as f64;
         dx * dx + dy * dy <= r * r
     })
+}
+
+#[test]
+fn dragging_the_master_view_turns_it_and_a_clicked_part_goes_to_the_back() {
+    let Some(bin) = chromium() else {
+        eprintln!("skipped: no chromium on PATH (Debian: apt-get install chromium)");
+        return;
+    };
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = tactile_copy(dir.path());
+    let mut served = Served::start(dir.path(), &recipe, "--serve", &[]);
+    let token = served.token.clone().unwrap();
+    let url = format!("http://{}/#token={token}", served.addr);
+    let browser = Browser::open(&bin, &dir.path().join("profile"), &url);
+    let mut dt = Devtools::connect(&browser);
+    let view = "#node-cameras figure[data-port=master-view] img.map";
+    dt.wait(
+        "the master view, draggable",
+        &format!("(function(){{var i=document.querySelector('{view}');return !!i&&i.dataset.turn==='cameras.azimuth'&&i.complete&&i.naturalWidth>0;}})()"),
+    );
+    let chosen = dt.eval("JSON.parse(document.getElementById('edit-config').textContent).turns[0].value");
+    let chosen = chosen.as_f64().unwrap();
+    dt.eval(&format!(
+        "document.querySelector('{view}').scrollIntoView({{block:'center'}})"
+    ));
+    let rect = dt.eval(&format!(
+        "(function(){{var r=document.querySelector('{view}').getBoundingClientRect();return [r.left,r.top,r.width,r.height];}})()"
+    ));
+    let [left, top, width, height] = [0, 1, 2, 3].map(|i| rect[i].as_f64().unwrap());
+    // half the image's width to the right: a quarter turn, the eye going the other way
+    let y = top + height / 2.0;
+    dt.mouse("mousePressed", left + width * 0.25, y);
+    for k in 1..=5 {
+        dt.mouse("mouseMoved", left + width * (0.25 + 0.1 * k as f64), y);
+    }
+    dt.mouse("mouseReleased", left + width * 0.75, y);
+    let want = (chosen - 90.0).rem_euclid(360.0);
+    let line = served.watch.run_line(2);
+    assert!(line.contains("3 ran [cameras, layout, sheet]"), "{line}");
+    let text = std::fs::read_to_string(&recipe).unwrap();
+    assert!(
+        text.contains(&format!("resolution = 64\nazimuth = {want:?}\n")),
+        "{chosen} -> {want}: {text}"
+    );
+    assert!(
+        text.contains("candidates = 8 # every 45 degrees\n"),
+        "comments kept"
+    );
+
+    // the sheet's picture: click the front part, send it to the back
+    let pic = "#node-sheet figure[data-port=picture] img.map";
+    dt.wait(
+        "the sheet, pickable, after the re-run",
+        &format!("(function(){{var i=document.querySelector('{pic}');return !!i&&i.dataset.pick==='sheet.layers'&&i.complete&&i.naturalWidth>0&&JSON.parse(document.getElementById('edit-config').textContent).turns[0].set;}})()"),
+    );
+    // a cell of the front part: the last the layers name
+    let cell = dt.eval(
+        "(function(){var p=JSON.parse(document.getElementById('edit-config').textContent).parts.pickers[0],k=p.parts.length-1;\
+         for(var y=0;y<p.rows.length;y++){var r=p.rows[y];for(var i=0,x=0;i<r.length;i+=2){if(r[i]===k)return [x+r[i+1]/2,y+0.5,p.cell,p.width,p.height,p.parts[k]];x+=r[i+1];}}})()",
+    );
+    let (cx, cy, size, w, h) = (
+        cell[0].as_f64().unwrap(),
+        cell[1].as_f64().unwrap(),
+        cell[2].as_f64().unwrap(),
+        cell[3].as_f64().unwrap(),
+        cell[4].as_f64().unwrap(),
+    );
+    let part = cell[5].as_str().unwrap().to_string();
+    dt.eval(&format!(
+        "document.querySelector('{pic}').scrollIntoView({{block:'center'}})"
+    ));
+    let rect = dt.eval(&format!(
+        "(function(){{var r=document.querySelector('{pic}').getBoundingClientRect();return [r.left,r.top,r.width,r.height];}})()"
+    ));
+    let [left, top, width, height] = [0, 1, 2, 3].map(|i| rect[i].as_f64().unwrap());
+    let (x, y) = (left + cx * size * width / w, top + cy * size * height / h);
+    dt.mouse("mousePressed", x, y);
+    dt.mouse("mouseReleased", x, y);
+    dt.wait(
+        "the part's menu",
+        &format!("(function(){{var m=document.getElementById('part-menu');return !!m&&m.dataset.part==={part:?};}})()"),
+    );
+    dt.eval("document.querySelector('#part-menu button[data-do=back]').click()");
+    let line = served.watch.run_line(3);
+    assert!(line.contains("ran [layout, sheet]"), "{line}");
+    let text = std::fs::read_to_string(&recipe).unwrap();
+    assert!(
+        text.contains(&format!("paper = \"braille\"\norder = [\"{part}\", ")),
+        "{part} first: {text}"
+    );
 }

@@ -75,18 +75,16 @@ fn turns(graph: &Graph, result: &RunResult) -> Vec<Json> {
             };
             let value = match node.params.get(spec.name) {
                 Some(v) => control_value(v).as_f64(),
-                None => result
-                    .values
-                    .get(i)
-                    .and_then(|v| v.as_ref())
-                    .and_then(|v| match v.get(port).map(|v| &**v) {
+                None => result.values.get(i).and_then(|v| v.as_ref()).and_then(|v| {
+                    match v.get(port).map(|v| &**v) {
                         Some(stylfab_nodes::api::Value::Data(d)) => d.pointer(pointer)?.as_f64(),
                         _ => None,
-                    }),
+                    }
+                }),
             };
             out.push(json!({
                 "node": node.name, "param": spec.name, "view": view, "min": min, "max": max,
-                "per_width": per_width, "value": value, "set": node.params.contains_key(spec.name),
+                "per_width": per_width, "value": value, "set": node.params.get(spec.name).is_some(),
                 "unit": spec.unit,
             }));
         }

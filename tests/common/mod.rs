@@ -370,6 +370,57 @@ pub fn edit_copy(dir: &Path) -> PathBuf {
     recipe
 }
 
+/// A small tactile recipe: the demo chair, its master camera, layout and sheet, with
+/// comments to keep.
+pub const TACTILE_RECIPE: &str = "# editing test: the chair's master camera, layout and sheet
+[print]
+width_mm = 279.4
+height_mm = 292.1
+
+[nodes.mesh]
+kind = \"load-mesh\"
+path = \"chair.obj\"
+
+[nodes.graph]
+kind = \"parts\"
+mesh = \"mesh\"
+
+[nodes.skeleton]
+kind = \"skeleton\"
+mesh = \"mesh\"
+
+# few candidates, small rasters: quick
+[nodes.cameras]
+kind = \"cameras\"
+mesh = \"mesh\"
+graph = \"graph\"
+skeleton = \"skeleton\"
+candidates = 8 # every 45 degrees
+resolution = 64
+
+[nodes.layout]
+kind = \"layout\"
+mesh = \"mesh\"
+graph = \"graph\"
+cameras = \"cameras\"
+paper = \"braille\"
+
+[nodes.sheet]
+kind = \"composite\"
+mesh = \"mesh\"
+cameras = \"cameras\"
+layout = \"layout\"
+resolution = 2.0 # px/mm
+";
+
+/// [`TACTILE_RECIPE`] with the demo chair in `dir` (as `dir/tactile.toml`).
+pub fn tactile_copy(dir: &Path) -> PathBuf {
+    std::fs::copy(repo().join("recipes/objects/chair.obj"), dir.join("chair.obj")).unwrap();
+    let recipe = dir.join("tactile.toml");
+    std::fs::write(&recipe, TACTILE_RECIPE).unwrap();
+    recipe
+}
+
 // ---------------------------------------------------------------------------------------
 // HTTP
 

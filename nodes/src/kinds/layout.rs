@@ -467,7 +467,9 @@ pub(crate) fn place(
     let mut listed = vec![explode_parts.is_empty(); n];
     for name in explode_parts {
         let p = s.names.iter().position(|m| m == name).ok_or_else(|| {
-            NodeError::new(format!("explode_parts names a part {name:?} the mesh does not have"))
+            NodeError::new(format!(
+                "explode_parts names a part {name:?} the mesh does not have"
+            ))
         })?;
         listed[p] = true;
     }

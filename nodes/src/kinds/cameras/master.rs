@@ -302,7 +302,10 @@ pub(super) fn master_camera(
     let (azimuth, score) = match fixed {
         Some(az) => {
             let az = az.rem_euclid(360.0);
-            (az, score(scene, &ring_view(scene.center, az), attribute, resolution))
+            (
+                az,
+                score(scene, &ring_view(scene.center, az), attribute, resolution),
+            )
         }
         None => candidates[best],
     };

@@ -189,10 +189,7 @@ fn a_fixed_azimuth_is_the_masters_and_unset_the_attribute_chooses() {
         &m,
         &[Some((DVec3::new(-2.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0)))],
     );
-    assert!(
-        KIND.default_params().get("azimuth").is_none(),
-        "unset by default"
-    );
+    assert!(KIND.default_params().get("azimuth").is_none(), "unset by default");
     let run = |over: &[(&str, ParamValue)]| {
         let out = run_kind(
             &KIND,
@@ -225,7 +222,10 @@ fn a_fixed_azimuth_is_the_masters_and_unset_the_attribute_chooses() {
             .map(|v| v.as_f64().unwrap())
             .collect();
         // the eye at azimuth a is (sin a, -cos a, 0): the camera looks the other way
-        assert!((dir[0] + a.sin()).abs() < 1e-6 && (dir[1] - a.cos()).abs() < 1e-6, "{dir:?}");
+        assert!(
+            (dir[0] + a.sin()).abs() < 1e-6 && (dir[1] - a.cos()).abs() < 1e-6,
+            "{dir:?}"
+        );
         // the candidates are scored as before
         assert_eq!(master["candidates"], auto["master"]["candidates"]);
     }
