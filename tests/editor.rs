@@ -430,9 +430,18 @@ fn files_outside_the_recipe_folder_and_pages_off_loopback_are_read_only() {
 }
 
 fn page_config(addr: &str) -> Value {
-    let page = get_text(addr, "/");
+    // (a page this large comes in chunks: their size lines are taken out)
+    let raw = get_text(addr, "/");
+    let mut page = String::new();
+    for (k, piece) in raw.split("\r\n").enumerate() {
+        let size_line = k > 0 && !piece.is_empty() && piece.chars().all(|c| c.is_ascii_hexdigit());
+        if !size_line {
+            page.push_str(piece);
+        }
+    }
     let at = page.find("id=\"edit-config\">").unwrap() + "id=\"edit-config\">".len();
-    serde_json::from_str(&page[at..at + page[at..].find("</script>").unwrap()]).unwrap()
+    let text = &page[at..at + page[at..].find("</script>").unwrap()];
+    serde_json::from_str(text).unwrap_or_else(|e| panic!("{e}: {}", &text[..text.len().min(3000)]))
 }
 
 #[test]
