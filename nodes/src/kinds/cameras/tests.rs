@@ -189,7 +189,7 @@ fn a_fixed_azimuth_is_the_masters_and_unset_the_attribute_chooses() {
         &m,
         &[Some((DVec3::new(-2.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0)))],
     );
-    assert!(KIND.default_params().get("azimuth").is_none(), "unset by default");
+    assert!(!KIND.default_params().contains_key("azimuth"), "unset by default");
     let run = |over: &[(&str, ParamValue)]| {
         let out = run_kind(
             &KIND,
