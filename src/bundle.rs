@@ -87,6 +87,15 @@ pub struct Manifest {
     pub outputs: Vec<OutputEntry>,
 }
 
+/// A bundled output's file: `outputs/<name>`, or `outputs/<name>/<rel>` for a folder's file.
+fn output_path(name: &str, rel: &str) -> String {
+    if rel.is_empty() {
+        format!("{OUTPUTS}/{name}")
+    } else {
+        format!("{OUTPUTS}/{name}/{rel}")
+    }
+}
+
 fn hex(bytes: &[u8]) -> String {
     blake3::hash(bytes).to_hex().to_string()
 }
@@ -160,7 +169,8 @@ pub fn bundle(
     let hasher = FileHasher::new(Some(store.memo_dir()));
     let graph = graph::load(recipe, set, &hasher)?;
     // only the bundled outputs stay in memory (a study's 16 sheets of layers would not fit)
-    let finals: Vec<bool> = graph.dependents().iter().map(Vec::is_empty).collect();
+    let dependents = graph.dependents();
+    let finals: Vec<bool> = dependents.iter().map(Vec::is_empty).collect();
     let opts = exec::Options {
         jobs,
         keep_values: all,
@@ -235,7 +245,6 @@ pub fn bundle(
             blake3: hash,
         });
     }
-    let dependents = graph.dependents();
     // the bundled outputs, in graph and port order
     let mut todo = Vec::new();
     for (i, (node, run)) in graph.nodes.iter().zip(&result.nodes).enumerate() {
@@ -270,11 +279,7 @@ pub fn bundle(
         .map(|(node, run, port, name, v)| {
             let mut files = Vec::new();
             for (rel, bytes) in export::encode_files(v) {
-                let path = if rel.is_empty() {
-                    format!("{OUTPUTS}/{name}")
-                } else {
-                    format!("{OUTPUTS}/{name}/{rel}")
-                };
+                let path = output_path(name, &rel);
                 put(&path, &bytes)?;
                 files.push(FileEntry {
                     path,
@@ -543,14 +548,7 @@ pub fn verify(dir: &Path, cache: Option<&Path>, jobs: Option<usize>) -> Result<V
                     export::file_name(&o.node, &o.port, graph.nodes[i].kind.outputs[0].name == o.port, v);
                 export::encode_files(v)
                     .into_iter()
-                    .map(|(rel, bytes)| {
-                        let path = if rel.is_empty() {
-                            format!("{OUTPUTS}/{name}")
-                        } else {
-                            format!("{OUTPUTS}/{name}/{rel}")
-                        };
-                        (path, hex(&bytes))
-                    })
+                    .map(|(rel, bytes)| (output_path(&name, &rel), hex(&bytes)))
                     .collect()
             })
             .unwrap_or_default();

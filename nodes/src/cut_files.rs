@@ -11,6 +11,26 @@
 /// The output port of `laser-export` holding the registration jig's cut file.
 pub const JIG_PORT: &str = "jig";
 
+/// A name as a lower-case slug: ASCII letters and digits kept, every other run of
+/// characters one `-`, none at either end ("Key: seat swatch" -> "key-seat-swatch").
+pub fn slug(name: &str) -> String {
+    let dashed: String = name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
+        .collect();
+    dashed
+        .split('-')
+        .filter(|s| !s.is_empty())
+        .collect::<Vec<_>>()
+        .join("-")
+}
+
 /// Readable, unique SVG ids for layers named `names`: the names as lower-case slugs of
 /// ASCII letters, digits and `-`, prefixed `block-` (woodblocks) or `element-` (tactile
 /// sheets) when they would not start with a letter, numbered from 2 on a repeat, never
@@ -19,21 +39,7 @@ pub fn layer_ids(names: &[&str], woodblock: bool) -> Vec<String> {
     let what = if woodblock { "block" } else { "element" };
     let mut ids: Vec<String> = Vec::new();
     for (i, name) in names.iter().enumerate() {
-        let mut slug: String = name
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() {
-                    c.to_ascii_lowercase()
-                } else {
-                    '-'
-                }
-            })
-            .collect();
-        slug = slug
-            .split('-')
-            .filter(|s| !s.is_empty())
-            .collect::<Vec<_>>()
-            .join("-");
+        let mut slug = slug(name);
         if slug.is_empty() {
             slug = format!("{what}-{}", i + 1);
         }

@@ -234,11 +234,18 @@ pub fn picker(node: &str, port: &str, layers: &[stylfab_nodes::api::Layer]) -> O
     })
 }
 
-/// The nearest layers output downstream of node `i` whose layers name parts, as a picker.
-fn picker_below(graph: &Graph, result: &RunResult, node: usize) -> Option<Picker> {
+/// The nodes downstream of `node` (not itself), nearest in graph order first, with their
+/// values where the run kept them.
+fn descendants_with_values<'a>(
+    graph: &Graph,
+    result: &'a RunResult,
+    node: usize,
+) -> Vec<(usize, &'a crate::exec::Values)> {
     let dependents = graph.dependents();
     let mut below = vec![false; graph.nodes.len()];
     below[node] = true;
+    let mut out = Vec::new();
+    // nodes come after their inputs, so one pass marks every descendant
     for i in node..graph.nodes.len() {
         if !below[i] {
             continue;
@@ -249,9 +256,16 @@ fn picker_below(graph: &Graph, result: &RunResult, node: usize) -> Option<Picker
         if i == node {
             continue;
         }
-        let Some(values) = result.values.get(i).and_then(|v| v.as_ref()) else {
-            continue;
-        };
+        if let Some(values) = result.values.get(i).and_then(|v| v.as_ref()) {
+            out.push((i, &**values));
+        }
+    }
+    out
+}
+
+/// The nearest layers output downstream of node `i` whose layers name parts, as a picker.
+fn picker_below(graph: &Graph, result: &RunResult, node: usize) -> Option<Picker> {
+    for (i, values) in descendants_with_values(graph, result, node) {
         for spec in graph.nodes[i].kind.outputs {
             let Some(Value::Layers(layers)) = values.get(spec.name).map(|v| &**v) else {
                 continue;
@@ -976,24 +990,8 @@ pub fn control_value(v: &ParamValue) -> Json {
 /// Raster outputs downstream of a node worth laying over its painting: label maps and masks
 /// of the photo's aspect, nearest first, at most `n`.
 pub fn overlays(graph: &Graph, result: &RunResult, node: usize, n: usize) -> Vec<(usize, &'static str)> {
-    let dependents = graph.dependents();
-    let mut below = vec![false; graph.nodes.len()];
-    below[node] = true;
     let mut out = Vec::new();
-    // nodes come after their inputs, so one pass marks every descendant
-    for i in node..graph.nodes.len() {
-        if !below[i] {
-            continue;
-        }
-        for &d in &dependents[i] {
-            below[d] = true;
-        }
-        if i == node {
-            continue;
-        }
-        let Some(values) = result.values.get(i).and_then(|v| v.as_ref()) else {
-            continue;
-        };
+    for (i, values) in descendants_with_values(graph, result, node) {
         for spec in graph.nodes[i].kind.outputs {
             if let Some(Value::Labels(_) | Value::Mask(_)) = values.get(spec.name).map(|v| &**v) {
                 out.push((i, spec.name));

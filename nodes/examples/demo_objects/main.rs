@@ -112,21 +112,7 @@ fn mug() -> Vec<Part> {
 /// a rigid motion).
 fn headphones() -> Vec<Part> {
     let rb = 8.5;
-    let mut band = Part::new("headband");
-    let mut path = vec![([-rb, 0.0, -2.0], [0.0, 0.0, 1.0])];
-    path.extend(line([-rb, 0.0, -2.0], [-rb, 0.0, 0.0], 0.5));
-    path.extend(
-        arc([0.0; 3], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], rb, PI, 0.0, 48)
-            .into_iter()
-            .skip(1),
-    );
-    path.extend(line([rb, 0.0, 0.0], [rb, 0.0, -2.0], 0.5));
-    sweep(
-        &mut band,
-        &path,
-        &rounded_rect(0.8, 3.0, 0.3, 3),
-        [-1.0, 0.0, 0.0],
-    );
+    let band = headband(rb, 48);
     // right earpiece: cup, band and cushion revolved about -x, back face at x = rb + 1.5
     let (centre_z, re) = (-7.0, 3.6);
     let mut ear = Part::new("earpiece-right");
@@ -170,45 +156,8 @@ fn headphones() -> Vec<Part> {
 /// handle on its side.
 fn faucet() -> Vec<Part> {
     let rc = 1.8;
-    let mut base = Part::new("base");
-    let profile = refine(
-        &[
-            [0.0, 0.0],
-            [4.0, 0.0],
-            [4.0, 0.8],
-            [3.6, 1.2],
-            [rc, 1.4],
-            [rc, 13.0],
-            [0.0, 13.0],
-        ],
-        1.0,
-    );
-    revolve(
-        &mut base,
-        [0.0; 3],
-        [0.0, 0.0, 1.0],
-        [1.0, 0.0, 0.0],
-        &profile,
-        40,
-    );
-    let mut spout = Part::new("spout");
-    let mut path = vec![([0.0, 0.0, 13.0], [0.0, 0.0, 1.0])];
-    path.extend(line([0.0, 0.0, 13.0], [0.0, 0.0, 16.0], 0.5));
-    path.extend(
-        arc(
-            [4.5, 0.0, 16.0],
-            [1.0, 0.0, 0.0],
-            [0.0, 0.0, 1.0],
-            4.5,
-            PI,
-            0.0,
-            36,
-        )
-        .into_iter()
-        .skip(1),
-    );
-    path.extend(line([9.0, 0.0, 16.0], [9.0, 0.0, 14.5], 0.5));
-    sweep(&mut spout, &path, &circle(0.9, 20), [1.0, 0.0, 0.0]);
+    let base = faucet_base(rc, 40);
+    let spout = gooseneck_spout(36, 20);
     let mut handle = Part::new("handle");
     let rh = 0.7;
     let x0 = -rc + 0.08; // the lever's base disk lies within 0.08 of the column's surface

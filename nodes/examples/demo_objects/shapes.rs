@@ -33,6 +33,7 @@ pub fn unit(a: P) -> P {
 pub const QUANTUM: f64 = 1e4;
 
 /// One named part: welded vertices and triangles (counter-clockwise seen from outside).
+#[derive(Clone)]
 pub struct Part {
     pub name: String,
     pub vertices: Vec<[i64; 3]>,
@@ -283,4 +284,75 @@ pub fn rounded_rect(w: f64, h: f64, r: f64, per_corner: usize) -> Vec<[f64; 2]> 
         }
     }
     out
+}
+
+/// A headband: a flat strap bent in a half circle of radius `rb` over the origin (in the
+/// x-z plane), with straight 2 cm ends hanging down, the arc in `pieces` pieces.
+pub fn headband(rb: f64, pieces: usize) -> Part {
+    let mut band = Part::new("headband");
+    let mut path = vec![([-rb, 0.0, -2.0], [0.0, 0.0, 1.0])];
+    path.extend(line([-rb, 0.0, -2.0], [-rb, 0.0, 0.0], 0.5));
+    path.extend(
+        arc([0.0; 3], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], rb, PI, 0.0, pieces)
+            .into_iter()
+            .skip(1),
+    );
+    path.extend(line([rb, 0.0, 0.0], [rb, 0.0, -2.0], 0.5));
+    sweep(
+        &mut band,
+        &path,
+        &rounded_rect(0.8, 3.0, 0.3, 3),
+        [-1.0, 0.0, 0.0],
+    );
+    band
+}
+
+/// A faucet's base: a plate and a column of radius `rc` up to 13 cm, `segments` around.
+pub fn faucet_base(rc: f64, segments: usize) -> Part {
+    let mut base = Part::new("base");
+    let profile = refine(
+        &[
+            [0.0, 0.0],
+            [4.0, 0.0],
+            [4.0, 0.8],
+            [3.6, 1.2],
+            [rc, 1.4],
+            [rc, 13.0],
+            [0.0, 13.0],
+        ],
+        1.0,
+    );
+    revolve(
+        &mut base,
+        [0.0; 3],
+        [0.0, 0.0, 1.0],
+        [1.0, 0.0, 0.0],
+        &profile,
+        segments,
+    );
+    base
+}
+
+/// A gooseneck spout on a faucet column's top (13 cm): up, a half circle towards +x in
+/// `pieces` pieces, down; a tube of radius 0.9 with `segments` around.
+pub fn gooseneck_spout(pieces: usize, segments: usize) -> Part {
+    let mut spout = Part::new("spout");
+    let mut path = vec![([0.0, 0.0, 13.0], [0.0, 0.0, 1.0])];
+    path.extend(line([0.0, 0.0, 13.0], [0.0, 0.0, 16.0], 0.5));
+    path.extend(
+        arc(
+            [4.5, 0.0, 16.0],
+            [1.0, 0.0, 0.0],
+            [0.0, 0.0, 1.0],
+            4.5,
+            PI,
+            0.0,
+            pieces,
+        )
+        .into_iter()
+        .skip(1),
+    );
+    path.extend(line([9.0, 0.0, 16.0], [9.0, 0.0, 14.5], 0.5));
+    sweep(&mut spout, &path, &circle(0.9, segments), [1.0, 0.0, 0.0]);
+    spout
 }

@@ -28,17 +28,7 @@ pub struct StudyObject {
 impl StudyObject {
     /// The variation's file stem: the object's stem and the label, lower case, dashes.
     pub fn file_stem(&self, v: usize) -> String {
-        let label: String = self.variations[v]
-            .label
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() {
-                    c.to_ascii_lowercase()
-                } else {
-                    '-'
-                }
-            })
-            .collect();
+        let label = stylfab_nodes::cut_files::slug(self.variations[v].label);
         format!("{}--{label}", self.stem)
     }
 }
@@ -204,21 +194,7 @@ fn table_1() -> StudyObject {
 /// earpieces' outer shape differ.
 fn headphones(cushion: f64, flat: bool) -> Vec<Part> {
     let rb = 8.5;
-    let mut band = Part::new("headband");
-    let mut path = vec![([-rb, 0.0, -2.0], [0.0, 0.0, 1.0])];
-    path.extend(line([-rb, 0.0, -2.0], [-rb, 0.0, 0.0], 0.5));
-    path.extend(
-        arc([0.0; 3], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0], rb, PI, 0.0, 40)
-            .into_iter()
-            .skip(1),
-    );
-    path.extend(line([rb, 0.0, 0.0], [rb, 0.0, -2.0], 0.5));
-    sweep(
-        &mut band,
-        &path,
-        &rounded_rect(0.8, 3.0, 0.3, 3),
-        [-1.0, 0.0, 0.0],
-    );
+    let band = headband(rb, 40);
     // the right earpiece's cup, revolved about -x from its outer face at x = rb + 1.5
     let (centre_z, re, depth) = (-7.0, 3.4, 2.2);
     let outer = rb + 1.5;
@@ -296,19 +272,10 @@ fn headphones_object() -> StudyObject {
 
 /// Chair: seat, four legs and a back; the back is curved or flat, the third has a cushion.
 fn chair() -> StudyObject {
-    let base = || -> Vec<Part> {
-        let mut parts = vec![boxed("seat", [-22.0, -22.0, 43.0], [22.0, 22.0, 47.0], 4.0)];
-        for (k, (x, y)) in [(-18.5, -18.5), (18.5, -18.5), (18.5, 18.5), (-18.5, 18.5)]
-            .into_iter()
-            .enumerate()
-        {
-            let mut leg = Part::new(&format!("leg-{}", k + 1));
-            cylinder(&mut leg, [x, y, 0.0], [x, y, 43.0], 1.8, 20, 4.0);
-            parts.push(leg);
-        }
-        parts
-    };
-    let flat_back = || boxed("back", [-22.0, 19.0, 47.0], [22.0, 22.0, 85.0], 4.0);
+    // the demo chair's seat, back and legs (seat, back, leg-1..4)
+    let demo = super::chair();
+    let base = || -> Vec<Part> { demo.iter().filter(|p| p.name != "back").cloned().collect() };
+    let flat_back = || demo.iter().find(|p| p.name == "back").cloned().unwrap();
     let mut curved = base();
     curved.push(curved_slab("back", 42.0, 38.0, 3.0, 45.0, 20.5, 66.0));
     let mut flat = base();
@@ -409,44 +376,8 @@ fn table_2() -> StudyObject {
 /// -y): one lever, two levers, or two round handles.
 fn faucet() -> StudyObject {
     let rc = 1.8;
-    let base = || {
-        let mut b = Part::new("base");
-        let profile = refine(
-            &[
-                [0.0, 0.0],
-                [4.0, 0.0],
-                [4.0, 0.8],
-                [3.6, 1.2],
-                [rc, 1.4],
-                [rc, 13.0],
-                [0.0, 13.0],
-            ],
-            1.0,
-        );
-        revolve(&mut b, [0.0; 3], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0], &profile, 32);
-        b
-    };
-    let spout = || {
-        let mut s = Part::new("spout");
-        let mut path = vec![([0.0, 0.0, 13.0], [0.0, 0.0, 1.0])];
-        path.extend(line([0.0, 0.0, 13.0], [0.0, 0.0, 16.0], 0.5));
-        path.extend(
-            arc(
-                [4.5, 0.0, 16.0],
-                [1.0, 0.0, 0.0],
-                [0.0, 0.0, 1.0],
-                4.5,
-                PI,
-                0.0,
-                30,
-            )
-            .into_iter()
-            .skip(1),
-        );
-        path.extend(line([9.0, 0.0, 16.0], [9.0, 0.0, 14.5], 0.5));
-        sweep(&mut s, &path, &circle(0.9, 16), [1.0, 0.0, 0.0]);
-        s
-    };
+    let base = || faucet_base(rc, 32);
+    let spout = || gooseneck_spout(30, 16);
     let lever = [
         [0.0, 0.0],
         [0.7, 0.0],
