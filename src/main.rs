@@ -17,6 +17,12 @@ use stylfab::recipe::Override;
 use stylfab::store::Store;
 use stylfab::{bundle, export, page, plan, report, schema, sweep, watch};
 
+/// mimalloc keeps freed pages for reuse: the tactile and laser kinds allocate and free
+/// many sheet-sized rasters (10-100 MB), which glibc returns to the kernel and faults in
+/// again, page by page, each time.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(
     name = "stylfab",

@@ -11,6 +11,9 @@ const MAGIC: &[u8; 4] = b"SFV2";
 /// allocate more than this.
 const MAX_MASK_PIXELS: u64 = 1 << 31;
 
+/// The largest run-length coded image the decoder accepts (pixels; 12 bytes each decoded).
+const MAX_IMAGE_PIXELS: u64 = 1 << 28;
+
 /// A stored value that cannot be decoded.
 #[derive(Debug, thiserror::Error)]
 #[error("undecodable value: {0}")]
@@ -26,13 +29,15 @@ pub fn encode(value: &Value) -> Vec<u8> {
     out.extend_from_slice(MAGIC);
     match value {
         Value::Image(img) => {
-            out.push(1);
-            let (h, w, _) = img.rgb.dim();
-            put_dims(&mut out, h, w);
-            out.push(img.alpha.is_some() as u8);
-            put_f32s(&mut out, img.rgb.iter());
-            if let Some(a) = &img.alpha {
-                put_f32s(&mut out, a.iter());
+            if !put_8bit_image(&mut out, img) {
+                out.push(1);
+                let (h, w, _) = img.rgb.dim();
+                put_dims(&mut out, h, w);
+                out.push(img.alpha.is_some() as u8);
+                put_f32s(&mut out, img.rgb.iter());
+                if let Some(a) = &img.alpha {
+                    put_f32s(&mut out, a.iter());
+                }
             }
         }
         Value::Map(m) => {
@@ -109,23 +114,107 @@ fn put_dims(out: &mut Vec<u8>, h: usize, w: usize) {
     out.extend_from_slice(&(w as u64).to_le_bytes());
 }
 
+/// The bits of `k / 255` as an `f32`, for every 8-bit level `k`: what tag 10 decodes to.
+fn level_bits() -> &'static [u32; 256] {
+    static LEVELS: std::sync::OnceLock<[u32; 256]> = std::sync::OnceLock::new();
+    LEVELS.get_or_init(|| std::array::from_fn(|k| (k as f32 / 255.0).to_bits()))
+}
+
+/// The 8-bit level whose `k / 255` is exactly `v`, bit for bit (`None` for any other value).
+fn exact_level(v: f32, levels: &[u32; 256]) -> Option<u8> {
+    let k = (v * 255.0).round();
+    if !(0.0..=255.0).contains(&k) {
+        return None;
+    }
+    (levels[k as usize] == v.to_bits()).then_some(k as u8)
+}
+
+/// An image whose every channel is exactly an 8-bit level `k / 255` (pictures, masks shown
+/// black on white, decoded photos) as tag 10: its dimensions, whether it has alpha, and
+/// runs of equal pixels as (LEB128 length, 3 or 4 levels). Lossless: `false`, with nothing
+/// written, when any value is not such a level. A 300 dpi sheet picture is then some
+/// kilobytes instead of 100 MB of `f32`.
+fn put_8bit_image(out: &mut Vec<u8>, img: &Image) -> bool {
+    let (h, w, c) = img.rgb.dim();
+    if c != 3 || img.alpha.as_ref().is_some_and(|a| a.dim() != (h, w)) {
+        return false;
+    }
+    let levels = level_bits();
+    let rgb = img.rgb.as_standard_layout();
+    let alpha = img.alpha.as_ref().map(|a| a.as_standard_layout());
+    let rgb = rgb.as_slice().expect("standard layout");
+    let alpha = alpha.as_ref().map(|a| a.as_slice().expect("standard layout"));
+    let start = out.len();
+    out.push(10);
+    put_dims(out, h, w);
+    out.push(alpha.is_some() as u8);
+    let mut previous: Option<[u8; 4]> = None;
+    let mut run = 0u64;
+    for (i, p) in rgb.chunks_exact(3).enumerate() {
+        let mut px = [0u8; 4];
+        for (slot, &v) in px.iter_mut().zip(p.iter().chain(alpha.map(|a| &a[i]))) {
+            match exact_level(v, levels) {
+                Some(k) => *slot = k,
+                None => {
+                    out.truncate(start);
+                    return false;
+                }
+            }
+        }
+        if previous == Some(px) {
+            run += 1;
+            continue;
+        }
+        if let Some(q) = previous {
+            put_pixel_run(out, run, &q, alpha.is_some());
+        }
+        previous = Some(px);
+        run = 1;
+    }
+    if let Some(q) = previous {
+        put_pixel_run(out, run, &q, alpha.is_some());
+    }
+    true
+}
+
+fn put_pixel_run(out: &mut Vec<u8>, run: u64, px: &[u8; 4], alpha: bool) {
+    put_varint(out, run);
+    out.extend_from_slice(&px[..if alpha { 4 } else { 3 }]);
+}
+
 /// A mask as its dimensions and the lengths of its alternating runs in row-major order,
 /// starting with a run of false (empty when the first pixel is true), as LEB128 varints.
 /// Tactile sheets and woodblocks are mostly long runs, so this is tens to thousands of
 /// times smaller than a byte per pixel.
 fn put_mask(out: &mut Vec<u8>, m: &Array2<bool>) {
     put_dims(out, m.dim().0, m.dim().1);
-    let (mut current, mut run) = (false, 0u64);
-    for &b in m.iter() {
-        if b == current {
-            run += 1;
-        } else {
-            put_varint(out, run);
-            current = b;
-            run = 1;
+    let m = m.as_standard_layout();
+    let pixels = m.as_slice().expect("standard layout");
+    let (mut current, mut at) = (false, 0usize);
+    loop {
+        let end = run_end(pixels, at, current);
+        put_varint(out, (end - at) as u64);
+        if end == pixels.len() {
+            return;
         }
+        current = !current;
+        at = end;
     }
-    put_varint(out, run);
+}
+
+/// Where the run of `v` starting at `from` ends: compared 64 pixels at a time (a memcmp)
+/// while the run lasts, since a sheet's runs are mostly thousands of pixels long.
+fn run_end(pixels: &[bool], from: usize, v: bool) -> usize {
+    const BLOCK: usize = 64;
+    let same = [v; BLOCK];
+    let mut i = from;
+    while i + BLOCK <= pixels.len() && pixels[i..i + BLOCK] == same {
+        i += BLOCK;
+    }
+    while i < pixels.len() && pixels[i] == v {
+        i += 1;
+    }
+    i
 }
 
 fn put_varint(out: &mut Vec<u8>, mut v: u64) {
@@ -341,6 +430,42 @@ pub fn decode(bytes: &[u8]) -> Result<Value, DecodeError> {
             }
             Value::Layers(layers)
         }
+        10 => {
+            let h = r.u64()?;
+            let w = r.u64()?;
+            let n = h.checked_mul(w).ok_or_else(|| err("dimensions overflow"))?;
+            if n > MAX_IMAGE_PIXELS {
+                return Err(err("image larger than the decoder accepts"));
+            }
+            let has_alpha = r.u8()? != 0;
+            let levels = level_bits();
+            let (mut rgb, mut alpha) = (Vec::new(), Vec::new());
+            let mut filled = 0u64;
+            while filled < n {
+                let run = r.varint()?;
+                if run == 0 || filled + run > n {
+                    return Err(err("image runs empty or longer than the image"));
+                }
+                let px = r.take(if has_alpha { 4 } else { 3 })?;
+                let value = |k: u8| f32::from_bits(levels[k as usize]);
+                let [cr, cg, cb] = [value(px[0]), value(px[1]), value(px[2])];
+                for _ in 0..run {
+                    rgb.extend_from_slice(&[cr, cg, cb]);
+                }
+                if has_alpha {
+                    alpha.resize(alpha.len() + run as usize, value(px[3]));
+                }
+                filled += run;
+            }
+            let (h, w) = (h as usize, w as usize);
+            let rgb = Array3::from_shape_vec((h, w, 3), rgb).map_err(|_| err("bad image shape"))?;
+            let alpha = if has_alpha {
+                Some(Array2::from_shape_vec((h, w), alpha).map_err(|_| err("bad alpha shape"))?)
+            } else {
+                None
+            };
+            Value::Image(Image { rgb, alpha })
+        }
         _ => return Err(err("unknown value tag")),
     };
     r.finish()?;
@@ -357,6 +482,10 @@ mod tests {
             Value::Image(Image {
                 rgb: Array3::from_shape_fn((2, 3, 3), |(y, x, c)| (y * 9 + x * 3 + c) as f32 / 20.0),
                 alpha: Some(Array2::from_elem((2, 3), 0.5)),
+            }),
+            Value::Image(Image {
+                rgb: Array3::from_shape_fn((2, 3, 3), |(y, x, c)| ((y + x * c) % 2 * 51) as f32 / 255.0),
+                alpha: None,
             }),
             Value::Map(Array2::from_shape_fn((3, 2), |(y, x)| y as f32 - x as f32)),
             Value::Mask(Array2::from_shape_fn((2, 2), |(y, x)| y == x)),
@@ -400,6 +529,71 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn eight_bit_images_are_run_length_coded_and_exact() {
+        let sheet = Array3::from_shape_fn((900, 800, 3), |(y, x, c)| {
+            if y % 300 < 4 || (x + c) % 400 < 3 {
+                (x % 256) as f32 / 255.0
+            } else {
+                1.0
+            }
+        });
+        let mut with_alpha = Image {
+            rgb: sheet.clone(),
+            alpha: Some(Array2::from_shape_fn(
+                (900, 800),
+                |(y, _)| if y < 450 { 1.0 } else { 0.0 },
+            )),
+        };
+        for img in [
+            Image {
+                rgb: sheet.clone(),
+                alpha: None,
+            },
+            with_alpha.clone(),
+        ] {
+            let v = Value::Image(img);
+            let bytes = encode(&v);
+            assert_eq!(bytes[4], 10);
+            // 2.9 MB of f32 before
+            assert!(bytes.len() < 200_000, "{} bytes", bytes.len());
+            let back = decode(&bytes).unwrap();
+            assert_eq!(back, v);
+            let (Value::Image(a), Value::Image(b)) = (&back, &v) else {
+                unreachable!()
+            };
+            assert!(a
+                .rgb
+                .iter()
+                .zip(b.rgb.iter())
+                .all(|(p, q)| p.to_bits() == q.to_bits()));
+        }
+        // one value that is not an 8-bit level, or a -0.0, keeps the image in f32
+        for odd in [0.5f32, -0.0] {
+            with_alpha.rgb[[10, 10, 1]] = odd;
+            let v = Value::Image(with_alpha.clone());
+            let bytes = encode(&v);
+            assert_eq!(bytes[4], 1);
+            let Value::Image(back) = decode(&bytes).unwrap() else {
+                panic!()
+            };
+            assert_eq!(back.rgb[[10, 10, 1]].to_bits(), odd.to_bits());
+        }
+        // a header claiming a huge image, or runs past its end, is refused
+        let mut bomb = MAGIC.to_vec();
+        bomb.push(10);
+        bomb.extend_from_slice(&(1u64 << 20).to_le_bytes());
+        bomb.extend_from_slice(&(1u64 << 20).to_le_bytes());
+        bomb.extend_from_slice(&[0, 1, 0, 0, 0]);
+        assert!(decode(&bomb).unwrap_err().to_string().contains("larger"));
+        let mut long = MAGIC.to_vec();
+        long.push(10);
+        long.extend_from_slice(&1u64.to_le_bytes());
+        long.extend_from_slice(&2u64.to_le_bytes());
+        long.extend_from_slice(&[0, 3, 9, 9, 9]);
+        assert!(decode(&long).is_err());
     }
 
     #[test]

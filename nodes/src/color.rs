@@ -158,6 +158,13 @@ pub fn to_u8(c: f64) -> u8 {
     (c.clamp(0.0, 1.0) * 255.0).round() as u8
 }
 
+/// A picture's colour moved to the 8-bit level a PNG of it shows (`k / 255`, with `k` as
+/// the export rounds it), so the picture is stored run-length coded (see `codec`) and its
+/// PNG is unchanged.
+pub fn on_8bit_levels(c: [f32; 3]) -> [f32; 3] {
+    c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() / 255.0)
+}
+
 /// The squared CIE76 colour difference (squared Euclidean distance in L*a*b*).
 pub fn delta_e76_squared(a: [f64; 3], b: [f64; 3]) -> f64 {
     let (dl, da, db) = (a[0] - b[0], a[1] - b[1], a[2] - b[2]);

@@ -25,20 +25,21 @@ pub fn squared_edt(features: &Array2<bool>) -> Array2<u64> {
         h < MAX_SIDE && w < MAX_SIDE,
         "a {w}x{h} raster is beyond the distance transform's {MAX_SIDE} px per side"
     );
-    // Columns first: work on the transpose so every column is a contiguous slice.
-    let columns = features.t().as_standard_layout().into_owned();
-    let columns = columns.as_slice().expect("standard layout");
-    let mut down = vec![0u64; w * h];
-    down.par_chunks_mut(h).zip(columns.par_chunks(h)).for_each_init(
-        || Envelope::with_capacity(h),
-        |env, (out, col)| {
-            let f: Vec<u64> = col.iter().map(|&b| if b { 0 } else { NO_FEATURE }).collect();
-            env.transform(&f, out);
-        },
-    );
-    let down = Array2::from_shape_vec((w, h), down).expect("shape matches");
-    let rows = down.t().as_standard_layout().into_owned();
-    let rows = rows.as_slice().expect("standard layout");
+    // columns first: on a 0 / infinity input the column envelope is the squared distance to
+    // the nearest feature of the column
+    let near = nearest_rows(features);
+    let mut rows = vec![NO_FEATURE; w * h];
+    rows.par_chunks_mut(w)
+        .zip(near.par_chunks(w))
+        .enumerate()
+        .for_each(|(y, (row, near))| {
+            for (d2, &r) in row.iter_mut().zip(near) {
+                if r != NO_PIXEL {
+                    let d = y.abs_diff(r as usize) as u64;
+                    *d2 = d * d;
+                }
+            }
+        });
     let mut out = vec![0u64; w * h];
     out.par_chunks_mut(w).zip(rows.par_chunks(w)).for_each_init(
         || Envelope::with_capacity(w),
@@ -167,39 +168,7 @@ pub fn nearest_feature(features: &Array2<bool>, ties: Ties) -> Array2<u32> {
     if h == 0 || w == 0 {
         return Array2::from_elem((h, w), NO_PIXEL);
     }
-    let columns = features.t().as_standard_layout().into_owned();
-    let columns = columns.as_slice().expect("standard layout");
-    // per column (contiguous), the nearest feature row of every pixel
-    let mut near_row = vec![NO_PIXEL; w * h];
-    near_row
-        .par_chunks_mut(h)
-        .zip(columns.par_chunks(h))
-        .for_each(|(out, col)| {
-            let mut last: Option<usize> = None;
-            for y in 0..h {
-                if col[y] {
-                    last = Some(y);
-                }
-                if let Some(l) = last {
-                    out[y] = l as u32;
-                }
-            }
-            let mut next: Option<usize> = None;
-            for y in (0..h).rev() {
-                if col[y] {
-                    next = Some(y);
-                }
-                if let Some(n) = next {
-                    let up = out[y];
-                    if up == NO_PIXEL || (n - y) < (y - up as usize) {
-                        out[y] = n as u32;
-                    }
-                }
-            }
-        });
-    let near_row = Array2::from_shape_vec((w, h), near_row).expect("shape matches");
-    let rows = near_row.t().as_standard_layout().into_owned();
-    let rows = rows.as_slice().expect("standard layout");
+    let rows = nearest_rows(features);
     let mut out = vec![NO_PIXEL; w * h];
     out.par_chunks_mut(w)
         .zip(rows.par_chunks(w))
@@ -219,6 +188,55 @@ pub fn nearest_feature(features: &Array2<bool>, ties: Ties) -> Array2<u32> {
             },
         );
     Array2::from_shape_vec((h, w), out).expect("shape matches")
+}
+
+/// For every pixel (row-major), the row of the nearest `true` pixel in its column, the upper
+/// of two equally near ([`NO_PIXEL`] when the column has none): a scan down and one up the
+/// rows, in memory order, a strip of columns per task (a transpose would stride).
+fn nearest_rows(features: &Array2<bool>) -> Vec<u32> {
+    const STRIP: usize = 256;
+    let (h, w) = features.dim();
+    let feats = features.as_standard_layout();
+    let feats = feats.as_slice().expect("standard layout");
+    let strips: Vec<Vec<u32>> = (0..w.div_ceil(STRIP))
+        .into_par_iter()
+        .map(|s| {
+            let (x0, x1) = (s * STRIP, ((s + 1) * STRIP).min(w));
+            let sw = x1 - x0;
+            let mut out = vec![NO_PIXEL; sw * h];
+            let mut last = vec![NO_PIXEL; sw];
+            for (y, o) in out.chunks_exact_mut(sw).enumerate() {
+                let row = &feats[y * w + x0..y * w + x1];
+                for ((o, l), &f) in o.iter_mut().zip(&mut last).zip(row) {
+                    if f {
+                        *l = y as u32;
+                    }
+                    *o = *l;
+                }
+            }
+            let mut next = vec![NO_PIXEL; sw];
+            for (y, o) in out.chunks_exact_mut(sw).enumerate().rev() {
+                let row = &feats[y * w + x0..y * w + x1];
+                for ((o, n), &f) in o.iter_mut().zip(&mut next).zip(row) {
+                    if f {
+                        *n = y as u32;
+                    }
+                    if *n != NO_PIXEL && (*o == NO_PIXEL || (*n as usize - y) < (y - *o as usize)) {
+                        *o = *n;
+                    }
+                }
+            }
+            out
+        })
+        .collect();
+    let mut rows = vec![NO_PIXEL; w * h];
+    rows.par_chunks_mut(w).enumerate().for_each(|(y, row)| {
+        for (s, strip) in strips.iter().enumerate() {
+            let sw = strip.len() / h;
+            row[s * STRIP..s * STRIP + sw].copy_from_slice(&strip[y * sw..(y + 1) * sw]);
+        }
+    });
+    rows
 }
 
 /// Where the nearest-feature regions of differently labelled features touch along row `y`:
@@ -255,13 +273,19 @@ pub fn for_each_touching(
 /// The bounding box `(y0, y1, x0, x1)`, inclusive, of the `true` pixels of a mask (`None`
 /// when there is none).
 pub fn true_bbox(mask: &Array2<bool>) -> Option<(usize, usize, usize, usize)> {
-    let row = |y: usize| mask.row(y).iter().any(|&b| b);
-    let col = |x: usize| mask.column(x).iter().any(|&b| b);
-    let y0 = (0..mask.nrows()).find(|&y| row(y))?;
-    let y1 = (0..mask.nrows()).rfind(|&y| row(y))?;
-    let x0 = (0..mask.ncols()).find(|&x| col(x))?;
-    let x1 = (0..mask.ncols()).rfind(|&x| col(x))?;
-    Some((y0, y1, x0, x1))
+    // row by row, in memory order: a column scan strides across the whole mask
+    let mut bbox: Option<(usize, usize, usize, usize)> = None;
+    for (y, row) in mask.rows().into_iter().enumerate() {
+        let Some(first) = row.iter().position(|&b| b) else {
+            continue;
+        };
+        let last = row.len() - 1 - row.iter().rev().position(|&b| b).expect("a true pixel");
+        bbox = Some(match bbox {
+            None => (y, y, first, last),
+            Some((y0, _, x0, x1)) => (y0, y, x0.min(first), x1.max(last)),
+        });
+    }
+    bbox
 }
 
 /// 8-connected parts of a mask, numbered from 0 in raster order (of their first pixel), and
@@ -461,6 +485,8 @@ pub(crate) mod tests {
             (17, 23, 9),
             (29, 31, 50),
             (12, 40, 2),
+            // wider than one strip of the column scan
+            (7, 600, 40),
         ];
         for m in random_masks(3, &shapes, 4) {
             let (h, w) = m.dim();
@@ -529,6 +555,7 @@ pub(crate) mod tests {
             (17, 23, 10),
             (31, 29, 60),
             (8, 40, 2),
+            (6, 530, 30),
         ];
         for m in random_masks(7, &shapes, 5) {
             assert_eq!(squared_edt(&m), brute_force(&m), "mask {m:?}");

@@ -1018,10 +1018,12 @@ fn edt(features: &Array2<bool>) -> Array2<u32> {
 /// A mask as an image: black (`true`, raised) on white.
 pub fn mask_image(mask: &Array2<bool>) -> Image {
     let (h, w) = mask.dim();
-    let flat: Vec<f32> = mask
-        .iter()
-        .flat_map(|&m| if m { [0.0f32; 3] } else { [1.0f32; 3] })
-        .collect();
+    let mut flat = vec![1.0f32; h * w * 3];
+    for (px, &m) in flat.chunks_exact_mut(3).zip(mask.iter()) {
+        if m {
+            px.fill(0.0);
+        }
+    }
     let rgb = Array3::from_shape_vec((h, w, 3), flat).expect("shape matches");
     Image { rgb, alpha: None }
 }

@@ -737,7 +737,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             }
         }
     }
-    let red = [0.9f32, 0.05, 0.05];
+    let red = crate::color::on_8bit_levels([0.9, 0.05, 0.05]);
     let put = |rgb: &mut Array3<f32>, y: i64, x: i64, c: [f32; 3]| {
         if y >= 0 && x >= 0 && (y as usize) < h && (x as usize) < w {
             for k in 0..3 {
@@ -749,14 +749,19 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         for &li in &failing_textures {
             for ((y, x), &m) in ls[li].mask.indexed_iter() {
                 if m {
-                    put(&mut rgb, y as i64, x as i64, [0.75, 0.2, 0.2]);
+                    put(
+                        &mut rgb,
+                        y as i64,
+                        x as i64,
+                        crate::color::on_8bit_levels([0.75, 0.2, 0.2]),
+                    );
                 }
             }
         }
     }
     for b in &texture_bad {
         draw_segment(&mut rgb, b.from, b.to, 0.5, |rgb, y, x| {
-            put(rgb, y, x, [1.0, 0.45, 0.45])
+            put(rgb, y, x, crate::color::on_8bit_levels([1.0, 0.45, 0.45]))
         });
     }
     for t in &thin {
@@ -934,14 +939,25 @@ fn elements(
             let mut labels = Array2::from_elem((h, w), NONE);
             let mut overlaps: BTreeMap<(u32, u32), Pair> = BTreeMap::new();
             for (l, &k) in ls.iter().zip(&of_layer) {
-                for ((y, x), &m) in l.mask.indexed_iter() {
-                    if !m {
-                        continue;
-                    }
-                    let old = labels[[y, x]];
-                    if old == NONE {
-                        labels[[y, x]] = k;
-                    } else if old != k {
+                // within the layer's box, row by row (the same raster order as the sheet)
+                let Some((y0, y1, x0, x1)) = raster::true_bbox(&l.mask) else {
+                    continue;
+                };
+                for y in y0..=y1 {
+                    let mask = l.mask.row(y);
+                    let mut row = labels.row_mut(y);
+                    for x in x0..=x1 {
+                        if !mask[x] {
+                            continue;
+                        }
+                        let old = row[x];
+                        if old == NONE {
+                            row[x] = k;
+                            continue;
+                        }
+                        if old == k {
+                            continue;
+                        }
                         let key = (old.min(k), old.max(k));
                         overlaps.entry(key).or_insert(Pair {
                             a: key.0,
