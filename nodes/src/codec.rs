@@ -150,7 +150,20 @@ fn put_8bit_image(out: &mut Vec<u8>, img: &Image) -> bool {
     out.push(alpha.is_some() as u8);
     let mut previous: Option<[u8; 4]> = None;
     let mut run = 0u64;
+    // a pixel bit-identical to the one before continues its run (most of a picture)
+    let mut previous_bits = [u32::MAX; 4];
     for (i, p) in rgb.chunks_exact(3).enumerate() {
+        let bits = [
+            p[0].to_bits(),
+            p[1].to_bits(),
+            p[2].to_bits(),
+            alpha.map_or(0, |a| a[i].to_bits()),
+        ];
+        if bits == previous_bits {
+            run += 1;
+            continue;
+        }
+        previous_bits = bits;
         let mut px = [0u8; 4];
         for (slot, &v) in px.iter_mut().zip(p.iter().chain(alpha.map(|a| &a[i]))) {
             match exact_level(v, levels) {

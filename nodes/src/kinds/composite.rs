@@ -41,7 +41,7 @@ use crate::sheet::{mask_image, opened, without_nibs, without_stubs, Canvas, Dist
 
 pub const KIND: NodeKind = NodeKind {
     name: "composite",
-    version: 5,
+    version: 6,
     doc: "the multi-projection tactile sheet: part outlines and section textures placed by the layout, nearer parts hiding farther ones behind a gap",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -141,6 +141,8 @@ struct Placed {
     origin: [f64; 2],
     /// Loops of each section, in the part camera plane, in painting order.
     sections: Vec<Vec<Vec<[f64; 2]>>>,
+    /// How many of them cross another in space (the sections' `crossing_sections`).
+    crossing: usize,
 }
 
 /// A part's drawing before occlusion.
@@ -216,6 +218,7 @@ fn read(
         views[k] = Some(View::from_json(c).map_err(|e| NodeError::new(format!("part {:?}: {e}", names[k])))?);
     }
     let mut loops: Vec<Vec<Vec<Vec<[f64; 2]>>>> = vec![Vec::new(); names.len()];
+    let mut crossing = vec![0usize; names.len()];
     if let Some(s) = sections {
         let parts = s
             .get("parts")
@@ -223,6 +226,7 @@ fn read(
             .ok_or_else(|| NodeError::new("the sections input has no \"parts\" list"))?;
         for p in parts {
             let k = find(p.get("name").and_then(Json::as_str).unwrap_or(""), "the sections")?;
+            crossing[k] = p.get("crossing_sections").and_then(Json::as_u64).unwrap_or(0) as usize;
             for (i, sec) in p
                 .get("sections")
                 .and_then(Json::as_array)
@@ -270,6 +274,7 @@ fn read(
             view,
             origin,
             sections: std::mem::take(&mut loops[k]),
+            crossing: crossing[k],
         });
     }
     Ok((paper, scale, order, placed))
@@ -647,6 +652,13 @@ enum Fill {
     Nothing,
 }
 
+/// The share of a part's sections (numerator, denominator) that may cross the next one
+/// along the skeleton before its texture falls back. Measured on the 17 objects: a curved
+/// monitor screen, whose skeleton runs corner to corner, 30%; a desk body and a faucet base
+/// 27-29%; cups, a chair back, headphone cups 6-19%, where the fills of nearer sections hide
+/// most of it.
+const CROSSING_SHARE: (usize, usize) = (1, 4);
+
 /// When a part's section lines, as drawn, are too crowded or too sparse for a finger (the
 /// paper between them, edge to edge in px, as tactile-check measures it), its texture falls
 /// back to a uniform one.
@@ -781,7 +793,13 @@ fn composite(
                     None => lines,
                     Some(f) => {
                         report.gaps = crate::kinds::tactile_check::gap_quantiles(&lines.mask, f.max_gap);
+                        let (crossing, count) = (placed[j].crossing, placed[j].sections.len());
                         let why = match report.gaps {
+                            // a fan of cuts: their lines cross each other however far apart
+                            // they are
+                            _ if crossing * CROSSING_SHARE.1 > count * CROSSING_SHARE.0 => Some(format!(
+                                "the sections cross each other: {crossing} of {count} cross the next one in space, so their lines tangle"
+                            )),
                             Some((p5, _)) if p5 < f.min_gap - f.tolerance => Some(format!(
                                 "the section lines crowd: the narrowest 5% of the paper between them is {:.2} mm or less, under {:.2} mm",
                                 (p5 / res * 100.0).round() / 100.0,
@@ -1328,6 +1346,26 @@ mod tests {
         assert_eq!(r["parts"][0]["texture"], json!("sections"), "{r}");
         assert!(r["parts"][0].get("fallback").is_none());
         assert_eq!(r["fallbacks"], json!(0));
+    }
+
+    #[test]
+    fn sections_that_cross_in_space_fall_back_however_well_spaced_their_lines() {
+        let (m, c, l) = two_boxes();
+        // lines 3 mm apart, which pass the gap rules, but most of them cross another
+        let mut sections = line_sections(&l, 3.0);
+        let n = sections["parts"][0]["sections"].as_array().unwrap().len();
+        assert!(n >= 4, "{sections}");
+        sections["parts"][0]["crossing_sections"] = json!(n / 2);
+        let out = run_composite(&m, &c, &l, Some(&sections), &[], None).unwrap();
+        let Value::Data(r) = &out["report"] else { panic!() };
+        let back = &r["parts"][0];
+        assert_eq!(back["texture"], json!("uniform"), "{r}");
+        assert!(back["fallback"].as_str().unwrap().contains("cross"), "{r}");
+        // one crossing in ten sections is hidden by the fills: kept
+        sections["parts"][0]["crossing_sections"] = json!(n / 10);
+        let out = run_composite(&m, &c, &l, Some(&sections), &[], None).unwrap();
+        let Value::Data(r) = &out["report"] else { panic!() };
+        assert_eq!(r["parts"][0]["texture"], json!("sections"), "{r}");
     }
 
     /// The pieces (8-connected) of a mask and the longer side of each one's bounding box.

@@ -32,7 +32,7 @@ use crate::slice::{weld, Slicer};
 
 pub const KIND: NodeKind = NodeKind {
     name: "sections",
-    version: 2,
+    version: 3,
     doc: "flattened cross sections (algorithm 1): cuts normal to each part's skeleton, turned to face its camera and layered by depth",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -44,7 +44,7 @@ pub const KIND: NodeKind = NodeKind {
         PortSpec::new(
             "sections",
             PortType::Data,
-            "per part: sections in painting order (sample point, normal, depth, loops in the camera plane)",
+            "per part: sections in painting order (sample point, normal, depth, loops in the camera plane), and how many cross another of the part's sections in space",
         ),
         PortSpec::new(
             "picture",
@@ -115,6 +115,8 @@ pub(crate) struct Section {
     pub loops: Vec<Vec<DVec2>>,
     /// Sampling index within the part.
     pub index: usize,
+    /// The kept loops as cut, in the cut plane (mesh units): to tell sections that cross.
+    pub cut: Vec<Vec<DVec3>>,
 }
 
 /// A cut to make: where, which way, the sampling index.
@@ -402,7 +404,76 @@ fn section(
         depth: view.project(b).z - step_abs * sample.index as f64,
         loops,
         index: sample.index,
+        cut: kept.iter().map(|&i| cut[i].points.clone()).collect(),
     })
+}
+
+/// Where the loops of `a` meet the line along `along` in which `a`'s plane meets the plane
+/// through `at` with normal `n`: the stretches of that line inside `a`, as intervals of the
+/// position along `along`. The loops are closed; a line crosses a simple loop an even number
+/// of times, so the crossings pair up in order.
+fn inside_along(a: &Section, at: DVec3, n: DVec3, along: DVec3) -> Vec<(f64, f64)> {
+    let mut out = Vec::new();
+    for ring in &a.cut {
+        let mut ts = Vec::new();
+        for (k, &p) in ring.iter().enumerate() {
+            let q = ring[(k + 1) % ring.len()];
+            let (sp, sq) = ((p - at).dot(n), (q - at).dot(n));
+            if (sp >= 0.0) != (sq >= 0.0) {
+                let x = p + (q - p) * (sp / (sp - sq));
+                ts.push(x.dot(along));
+            }
+        }
+        ts.sort_by(f64::total_cmp);
+        out.extend(ts.chunks_exact(2).map(|c| (c[0], c[1])));
+    }
+    out
+}
+
+/// Whether two sections of a part cross each other in space: their cut planes meet along a
+/// line, and that line runs inside both for more than `tol`. Sections along one smooth
+/// skeleton never do; cuts from different branches, or across a bend sharper than the part
+/// is wide, do, and drawn they are lines that tangle.
+fn sections_cross(a: &Section, b: &Section, tol: f64) -> bool {
+    let along = a.normal.cross(b.normal);
+    if along.length() < 1e-6 {
+        return false;
+    }
+    let along = along.normalize();
+    let ia = inside_along(a, b.at, b.normal, along);
+    if ia.is_empty() {
+        return false;
+    }
+    let ib = inside_along(b, a.at, a.normal, along);
+    ia.iter()
+        .any(|&(a0, a1)| ib.iter().any(|&(b0, b1)| a1.min(b1) - a0.max(b0) > tol))
+}
+
+/// How many of a part's sections cross the next one sampled along the skeleton
+/// ([`sections_cross`]): a fan of cuts, where the skeleton turns faster than the part is
+/// wide. Cuts of different branches that meet at a junction are not counted: the painter's
+/// fills sort those out.
+pub(crate) fn crossing_sections(list: &[Section], tol: f64) -> usize {
+    let reach: Vec<f64> = list
+        .iter()
+        .map(|s| {
+            s.cut
+                .iter()
+                .flatten()
+                .map(|p| p.distance(s.at))
+                .fold(0.0, f64::max)
+        })
+        .collect();
+    (0..list.len())
+        .into_par_iter()
+        .filter(|&i| {
+            (0..list.len()).any(|j| {
+                list[j].index == list[i].index + 1
+                    && list[i].at.distance(list[j].at) <= reach[i] + reach[j]
+                    && sections_cross(&list[i], &list[j], tol)
+            })
+        })
+        .count()
 }
 
 /// One part's input: its triangles and polylines, with its camera.
@@ -585,11 +656,17 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         });
     }
     let sections = all_sections(mesh, &parts, scale, &set);
+    // crossing by more than a loop too small to keep, on paper
+    let crossing: Vec<usize> = sections
+        .iter()
+        .map(|list| crossing_sections(list, set.min_loop_mm / scale))
+        .collect();
     let data = json!({
         "spacing_mm": set.spacing_mm,
         "small_step": set.small_step,
-        "parts": mesh.part_names.iter().zip(&sections).map(|(name, list)| json!({
+        "parts": mesh.part_names.iter().zip(&sections).zip(&crossing).map(|((name, list), crossing)| json!({
             "name": name,
+            "crossing_sections": crossing,
             "sections": list.iter().map(|s| json!({
                 "at": s.at.to_array().map(r6),
                 "normal": s.normal.to_array().map(r6),
@@ -767,6 +844,62 @@ mod tests {
             b = [b[0].min(p.x), b[1].min(p.y), b[2].max(p.x), b[3].max(p.y)];
         }
         b
+    }
+
+    /// A section through `at` with normal `n`: one square loop of side `side` in its plane.
+    fn square_section(at: DVec3, n: DVec3, side: f64) -> Section {
+        let n = n.normalize();
+        let u = any_orthogonal(n);
+        let w = n.cross(u);
+        let h = side / 2.0;
+        let ring = [(-h, -h), (h, -h), (h, h), (-h, h)]
+            .iter()
+            .map(|&(a, b)| at + u * a + w * b)
+            .collect();
+        Section {
+            at,
+            normal: n,
+            depth: 0.0,
+            loops: Vec::new(),
+            index: 0,
+            cut: vec![ring],
+        }
+    }
+
+    #[test]
+    fn sections_cross_where_their_cuts_meet_inside_both() {
+        let x = DVec3::X;
+        // parallel cuts never cross
+        let a = square_section(DVec3::ZERO, x, 2.0);
+        let b = square_section(DVec3::new(0.5, 0.0, 0.0), x, 2.0);
+        assert!(!sections_cross(&a, &b, 0.01));
+        // cuts at 45° through one point cross
+        let c = square_section(DVec3::ZERO, DVec3::new(1.0, 1.0, 0.0), 2.0);
+        assert!(sections_cross(&a, &c, 0.01));
+        assert!(sections_cross(&c, &a, 0.01));
+        // the same cut moved beyond the first's edge: their planes meet outside it
+        let d = square_section(DVec3::new(0.0, 3.0, 0.0), DVec3::new(1.0, 1.0, 0.0), 2.0);
+        assert!(!sections_cross(&a, &d, 0.01));
+        // a fan of cuts through one line, sampled one after another: each crosses the
+        // next; a row of parallel cuts: none does
+        let fan: Vec<Section> = (0..6)
+            .map(|k| {
+                let t = k as f64 * 0.3;
+                let mut s = square_section(DVec3::ZERO, DVec3::new(t.cos(), t.sin(), 0.0), 2.0);
+                s.index = k;
+                s
+            })
+            .collect();
+        // each but the last crosses the next
+        assert_eq!(crossing_sections(&fan, 0.01), 5);
+        let row: Vec<Section> = (0..6)
+            .map(|k| {
+                let mut s = square_section(DVec3::new(k as f64 * 0.3, 0.0, 0.0), x, 2.0);
+                s.index = k;
+                s
+            })
+            .collect();
+        assert_eq!(crossing_sections(&row, 0.01), 0);
     }
 
     #[test]

@@ -207,20 +207,21 @@ fn skeleton(raised: &Array2<bool>) -> Skeleton {
     let (h, w) = raised.dim();
     let (ph, pw) = (h + 2, w + 2);
     let mut bg = Array2::from_elem((ph, pw), true);
-    for ((y, x), &r) in raised.indexed_iter() {
-        bg[[y + 1, x + 1]] = !r;
-    }
+    bg.slice_mut(ndarray::s![1..h + 1, 1..w + 1])
+        .zip_mut_with(raised, |b, &r| *b = !r);
     let near = nearest_feature(&bg);
     let at = |i: u32| ((i as usize) / pw, (i as usize) % pw);
-    let dist_p = Array2::from_shape_fn((ph, pw), |(y, x)| {
-        if bg[[y, x]] {
-            0.0
-        } else {
-            let (by, bx) = at(near[[y, x]]);
-            let (dy, dx) = (y as f64 - by as f64, x as f64 - bx as f64);
-            (dy * dy + dx * dx).sqrt()
-        }
-    });
+    let mut dist_p = Array2::<f64>::zeros((ph, pw));
+    ndarray::Zip::indexed(&mut dist_p)
+        .and(&bg)
+        .and(&near)
+        .for_each(|(y, x), d, &b, &n| {
+            if !b {
+                let (by, bx) = at(n);
+                let (dy, dx) = (y as f64 - by as f64, x as f64 - bx as f64);
+                *d = (dy * dy + dx * dx).sqrt();
+            }
+        });
     const DIRS: [(i64, i64); 4] = [(0, 1), (1, 0), (1, 1), (1, -1)];
     let ridge: Vec<Ridge> = (1..ph - 1)
         .into_par_iter()
@@ -261,17 +262,19 @@ fn skeleton(raised: &Array2<bool>) -> Skeleton {
         })
         .collect();
     let dist = dist_p.slice(ndarray::s![1..h + 1, 1..w + 1]).mapv(|d| d as f32);
-    let dir = Array2::from_shape_fn((h, w), |(y, x)| {
-        let a = dist_p[[y + 1, x + 1]];
-        if a == 0.0 {
-            return [0.0, 0.0];
-        }
-        let (by, bx) = at(near[[y + 1, x + 1]]);
-        [
-            ((x + 1) as f64 - bx as f64) as f32 / a as f32,
-            ((y + 1) as f64 - by as f64) as f32 / a as f32,
-        ]
-    });
+    let mut dir = Array2::from_elem((h, w), [0.0f32; 2]);
+    ndarray::Zip::indexed(&mut dir)
+        .and(dist_p.slice(ndarray::s![1..h + 1, 1..w + 1]))
+        .and(near.slice(ndarray::s![1..h + 1, 1..w + 1]))
+        .for_each(|(y, x), u, &a, &n| {
+            if a != 0.0 {
+                let (by, bx) = at(n);
+                *u = [
+                    ((x + 1) as f64 - bx as f64) as f32 / a as f32,
+                    ((y + 1) as f64 - by as f64) as f32 / a as f32,
+                ];
+            }
+        });
     Skeleton { ridge, dist, dir }
 }
 
