@@ -6,6 +6,11 @@ use image::{ImageBuffer, Luma, Rgb, Rgba};
 use rayon::prelude::*;
 use stylfab_nodes::api::{Value, UNLABELED};
 
+/// The version of every encoder here, part of the name of each export entry the store
+/// keeps (`Store::put_export`): bump it when any value's files change by one byte (an
+/// encoder, a compression setting, a file name), so stored exports are never served stale.
+pub const FORMAT: &str = "stylfab-export-1";
+
 /// Why an output could not be written.
 #[derive(Debug, thiserror::Error)]
 #[error("cannot write {path}: {reason}")]

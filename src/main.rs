@@ -497,12 +497,14 @@ fn real_main(cli: Cli) -> Result<u8> {
                 CacheAction::Stats => {
                     let s = store.stats();
                     println!(
-                        "{}: {} objects ({:.1} MB), {} node records, {} temp files, {} live runs, {} stale \
-                         leases, {} key locks",
+                        "{}: {} objects ({:.1} MB), {} node records, {} export entries ({:.1} MB), {} temp \
+                         files, {} live runs, {} stale leases, {} key locks",
                         cache.display(),
                         s.objects,
                         s.object_bytes as f64 / 1e6,
                         s.records,
+                        s.exports,
+                        s.export_bytes as f64 / 1e6,
                         s.temp_files,
                         s.live_runs,
                         s.stale_leases,
@@ -529,11 +531,12 @@ fn real_main(cli: Cli) -> Result<u8> {
                     }
                     let g = store.gc(&keep, begin, Duration::from_secs(grace));
                     println!(
-                        "removed {} node records, {} objects ({:.1} MB), {} stale temp files, {} stale \
-                         leases and {} stale locks; kept {} records; spared {} entries of {} live runs \
-                         or younger than {grace} s",
+                        "removed {} node records, {} objects, {} export entries ({:.1} MB), {} stale temp \
+                         files, {} stale leases and {} stale locks; kept {} records; spared {} entries of \
+                         {} live runs or younger than {grace} s",
                         g.removed_records,
                         g.removed_objects,
+                        g.removed_exports,
                         g.removed_bytes as f64 / 1e6,
                         g.removed_temp_files,
                         g.removed_stale_leases,
@@ -549,11 +552,13 @@ fn real_main(cli: Cli) -> Result<u8> {
                         println!("corrupt: {c}");
                     }
                     println!(
-                        "{}: {} objects, {} records, {} file memos, {} run files checked; {} corrupt; {} temp files",
+                        "{}: {} objects, {} records, {} file memos, {} export entries, {} run files checked; \
+                         {} corrupt; {} temp files",
                         cache.display(),
                         v.objects,
                         v.records,
                         v.memos,
+                        v.exports,
                         v.runs,
                         v.corrupt.len(),
                         v.temp_files

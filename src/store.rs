@@ -3,7 +3,9 @@
 //!
 //! Layout under the store root:
 //! `objects/ab/<hash>` canonical value bytes; `nodes/ab/<key>` a record of a node's outputs;
-//! `files/ab/<path hash>` the size/mtime memo of input files; `runs/<recipe hash>.json` the
+//! `files/ab/<path hash>` the size/mtime memo of input files; `exports/ab/<hash>.<format tag>`
+//! the encoded files of a value (a memo of `export::encode_files`, see [`Export`]);
+//! `runs/<recipe hash>.json` the
 //! keys of each recipe's last run, which `plan` compares against; `leases/` one locked file
 //! per live run (gc spares what was written since the oldest began); `locks/<key>` the
 //! lock of a key being computed, which other processes wait for. Temp files (`.tmp-*`) are
@@ -42,7 +44,8 @@ static TMP_COUNTER: AtomicU64 = AtomicU64::new(0);
 const TMP_PREFIX: &str = ".tmp-";
 const LEASES: &str = "leases";
 const LOCKS: &str = "locks";
-const SUBDIRS: [&str; 6] = ["objects", "nodes", "files", "runs", LEASES, LOCKS];
+const EXPORTS: &str = "exports";
+const SUBDIRS: [&str; 7] = ["objects", "nodes", "files", EXPORTS, "runs", LEASES, LOCKS];
 
 /// `cache gc` never removes objects younger than this unless told otherwise (`--grace`).
 pub const DEFAULT_GRACE: Duration = Duration::from_secs(600);
@@ -238,8 +241,9 @@ pub struct GcBegin {
 pub struct GcReport {
     pub removed_records: u64,
     pub removed_objects: u64,
+    pub removed_exports: u64,
     pub removed_bytes: u64,
-    /// Records and objects not removed because a live run or the grace period protects them.
+    /// Records, objects and export entries not removed because a live run or the grace period protects them.
     pub spared: u64,
     pub removed_temp_files: u64,
     pub removed_stale_leases: u64,
@@ -253,6 +257,7 @@ pub struct VerifyReport {
     pub objects: u64,
     pub records: u64,
     pub memos: u64,
+    pub exports: u64,
     pub runs: u64,
     pub temp_files: u64,
     /// Every entry that does not verify, with the reason, sorted.
@@ -281,12 +286,131 @@ pub enum Fetch {
     Corrupt(PathBuf),
 }
 
+/// One file of an [`Export`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExportFile {
+    /// Its name inside the value's folder; empty for a value written as one file.
+    pub name: String,
+    /// The blake3 of `bytes`, in hex.
+    pub blake3: String,
+    pub bytes: Vec<u8>,
+}
+
+/// The files a value is written as (`export::encode_files`) and the extension its file or
+/// folder is named with: kept in `exports/` so that a bundle or `--out` of a stored value
+/// copies them instead of decoding and encoding the value again.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Export {
+    pub ext: String,
+    pub files: Vec<ExportFile>,
+}
+
+impl Export {
+    /// An export of `files` (name, bytes), each hashed.
+    pub fn new(ext: &str, files: Vec<(String, Vec<u8>)>) -> Export {
+        let files = files
+            .into_iter()
+            .map(|(name, bytes)| ExportFile {
+                name,
+                blake3: blake3::hash(&bytes).to_hex().to_string(),
+                bytes,
+            })
+            .collect();
+        Export {
+            ext: ext.to_string(),
+            files,
+        }
+    }
+}
+
+/// An export entry's header: what it is of, and its files in order with their sizes and
+/// hashes. The entry is `<blake3 of the header line>\n<header JSON>\n` then the files'
+/// bytes, one after another.
+#[derive(Serialize, Deserialize)]
+struct ExportHeader {
+    format: String,
+    value: String,
+    ext: String,
+    files: Vec<ExportHeaderFile>,
+}
+
+#[derive(Serialize, Deserialize)]
+struct ExportHeaderFile {
+    name: String,
+    size: u64,
+    blake3: String,
+}
+
+/// The part of an export entry's name that says which export format it holds.
+fn format_tag(format: &str) -> String {
+    blake3::hash(format.as_bytes()).to_hex()[..16].to_string()
+}
+
+/// Reads and checks an export entry: its header against its checksum, its length, each
+/// file against its hash, and (when given) the value and format it must be of. Every
+/// problem, I/O included, is the reason it cannot be used.
+fn read_export(path: &Path, want: Option<(&str, &str)>) -> Result<(ExportHeader, Export), String> {
+    use std::io::BufRead;
+    let f = File::open(path).map_err(|e| format!("unreadable: {e}"))?;
+    let len = f.metadata().map_err(|e| format!("unreadable: {e}"))?.len();
+    let mut r = std::io::BufReader::new(f);
+    let mut line = |what: &str| -> Result<Vec<u8>, String> {
+        let mut l = Vec::new();
+        r.read_until(b'\n', &mut l)
+            .map_err(|e| format!("unreadable: {e}"))?;
+        if l.pop() != Some(b'\n') {
+            return Err(format!("no {what} line"));
+        }
+        Ok(l)
+    };
+    let sum = line("checksum")?;
+    let head = line("header")?;
+    if blake3::hash(&head).to_hex().as_bytes() != sum.as_slice() {
+        return Err("header fails its checksum".to_string());
+    }
+    let header: ExportHeader =
+        serde_json::from_slice(&head).map_err(|e| format!("not an export header: {e}"))?;
+    if let Some((value, format)) = want {
+        if header.value != value || header.format != format {
+            return Err(format!(
+                "holds value {} in format {:?}, not {value} in {format:?}",
+                header.value, header.format
+            ));
+        }
+    }
+    let body: u64 = header.files.iter().map(|f| f.size).sum();
+    if (sum.len() + head.len() + 2) as u64 + body != len {
+        return Err(format!("{len} bytes, not the length its header says"));
+    }
+    let mut files = Vec::with_capacity(header.files.len());
+    for h in &header.files {
+        let mut bytes = vec![0; h.size as usize];
+        r.read_exact(&mut bytes).map_err(|e| format!("unreadable: {e}"))?;
+        let hash = blake3::hash(&bytes).to_hex().to_string();
+        if hash != h.blake3 {
+            return Err(format!(
+                "file {:?} hashes to {hash}, not as its header says",
+                h.name
+            ));
+        }
+        files.push(ExportFile {
+            name: h.name.clone(),
+            blake3: hash,
+            bytes,
+        });
+    }
+    let ext = header.ext.clone();
+    Ok((header, Export { ext, files }))
+}
+
 /// Totals for `cache stats`.
 #[derive(Debug, Default, Serialize)]
 pub struct Stats {
     pub objects: u64,
     pub object_bytes: u64,
     pub records: u64,
+    pub exports: u64,
+    pub export_bytes: u64,
     pub temp_files: u64,
     /// Lease files of runs: live ones and those left by killed processes.
     pub live_runs: u64,
@@ -388,6 +512,61 @@ impl Store {
             return Ok(Fetch::Corrupt(path));
         }
         Ok(Fetch::Found(bytes))
+    }
+
+    fn export_path(&self, value_hash: &str) -> PathBuf {
+        let tag = format_tag(crate::export::FORMAT);
+        fan(&self.root.join(EXPORTS), &format!("{value_hash}.{tag}"))
+    }
+
+    /// Stores the export of the value whose hash is `value_hash`, in the current export
+    /// format (`export::FORMAT`).
+    pub fn put_export(&self, value_hash: &str, export: &Export) -> Result<(), StoreError> {
+        let header = ExportHeader {
+            format: crate::export::FORMAT.to_string(),
+            value: value_hash.to_string(),
+            ext: export.ext.clone(),
+            files: export
+                .files
+                .iter()
+                .map(|f| ExportHeaderFile {
+                    name: f.name.clone(),
+                    size: f.bytes.len() as u64,
+                    blake3: f.blake3.clone(),
+                })
+                .collect(),
+        };
+        let head = serde_json::to_vec(&header).expect("export headers serialize");
+        let body: usize = export.files.iter().map(|f| f.bytes.len()).sum();
+        let mut text = Vec::with_capacity(head.len() + body + 66);
+        text.extend_from_slice(blake3::hash(&head).to_hex().as_bytes());
+        text.push(b'\n');
+        text.extend(head);
+        text.push(b'\n');
+        for f in &export.files {
+            text.extend_from_slice(&f.bytes);
+        }
+        let path = self.export_path(value_hash);
+        write_atomic_with(&path, &text, self.durable).map_err(io("write", &path))
+    }
+
+    /// The export of the value whose hash is `value_hash` in the current format, if stored
+    /// and intact. Each file is checked against its hash once (the hashes a bundle's
+    /// manifest needs); a damaged entry is removed and is a miss.
+    pub fn get_export(&self, value_hash: &str) -> Result<Option<Export>, StoreError> {
+        let path = self.export_path(value_hash);
+        match std::fs::metadata(&path) {
+            Ok(_) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(io("read", &path)(e)),
+        }
+        match read_export(&path, Some((value_hash, crate::export::FORMAT))) {
+            Ok((_, export)) => Ok(Some(export)),
+            Err(_) => {
+                let _ = std::fs::remove_file(&path);
+                Ok(None)
+            }
+        }
     }
 
     /// Writes a node record, after its objects.
@@ -577,7 +756,7 @@ impl Store {
         }
     }
 
-    /// Counts objects, records, stray temp files, leases and locks.
+    /// Counts objects, records, export entries, stray temp files, leases and locks.
     pub fn stats(&self) -> Stats {
         let mut s = Stats::default();
         Self::walk(&self.root, &mut |p, meta| {
@@ -588,6 +767,9 @@ impl Store {
                 s.object_bytes += meta.len();
             } else if p.starts_with(self.root.join("nodes")) {
                 s.records += 1;
+            } else if p.starts_with(self.root.join(EXPORTS)) {
+                s.exports += 1;
+                s.export_bytes += meta.len();
             } else if p.starts_with(self.root.join(LOCKS)) {
                 s.locks += 1;
             }
@@ -610,10 +792,10 @@ impl Store {
     }
 
     /// Removes every record whose key is not in `keep_keys`, then every object no remaining
-    /// record refers to, and the temp files, leases and key locks that killed processes
-    /// left (their locks are gone). Safe beside live runs: records and objects written
-    /// since `begin` or since the oldest live run began are spared, and objects younger
-    /// than `grace` too.
+    /// record refers to and every export entry of such an object, and the temp files, leases and key locks that killed processes
+    /// left (their locks are gone). Safe beside live runs: records, objects and export
+    /// entries written since `begin` or since the oldest live run began are spared, and
+    /// objects and export entries younger than `grace` too.
     pub fn gc(&self, keep_keys: &BTreeSet<String>, begin: GcBegin, grace: Duration) -> GcReport {
         let now = SystemTime::now();
         let (live, oldest, stale_leases) = self.leases(true);
@@ -670,6 +852,23 @@ impl Store {
                 report.removed_bytes += len;
             }
         }
+        // export entries `<value hash>.<format tag>`: kept while their value is, in any format
+        let mut exports = Vec::new();
+        Self::walk(&self.root.join(EXPORTS), &mut |p, meta| {
+            let name = file_name(p);
+            let value = name.split_once('.').map_or("", |(v, _)| v);
+            if !name.starts_with(TMP_PREFIX) && (!is_hex_hash(value) || !keep_objects.contains(value)) {
+                exports.push((p.to_path_buf(), meta.len()));
+            }
+        });
+        for (path, len) in exports {
+            if young(&path, object_since) {
+                report.spared += 1;
+            } else if std::fs::remove_file(&path).is_ok() {
+                report.removed_exports += 1;
+                report.removed_bytes += len;
+            }
+        }
         for (path, meta) in temps {
             let stale = match probe_lock(&path) {
                 (Some(free), _) => free,
@@ -695,12 +894,14 @@ impl Store {
 
     /// Checks every entry without changing any: each object against its hash, each record
     /// against its checksum and the objects it names (present, of the recorded size and
-    /// intact), each memo's and run file's format. Temp files are counted, not judged: they
+    /// intact), each export entry against its name, checksum and file hashes, each memo's
+    /// and run file's format. Temp files are counted, not judged: they
     /// are never read as entries.
     pub fn verify(&self) -> VerifyReport {
         let mut r = VerifyReport::default();
         let mut objects = Vec::new();
         let mut records = Vec::new();
+        let mut exports = Vec::new();
         let mut others = Vec::new();
         Self::walk(&self.root, &mut |p, _| {
             if file_name(p).starts_with(TMP_PREFIX) {
@@ -709,6 +910,8 @@ impl Store {
                 objects.push(p.to_path_buf());
             } else if p.starts_with(self.root.join("nodes")) {
                 records.push(p.to_path_buf());
+            } else if p.starts_with(self.root.join(EXPORTS)) {
+                exports.push(p.to_path_buf());
             } else {
                 others.push(p.to_path_buf());
             }
@@ -768,6 +971,29 @@ impl Store {
                 }
             }
         }
+        // export entries, in parallel too: each file is hashed
+        let mut bad_exports: Vec<String> = exports
+            .par_iter()
+            .filter_map(|p| {
+                let name = file_name(p);
+                let (value, tag) = name.split_once('.').unwrap_or((name, ""));
+                if !is_hex_hash(value) || *p != fan(&self.root.join(EXPORTS), name) {
+                    return Some(format!("{}: not an export entry name", rel(p)));
+                }
+                match read_export(p, None) {
+                    Err(why) => Some(format!("{}: export entry {why}", rel(p))),
+                    Ok((h, _)) if h.value != value || format_tag(&h.format) != tag => Some(format!(
+                        "{}: export entry of value {} in format {:?} under another name",
+                        rel(p),
+                        h.value,
+                        h.format
+                    )),
+                    Ok(_) => None,
+                }
+            })
+            .collect();
+        r.exports = exports.len() as u64;
+        r.corrupt.append(&mut bad_exports);
         for p in others {
             let text = std::fs::read(&p).unwrap_or_default();
             if p.starts_with(self.root.join("files")) {
@@ -793,7 +1019,7 @@ impl Store {
 
     /// Removes everything the store holds (live runs' leases and locks stay).
     pub fn clean(&self) -> Result<(), StoreError> {
-        for sub in ["objects", "nodes", "files", "runs"] {
+        for sub in ["objects", "nodes", "files", EXPORTS, "runs"] {
             let d = self.root.join(sub);
             if d.exists() {
                 std::fs::remove_dir_all(&d).map_err(io("remove", &d))?;
@@ -920,5 +1146,134 @@ mod tests {
         assert!(v.corrupt.iter().any(|c| c.contains("content hash is")));
         assert!(v.corrupt.iter().any(|c| c.contains("fails its checksum")));
         assert!(v.corrupt.iter().any(|c| c.contains("missing or corrupt")));
+    }
+
+    /// A two-file export (as a layer set's folder).
+    fn two_files() -> Export {
+        Export::new(
+            "",
+            vec![
+                ("wet-1.png".into(), b"\x89PNG one".to_vec()),
+                ("layers.json".into(), b"[{\"name\": \"wet-1\"}]\n".to_vec()),
+            ],
+        )
+    }
+
+    #[test]
+    fn exports_round_trip_under_their_value_hash() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let value = store.put_object(b"a layer set").unwrap();
+        assert_eq!(store.get_export(&value).unwrap(), None);
+        let e = two_files();
+        assert_eq!(e.files[0].blake3, blake3::hash(b"\x89PNG one").to_hex().as_str());
+        store.put_export(&value, &e).unwrap();
+        assert_eq!(store.get_export(&value).unwrap(), Some(e));
+        let one = Export::new("png", vec![(String::new(), vec![])]);
+        let other = "9a".repeat(32);
+        store.put_export(&other, &one).unwrap();
+        assert_eq!(store.get_export(&other).unwrap(), Some(one));
+        let path = store.export_path(&value);
+        assert!(path.starts_with(dir.path().join(EXPORTS).join(&value[..2])));
+        assert!(file_name(&path).ends_with(&format!(".{}", format_tag(crate::export::FORMAT))));
+        let s = store.stats();
+        assert_eq!((s.exports, s.objects), (2, 1));
+        assert!(s.export_bytes > 0);
+        store.clean().unwrap();
+        assert_eq!(store.get_export(&value).unwrap(), None);
+        assert_eq!(store.stats().exports, 0);
+    }
+
+    #[test]
+    fn a_damaged_export_is_removed_and_a_miss() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let value = "5e".repeat(32);
+        let path = store.export_path(&value);
+        type Damage = fn(&mut Vec<u8>);
+        let damages: [(&str, Damage); 5] = [
+            ("a file's byte", |t| *t.last_mut().unwrap() ^= 1),
+            ("truncated", |t| t.truncate(t.len() - 1)),
+            ("a byte more", |t| t.push(0)),
+            ("the header", |t| t[70] ^= 1),
+            ("the checksum", |t| t[0] = if t[0] == b'0' { b'1' } else { b'0' }),
+        ];
+        for (what, damage) in damages {
+            store.put_export(&value, &two_files()).unwrap();
+            let mut text = std::fs::read(&path).unwrap();
+            damage(&mut text);
+            std::fs::write(&path, &text).unwrap();
+            assert_eq!(store.get_export(&value).unwrap(), None, "{what}");
+            assert!(!path.exists(), "{what}: the damaged entry is removed");
+        }
+        // an intact entry of another value under this value's name is not served either
+        let other = "6f".repeat(32);
+        store.put_export(&other, &two_files()).unwrap();
+        std::fs::rename(store.export_path(&other), &path).unwrap();
+        assert_eq!(store.get_export(&value).unwrap(), None);
+        assert!(!path.exists());
+    }
+
+    #[test]
+    fn verify_names_a_damaged_export() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let (a, b) = ("a1".repeat(32), "b2".repeat(32));
+        store.put_export(&a, &two_files()).unwrap();
+        store.put_export(&b, &two_files()).unwrap();
+        let v = store.verify();
+        assert_eq!((v.exports, v.corrupt.len()), (2, 0), "{:?}", v.corrupt);
+        let path = store.export_path(&b);
+        let mut text = std::fs::read(&path).unwrap();
+        *text.last_mut().unwrap() ^= 1;
+        std::fs::write(&path, &text).unwrap();
+        // and one under a name it does not hold
+        let c = "c3".repeat(32);
+        std::fs::create_dir_all(store.export_path(&c).parent().unwrap()).unwrap();
+        std::fs::copy(store.export_path(&a), store.export_path(&c)).unwrap();
+        let v = store.verify();
+        assert_eq!(v.exports, 3);
+        assert_eq!(v.corrupt.len(), 2, "{:?}", v.corrupt);
+        assert!(
+            v.corrupt
+                .iter()
+                .any(|c| c.contains(&b) && c.contains("hashes to")),
+            "{:?}",
+            v.corrupt
+        );
+        assert!(v
+            .corrupt
+            .iter()
+            .any(|x| x.contains(&c) && x.contains("under another name")));
+        assert!(path.exists(), "verify changes nothing");
+    }
+
+    #[test]
+    fn gc_removes_the_exports_of_objects_it_removes() {
+        let dir = tempfile::tempdir().unwrap();
+        let store = Store::open(dir.path()).unwrap();
+        let kept = store.put_object(b"abc").unwrap();
+        let gone = store.put_object(b"xyz").unwrap();
+        let key = "ef".repeat(32);
+        store.put_record(&key, &record_of(&kept)).unwrap();
+        store.put_export(&kept, &two_files()).unwrap();
+        store.put_export(&gone, &two_files()).unwrap();
+        // a stray entry in an older format of the kept value stays with it
+        let old_format = store.export_path(&kept).with_extension("0123456789abcdef");
+        std::fs::copy(store.export_path(&kept), &old_format).unwrap();
+        // within the grace period nothing goes
+        let g = store.gc(&[key.clone()].into(), store.gc_begin(), DEFAULT_GRACE);
+        assert_eq!((g.removed_objects, g.removed_exports, g.spared), (0, 0, 2));
+        std::thread::sleep(Duration::from_millis(60));
+        let g = store.gc(&[key.clone()].into(), store.gc_begin(), Duration::ZERO);
+        assert_eq!((g.removed_objects, g.removed_exports), (1, 1));
+        assert_eq!(store.get_export(&kept).unwrap(), Some(two_files()));
+        assert!(old_format.exists());
+        assert!(!store.export_path(&gone).exists());
+        assert_eq!(store.stats().exports, 2);
+        // once no recipe keeps the value, its entries go in every format
+        let g = store.gc(&BTreeSet::new(), store.gc_begin(), Duration::ZERO);
+        assert_eq!((g.removed_objects, g.removed_exports), (1, 2));
+        assert_eq!(store.stats().exports, 0);
     }
 }
