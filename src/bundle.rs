@@ -1,7 +1,9 @@
 //! Result bundles: a folder holding a run's final outputs with everything needed to re-make
 //! them (the recipe chain's text, the input files, every node's key, parameters and output
 //! hashes) in `manifest.json`, and a page saying what each file is. `verify` re-runs a bundle
-//! in a temporary folder and names every output whose hash differs.
+//! in a temporary folder and names every output whose hash differs. Both take each output's
+//! files from the store's exports when it has them (a warm bundle encodes nothing), else
+//! encode its stored value and keep the files there.
 //!
 //! Layout: `outputs/` (as `--out` writes them), `inputs/` (the recipe files and the files
 //! they read, at their paths relative to the deepest folder holding all of them, so
@@ -16,12 +18,12 @@ use std::path::{Component, Path, PathBuf};
 use anyhow::{bail, Context as _, Result};
 use serde::{Deserialize, Serialize};
 
-use crate::exec::{self, Status};
+use crate::exec::{self, RunResult, Status};
 use crate::export;
 use crate::filehash::FileHasher;
-use crate::graph;
+use crate::graph::{self, Graph};
 use crate::recipe::Override;
-use crate::store::{write_atomic, Store};
+use crate::store::{write_atomic, Export, Store};
 
 pub const MANIFEST: &str = "manifest.json";
 pub const INDEX: &str = "index.html";
@@ -168,13 +170,11 @@ pub fn bundle(
 ) -> Result<Bundled> {
     let hasher = FileHasher::new(Some(store.memo_dir()));
     let graph = graph::load(recipe, set, &hasher)?;
-    // only the bundled outputs stay in memory (a study's 16 sheets of layers would not fit)
+    // no value stays in memory (a study's 16 sheets of layers would not fit): the bundled
+    // outputs' files come from the store's exports, or from their stored values
     let dependents = graph.dependents();
-    let finals: Vec<bool> = dependents.iter().map(Vec::is_empty).collect();
     let opts = exec::Options {
         jobs,
-        keep_values: all,
-        keep_nodes: Some(finals),
         ..Default::default()
     };
     let result = exec::run(&graph, store, &opts, None)?;
@@ -261,42 +261,33 @@ pub fn bundle(
         if !bundled {
             continue;
         }
-        let Some(values) = &result.values[i] else {
-            bail!("node {:?} has no values to bundle", node.name);
-        };
-        for (p, spec) in node.kind.outputs.iter().enumerate() {
-            if let Some(v) = values.get(spec.name) {
-                let name = export::file_name(&node.name, spec.name, p == 0, v);
-                todo.push((node, run, spec.name, name, v));
+        for spec in node.kind.outputs {
+            if run.outputs.contains_key(spec.name) {
+                todo.push((i, spec.name));
             }
         }
     }
-    // encoded in parallel (a study's 300 dpi rasters are most of a warm bundle's time), once
-    // each: written, and hashed for the manifest
-    use rayon::prelude::*;
-    let encoded: Vec<Result<OutputEntry>> = todo
-        .par_iter()
-        .map(|(node, run, port, name, v)| {
-            let mut files = Vec::new();
-            for (rel, bytes) in export::encode_files(v) {
-                let path = output_path(name, &rel);
-                put(&path, &bytes)?;
-                files.push(FileEntry {
-                    path,
-                    blake3: hex(&bytes),
-                });
-            }
-            Ok(OutputEntry {
-                node: node.name.clone(),
-                port: port.to_string(),
-                hash: run.outputs.get(*port).cloned().unwrap_or_default(),
-                files,
-            })
+    // in parallel, one at a time each: the files written, with their hashes for the manifest
+    manifest.outputs = each_export(&graph, &result, &todo, store, jobs, |k, e| {
+        let (i, port) = todo[k];
+        let node = &graph.nodes[i];
+        let name = export::file_name_ext(&node.name, port, node.kind.outputs[0].name == port, &e.ext);
+        let mut files = Vec::new();
+        for f in e.files {
+            let path = output_path(&name, &f.name);
+            put(&path, &f.bytes)?;
+            files.push(FileEntry {
+                path,
+                blake3: f.blake3,
+            });
+        }
+        Ok(OutputEntry {
+            node: node.name.clone(),
+            port: port.to_string(),
+            hash: result.nodes[i].outputs[port].clone(),
+            files,
         })
-        .collect();
-    for e in encoded {
-        manifest.outputs.push(e?);
-    }
+    })?;
     put(MANIFEST, serde_json::to_string_pretty(&manifest)?.as_bytes())?;
     put(INDEX, index_html(&manifest).as_bytes())?;
     Ok(Bundled {
@@ -304,6 +295,77 @@ pub fn bundle(
         ran: result.count(Status::Ran),
         cached: result.count(Status::Cached),
     })
+}
+
+/// Applies `f` to the export of each output `wanted[k]` (node index, port) of a finished
+/// `result`, in parallel, and returns what it gives in order. The export is the store's,
+/// else encoded from the value (still in memory if the node just ran, else read from the
+/// store). An output whose stored value is gone (removed or damaged since the run) is made
+/// again by running the graph once more with its node's values kept; it must come back with
+/// the same hash.
+fn each_export<T: Send>(
+    graph: &Graph,
+    result: &RunResult,
+    wanted: &[(usize, &str)],
+    store: &Store,
+    jobs: Option<usize>,
+    f: impl Fn(usize, Export) -> Result<T> + Sync,
+) -> Result<Vec<T>> {
+    use rayon::prelude::*;
+    let hash = |(i, port): (usize, &str)| -> Result<&String> {
+        result.nodes[i]
+            .outputs
+            .get(port)
+            .with_context(|| format!("output {}.{port} was not computed", graph.nodes[i].name))
+    };
+    let done: Vec<Option<T>> = wanted
+        .par_iter()
+        .enumerate()
+        .map(|(k, &(i, port))| {
+            let want = hash((i, port))?;
+            let export = match result.values[i].as_ref().and_then(|v| v.get(port)) {
+                Some(v) => Some(export::memoized(store, want, v)?),
+                None => export::from_store(store, want)?,
+            };
+            export.map(|e| f(k, e)).transpose()
+        })
+        .collect::<Result<_>>()?;
+    if done.iter().all(Option::is_some) {
+        return Ok(done.into_iter().flatten().collect());
+    }
+    let mut lost = vec![false; graph.nodes.len()];
+    for (&(i, _), d) in wanted.iter().zip(&done) {
+        lost[i] |= d.is_none();
+    }
+    let opts = exec::Options {
+        jobs,
+        keep_nodes: Some(lost),
+        ..Default::default()
+    };
+    let again = exec::run(graph, store, &opts, None)?;
+    done.into_iter()
+        .enumerate()
+        .map(|(k, d)| match d {
+            Some(t) => Ok(t),
+            None => {
+                let (i, port) = wanted[k];
+                let want = hash(wanted[k])?;
+                let value = again.values[i]
+                    .as_ref()
+                    .and_then(|v| v.get(port))
+                    .filter(|_| again.nodes[i].outputs.get(port) == Some(want))
+                    .with_context(|| {
+                        format!(
+                            "output {}.{port}: its value {want} left the store and running again did \
+                             not make it ({})",
+                            graph.nodes[i].name,
+                            again.nodes[i].error.as_deref().unwrap_or("a different value")
+                        )
+                    })?;
+                f(k, export::memoized(store, want, value)?)
+            }
+        })
+        .collect()
 }
 
 fn escape(s: &str) -> String {
@@ -510,14 +572,32 @@ pub fn verify(dir: &Path, cache: Option<&Path>, jobs: Option<usize>) -> Result<V
         .collect::<Result<_>>()?;
     let recipe = tree.join(safe_path(&m.recipe)?);
     let graph = graph::load(&recipe, &set, &FileHasher::new(None))?;
-    let finals: Vec<bool> = graph.dependents().iter().map(Vec::is_empty).collect();
     let opts = exec::Options {
         jobs,
-        keep_values: m.all,
-        keep_nodes: Some(finals),
         ..Default::default()
     };
     let result = exec::run(&graph, &store, &opts, None)?;
+    // the re-made files of every output the run has, as a bundle makes them: path -> hash
+    let mut todo = Vec::new();
+    for o in &m.outputs {
+        if let Some(i) = graph.index(&o.node) {
+            let ok = matches!(result.nodes[i].status, Status::Ran | Status::Cached);
+            if ok && result.nodes[i].outputs.contains_key(&o.port) && !todo.contains(&(i, o.port.as_str())) {
+                todo.push((i, o.port.as_str()));
+            }
+        }
+    }
+    let made = each_export(&graph, &result, &todo, &store, jobs, |k, e| {
+        let (i, port) = todo[k];
+        let node = &graph.nodes[i];
+        let name = export::file_name_ext(&node.name, port, node.kind.outputs[0].name == port, &e.ext);
+        Ok(e.files
+            .into_iter()
+            .map(|f| (output_path(&name, &f.name), f.blake3))
+            .collect::<BTreeMap<String, String>>())
+    })?;
+    let fresh_files: BTreeMap<(usize, &str), BTreeMap<String, String>> =
+        todo.iter().copied().zip(made).collect();
     for o in &m.outputs {
         report.outputs += 1;
         let label = format!("{}.{}", o.node, o.port);
@@ -540,17 +620,9 @@ pub fn verify(dir: &Path, cache: Option<&Path>, jobs: Option<usize>) -> Result<V
                 "output {label}: the re-computed content hash differs from the manifest"
             ));
         }
-        let fresh: BTreeMap<String, String> = result.values[i]
-            .as_ref()
-            .and_then(|v| v.get(o.port.as_str()))
-            .map(|v| {
-                let name =
-                    export::file_name(&o.node, &o.port, graph.nodes[i].kind.outputs[0].name == o.port, v);
-                export::encode_files(v)
-                    .into_iter()
-                    .map(|(rel, bytes)| (output_path(&name, &rel), hex(&bytes)))
-                    .collect()
-            })
+        let fresh = fresh_files
+            .get(&(i, o.port.as_str()))
+            .cloned()
             .unwrap_or_default();
         for f in &o.files {
             match std::fs::read(dir.join(safe_path(&f.path)?)) {

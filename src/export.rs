@@ -1,10 +1,15 @@
-//! Values as files a person opens: PNG for maps, JSON for data, SVG for drawings.
+//! Values as files a person opens: PNG for maps, JSON for data, SVG for drawings. The files
+//! of a stored value are kept in the store's exports (keyed by the value's hash and
+//! [`FORMAT`]), so that writing it again copies them instead of encoding it again.
 
 use std::path::{Path, PathBuf};
 
 use image::{ImageBuffer, Luma, Rgb, Rgba};
 use rayon::prelude::*;
 use stylfab_nodes::api::{Value, UNLABELED};
+use stylfab_nodes::codec;
+
+use crate::store::{Export, Fetch, Store, StoreError};
 
 /// The version of every encoder here, part of the name of each export entry the store
 /// keeps (`Store::put_export`): bump it when any value's files change by one byte (an
@@ -34,15 +39,55 @@ pub fn extension(value: &Value) -> &str {
 /// The file name of a node's output: `<node>.<ext>` for the default (first) output,
 /// `<node>.<port>.<ext>` for the others; a folder `<node>[.<port>]` for a layer set.
 pub fn file_name(node: &str, port: &str, is_default: bool, value: &Value) -> String {
+    file_name_ext(node, port, is_default, extension(value))
+}
+
+/// [`file_name`] with the value's [`extension`] given (a stored [`Export`]'s).
+pub fn file_name_ext(node: &str, port: &str, is_default: bool, ext: &str) -> String {
     let stem = if is_default {
         node.to_string()
     } else {
         format!("{node}.{port}")
     };
-    match extension(value) {
+    match ext {
         "" => stem,
         ext => format!("{stem}.{ext}"),
     }
+}
+
+/// A value's files ([`encode_files`]) and extension, each file hashed.
+pub fn export_of(value: &Value) -> Export {
+    Export::new(extension(value), encode_files(value))
+}
+
+/// The export of the value `hash`, whose value is `value`: the store's, else encoded and
+/// stored for the next time.
+pub fn memoized(store: &Store, hash: &str, value: &Value) -> Result<Export, StoreError> {
+    if let Some(e) = store.get_export(hash)? {
+        return Ok(e);
+    }
+    let e = export_of(value);
+    store.put_export(hash, &e)?;
+    Ok(e)
+}
+
+/// The export of the stored value `hash`: the store's, else encoded from the object and
+/// stored for the next time. `None` when the object is missing, damaged or undecodable
+/// (a damaged one is removed).
+pub fn from_store(store: &Store, hash: &str) -> Result<Option<Export>, StoreError> {
+    if let Some(e) = store.get_export(hash)? {
+        return Ok(Some(e));
+    }
+    let value = match store.get_object(hash)? {
+        Fetch::Found(bytes) => match codec::decode(&bytes) {
+            Ok(v) => v,
+            Err(_) => return Ok(None),
+        },
+        Fetch::Missing | Fetch::Corrupt(_) => return Ok(None),
+    };
+    let e = export_of(&value);
+    store.put_export(hash, &e)?;
+    Ok(Some(e))
 }
 
 /// The files a value is written as: one file with an empty relative name, or for a layer
@@ -233,14 +278,19 @@ pub fn fallback_color(label: usize) -> [u8; 3] {
 
 /// Writes a value to `dir/name` atomically (a folder of files for a layer set).
 pub fn write(dir: &Path, name: &str, value: &Value) -> Result<PathBuf, ExportError> {
+    write_export(dir, name, &export_of(value))
+}
+
+/// Writes an export's files to `dir/name` atomically (a folder of files for a layer set).
+pub fn write_export(dir: &Path, name: &str, export: &Export) -> Result<PathBuf, ExportError> {
     let path = dir.join(name);
-    for (rel, bytes) in encode_files(value) {
-        let file = if rel.is_empty() {
+    for f in &export.files {
+        let file = if f.name.is_empty() {
             path.clone()
         } else {
-            path.join(rel)
+            path.join(&f.name)
         };
-        crate::store::write_atomic(&file, &bytes).map_err(|e| ExportError {
+        crate::store::write_atomic(&file, &f.bytes).map_err(|e| ExportError {
             path: file.clone(),
             reason: e.to_string().to_lowercase(),
         })?;
@@ -248,23 +298,34 @@ pub fn write(dir: &Path, name: &str, value: &Value) -> Result<PathBuf, ExportErr
     Ok(path)
 }
 
-/// Writes every output of every node that has values in `values` (one entry per graph
-/// node, as `exec::RunResult::values`) into `dir`, named by [`file_name`].
+/// Writes every output of every node that has values in the run's `values` into `dir`,
+/// named by [`file_name`]. With the run's `store`, each value's files come from the
+/// store's exports when it has them (else they are encoded and stored there).
 pub fn write_all(
     dir: &Path,
     graph: &crate::graph::Graph,
-    values: &[Option<std::sync::Arc<crate::exec::Values>>],
+    result: &crate::exec::RunResult,
+    store: Option<&Store>,
 ) -> Result<(), ExportError> {
     std::fs::create_dir_all(dir).map_err(|e| ExportError {
         path: dir.to_path_buf(),
         reason: e.to_string().to_lowercase(),
     })?;
-    for (node, values) in graph.nodes.iter().zip(values) {
+    for ((node, values), run) in graph.nodes.iter().zip(&result.values).zip(&result.nodes) {
         let Some(values) = values else { continue };
         for (i, spec) in node.kind.outputs.iter().enumerate() {
-            if let Some(v) = values.get(spec.name) {
-                write(dir, &file_name(&node.name, spec.name, i == 0, v), v)?;
-            }
+            let Some(v) = values.get(spec.name) else {
+                continue;
+            };
+            let name = file_name(&node.name, spec.name, i == 0, v);
+            let export = match (store, run.outputs.get(spec.name)) {
+                (Some(store), Some(hash)) => memoized(store, hash, v).map_err(|e| ExportError {
+                    path: dir.join(&name),
+                    reason: e.to_string(),
+                })?,
+                _ => export_of(v),
+            };
+            write_export(dir, &name, &export)?;
         }
     }
     Ok(())

@@ -267,7 +267,7 @@ fn real_main(cli: Cli) -> Result<u8> {
                 eprintln!("{line}");
             }
             if let Some(dir) = &out {
-                export::write_all(dir, &graph, &result.values)?;
+                export::write_all(dir, &graph, &result, Some(&store))?;
             }
             let rep = report::Report::new(&recipe.recipe, &result);
             if let Some(path) = &report {

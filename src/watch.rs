@@ -259,7 +259,7 @@ impl Session {
         }
         self.error = None;
         if let Some(dir) = &self.args.out {
-            if let Err(e) = crate::export::write_all(dir, &graph, &result.values) {
+            if let Err(e) = crate::export::write_all(dir, &graph, &result, Some(&self.store)) {
                 eprintln!("error: {e}");
                 self.error = Some(e.to_string());
             }

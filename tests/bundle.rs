@@ -1,8 +1,12 @@
 //! Bundles end to end through the `stylfab` binary: bundle, verify, tampered outputs and
-//! inputs named, unsafe manifest paths refused.
+//! inputs named, unsafe manifest paths refused, warm bundles copied from the store's exports
+//! byte for byte (and made again when an export or a value in the store is damaged).
 
-use std::path::Path;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::process::Command;
+
+use stylfab::store::{Export, Store};
 
 use serde_json::Value;
 
@@ -178,4 +182,131 @@ fn verify_refuses_manifest_paths_that_leave_the_bundle() {
         );
     }
     assert!(!tmp.path().join("escaped.toml").exists());
+}
+
+/// Every file under `dir` (relative path -> bytes).
+fn tree(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(root: &Path, d: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for e in std::fs::read_dir(d).unwrap().flatten() {
+            let p = e.path();
+            if p.is_dir() {
+                walk(root, &p, out);
+            } else {
+                out.insert(
+                    p.strip_prefix(root).unwrap().to_path_buf(),
+                    std::fs::read(&p).unwrap(),
+                );
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, dir, &mut out);
+    out
+}
+
+/// The store files under `cache/<sub>/<hash[..2]>/` whose names start with `hash`.
+fn entries(cache: &Path, sub: &str, hash: &str) -> Vec<PathBuf> {
+    let dir = cache.join(sub).join(&hash[..2]);
+    let mut out: Vec<PathBuf> = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with(hash))
+        .collect();
+    out.sort();
+    out
+}
+
+fn flip_last_byte(path: &Path) {
+    let mut b = std::fs::read(path).unwrap();
+    *b.last_mut().unwrap() ^= 1;
+    std::fs::write(path, b).unwrap();
+}
+
+fn cache_verify(cache: &Path) -> (bool, String) {
+    let o = stylfab(cache, &["cache", "verify"]);
+    (o.status.success(), output_text(&o))
+}
+
+#[test]
+fn a_warm_bundle_copies_the_stored_exports_and_is_byte_identical() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cache = tmp.path().join("cache");
+    let cold_dir = tmp.path().join("cold");
+    let m = make_bundle(&cache, &cold_dir);
+    let cold = tree(&cold_dir);
+    assert!(cold.contains_key(Path::new("outputs/carve.png")));
+    // one export entry per bundled output, named by its value's hash
+    let hashes: Vec<String> = m["outputs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o["hash"].as_str().unwrap().to_string())
+        .collect();
+    for h in &hashes {
+        assert_eq!(entries(&cache, "exports", h).len(), 1, "no export entry of {h}");
+    }
+    let (ok, text) = cache_verify(&cache);
+    assert!(ok && text.contains(" 2 export entries"), "{text}");
+    let stats = output_text(&stylfab(&cache, &["cache", "stats"]));
+    assert!(stats.contains(" 2 export entries ("), "{stats}");
+
+    // warm: the same bytes, manifest and page included
+    let warm_dir = tmp.path().join("warm");
+    make_bundle(&cache, &warm_dir);
+    assert_eq!(tree(&warm_dir), cold, "a warm bundle differs from the cold one");
+
+    // the warm bundle's files are the store's: an intact entry with other bytes is what it gets
+    let store = Store::open(&cache).unwrap();
+    let carve = &hashes[0];
+    let ext = store.get_export(carve).unwrap().expect("carve's export").ext;
+    let planted = Export::new(&ext, vec![(String::new(), b"planted".to_vec())]);
+    store.put_export(carve, &planted).unwrap();
+    let served = tmp.path().join("served");
+    make_bundle(&cache, &served);
+    assert_eq!(
+        std::fs::read(served.join("outputs/carve.png")).unwrap(),
+        b"planted"
+    );
+    // verify against that store goes the same way (it trusts the store's exports too)
+    let o = Command::new(common::bin())
+        .args([
+            "--cache",
+            cache.to_str().unwrap(),
+            "verify",
+            cold_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let out = output_text(&o);
+    assert!(
+        out.contains("outputs/carve.png (carve.mask): the re-computed file differs"),
+        "{out}"
+    );
+
+    // a damaged entry is not served: it is made again from the stored value
+    let entry = &entries(&cache, "exports", carve)[0];
+    flip_last_byte(entry);
+    let again = tmp.path().join("again");
+    make_bundle(&cache, &again);
+    assert_eq!(tree(&again), cold, "a bundle after damaging an export differs");
+    let (ok, text) = cache_verify(&cache);
+    assert!(ok, "the damaged entry was replaced: {text}");
+
+    // a value gone from the store (damaged object, no export) is computed again
+    let soft = &hashes[1];
+    for e in entries(&cache, "exports", soft) {
+        std::fs::remove_file(e).unwrap();
+    }
+    let objects = entries(&cache, "objects", soft);
+    assert_eq!(objects.len(), 1);
+    flip_last_byte(&objects[0]);
+    let remade = tmp.path().join("remade");
+    make_bundle(&cache, &remade);
+    assert_eq!(tree(&remade), cold, "a bundle after damaging a value differs");
+    let (ok, text) = cache_verify(&cache);
+    assert!(ok, "{text}");
+    let (code, out) = verify(&remade);
+    assert_eq!(code, 0, "{out}");
 }

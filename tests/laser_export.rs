@@ -397,7 +397,7 @@ cut = "cut.checks"
         assert!(n.error.is_none(), "{}: {:?}", g.nodes[i].name, n.error);
     }
     let out = dir.path().join("out");
-    stylfab::export::write_all(&out, &g, &result.values).unwrap();
+    stylfab::export::write_all(&out, &g, &result, None).unwrap();
     let plan: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("plan.json")).unwrap()).unwrap();
     let checks: serde_json::Value =
