@@ -311,23 +311,33 @@ pub fn write_all(
         path: dir.to_path_buf(),
         reason: e.to_string().to_lowercase(),
     })?;
+    let mut todo = Vec::new();
     for ((node, values), run) in graph.nodes.iter().zip(&result.values).zip(&result.nodes) {
         let Some(values) = values else { continue };
         for (i, spec) in node.kind.outputs.iter().enumerate() {
-            let Some(v) = values.get(spec.name) else {
-                continue;
-            };
-            let name = file_name(&node.name, spec.name, i == 0, v);
-            let export = match (store, run.outputs.get(spec.name)) {
+            if let Some(v) = values.get(spec.name) {
+                todo.push((
+                    file_name(&node.name, spec.name, i == 0, v),
+                    v,
+                    run.outputs.get(spec.name),
+                ));
+            }
+        }
+    }
+    // encoded and written in parallel, each to its own path: a tactile print's sheet-sized
+    // pictures and 300 dpi layers are most of `--out`
+    todo.par_iter()
+        .map(|(name, v, hash)| {
+            let export = match (store, hash) {
                 (Some(store), Some(hash)) => memoized(store, hash, v).map_err(|e| ExportError {
-                    path: dir.join(&name),
+                    path: dir.join(name),
                     reason: e.to_string(),
                 })?,
                 _ => export_of(v),
             };
-            write_export(dir, &name, &export)?;
-        }
-    }
+            write_export(dir, name, &export)
+        })
+        .collect::<Result<Vec<PathBuf>, ExportError>>()?;
     Ok(())
 }
 
