@@ -268,10 +268,9 @@ pub fn bundle(
         }
     }
     // in parallel, one at a time each: the files written, with their hashes for the manifest
-    manifest.outputs = each_export(&graph, &result, &todo, store, jobs, |k, e| {
+    manifest.outputs = each_export(&graph, &result, &todo, store, jobs, |k, name, e| {
         let (i, port) = todo[k];
         let node = &graph.nodes[i];
-        let name = export::file_name_ext(&node.name, port, node.kind.outputs[0].name == port, &e.ext);
         let mut files = Vec::new();
         for f in e.files {
             let path = output_path(&name, &f.name);
@@ -297,8 +296,9 @@ pub fn bundle(
     })
 }
 
-/// Applies `f` to the export of each output `wanted[k]` (node index, port) of a finished
-/// `result`, in parallel, and returns what it gives in order. The export is the store's,
+/// Applies `f` to each output `wanted[k]` (node index, port) of a finished `result`, given
+/// its file name ([`export::file_name_ext`]) and its export, in parallel, and returns what
+/// it gives in order. The export is the store's,
 /// else encoded from the value (still in memory if the node just ran, else read from the
 /// store). An output whose stored value is gone (removed or damaged since the run) is made
 /// again by running the graph once more with its node's values kept; it must come back with
@@ -309,9 +309,18 @@ fn each_export<T: Send>(
     wanted: &[(usize, &str)],
     store: &Store,
     jobs: Option<usize>,
-    f: impl Fn(usize, Export) -> Result<T> + Sync,
+    f: impl Fn(usize, String, Export) -> Result<T> + Sync,
 ) -> Result<Vec<T>> {
     use rayon::prelude::*;
+    let f = |k: usize, e: Export| {
+        let (i, port) = wanted[k];
+        let node = &graph.nodes[i];
+        f(
+            k,
+            export::file_name_ext(&node.name, port, node.kind.outputs[0].name == port, &e.ext),
+            e,
+        )
+    };
     let hash = |(i, port): (usize, &str)| -> Result<&String> {
         result.nodes[i]
             .outputs
@@ -587,10 +596,7 @@ pub fn verify(dir: &Path, cache: Option<&Path>, jobs: Option<usize>) -> Result<V
             }
         }
     }
-    let made = each_export(&graph, &result, &todo, &store, jobs, |k, e| {
-        let (i, port) = todo[k];
-        let node = &graph.nodes[i];
-        let name = export::file_name_ext(&node.name, port, node.kind.outputs[0].name == port, &e.ext);
+    let made = each_export(&graph, &result, &todo, &store, jobs, |_, name, e| {
         Ok(e.files
             .into_iter()
             .map(|f| (output_path(&name, &f.name), f.blake3))

@@ -63,9 +63,14 @@ pub fn export_of(value: &Value) -> Export {
 /// The export of the value `hash`, whose value is `value`: the store's, else encoded and
 /// stored for the next time.
 pub fn memoized(store: &Store, hash: &str, value: &Value) -> Result<Export, StoreError> {
-    if let Some(e) = store.get_export(hash)? {
-        return Ok(e);
+    match store.get_export(hash)? {
+        Some(e) => Ok(e),
+        None => encoded_and_kept(store, hash, value),
     }
+}
+
+/// The value's export, encoded now and stored under its hash for the next time.
+fn encoded_and_kept(store: &Store, hash: &str, value: &Value) -> Result<Export, StoreError> {
     let e = export_of(value);
     store.put_export(hash, &e)?;
     Ok(e)
@@ -85,9 +90,7 @@ pub fn from_store(store: &Store, hash: &str) -> Result<Option<Export>, StoreErro
         },
         Fetch::Missing | Fetch::Corrupt(_) => return Ok(None),
     };
-    let e = export_of(&value);
-    store.put_export(hash, &e)?;
-    Ok(Some(e))
+    encoded_and_kept(store, hash, &value).map(Some)
 }
 
 /// The files a value is written as: one file with an empty relative name, or for a layer

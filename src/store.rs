@@ -836,39 +836,37 @@ impl Store {
                 report.removed_bytes += len;
             }
         }
-        let mut objects = Vec::new();
-        Self::walk(&self.root.join("objects"), &mut |p, meta| {
-            let name = file_name(p);
-            if !name.starts_with(TMP_PREFIX) && (!is_hex_hash(name) || !keep_objects.contains(name)) {
-                objects.push((p.to_path_buf(), meta.len()));
+        // objects `<hash>`, then export entries `<value hash>.<format tag>` (kept while their
+        // value is, in any format): what no kept record names goes, unless it is young
+        // (removed, spared, bytes removed)
+        let sweep = |dir: &str, value_of: fn(&str) -> &str| -> (u64, u64, u64) {
+            let mut unkept = Vec::new();
+            Self::walk(&self.root.join(dir), &mut |p, meta| {
+                let name = file_name(p);
+                let value = value_of(name);
+                if !name.starts_with(TMP_PREFIX) && (!is_hex_hash(value) || !keep_objects.contains(value)) {
+                    unkept.push((p.to_path_buf(), meta.len()));
+                }
+            });
+            let (mut removed, mut spared, mut bytes) = (0, 0, 0);
+            for (path, len) in unkept {
+                // looked at again just before: a run may have touched it meanwhile
+                if young(&path, object_since) {
+                    spared += 1;
+                } else if std::fs::remove_file(&path).is_ok() {
+                    removed += 1;
+                    bytes += len;
+                }
             }
-        });
-        for (path, len) in objects {
-            // looked at again just before: a run may have touched it meanwhile
-            if young(&path, object_since) {
-                report.spared += 1;
-            } else if std::fs::remove_file(&path).is_ok() {
-                report.removed_objects += 1;
-                report.removed_bytes += len;
-            }
-        }
-        // export entries `<value hash>.<format tag>`: kept while their value is, in any format
-        let mut exports = Vec::new();
-        Self::walk(&self.root.join(EXPORTS), &mut |p, meta| {
-            let name = file_name(p);
-            let value = name.split_once('.').map_or("", |(v, _)| v);
-            if !name.starts_with(TMP_PREFIX) && (!is_hex_hash(value) || !keep_objects.contains(value)) {
-                exports.push((p.to_path_buf(), meta.len()));
-            }
-        });
-        for (path, len) in exports {
-            if young(&path, object_since) {
-                report.spared += 1;
-            } else if std::fs::remove_file(&path).is_ok() {
-                report.removed_exports += 1;
-                report.removed_bytes += len;
-            }
-        }
+            (removed, spared, bytes)
+        };
+        let (objects, spared_objects, object_bytes) = sweep("objects", |name| name);
+        let (exports, spared_exports, export_bytes) =
+            sweep(EXPORTS, |name| name.split_once('.').map_or("", |(v, _)| v));
+        report.removed_objects = objects;
+        report.removed_exports = exports;
+        report.spared += spared_objects + spared_exports;
+        report.removed_bytes += object_bytes + export_bytes;
         for (path, meta) in temps {
             let stale = match probe_lock(&path) {
                 (Some(free), _) => free,

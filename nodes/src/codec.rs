@@ -148,10 +148,10 @@ fn put_8bit_image(out: &mut Vec<u8>, img: &Image) -> bool {
     out.push(10);
     put_dims(out, h, w);
     out.push(alpha.is_some() as u8);
-    let mut previous: Option<[u8; 4]> = None;
+    // the current run: its pixel's bits and levels, and its length. A pixel bit-identical to
+    // the one before continues it (most of a picture) without being converted
+    let mut current: Option<([u32; 4], [u8; 4])> = None;
     let mut run = 0u64;
-    // a pixel bit-identical to the one before continues its run (most of a picture)
-    let mut previous_bits = [u32::MAX; 4];
     for (i, p) in rgb.chunks_exact(3).enumerate() {
         let bits = [
             p[0].to_bits(),
@@ -159,11 +159,10 @@ fn put_8bit_image(out: &mut Vec<u8>, img: &Image) -> bool {
             p[2].to_bits(),
             alpha.map_or(0, |a| a[i].to_bits()),
         ];
-        if bits == previous_bits {
+        if current.is_some_and(|(b, _)| b == bits) {
             run += 1;
             continue;
         }
-        previous_bits = bits;
         let mut px = [0u8; 4];
         for (slot, &v) in px.iter_mut().zip(p.iter().chain(alpha.map(|a| &a[i]))) {
             match exact_level(v, levels) {
@@ -174,17 +173,14 @@ fn put_8bit_image(out: &mut Vec<u8>, img: &Image) -> bool {
                 }
             }
         }
-        if previous == Some(px) {
-            run += 1;
-            continue;
-        }
-        if let Some(q) = previous {
+        // different bits are different levels: `k / 255` is one value per level
+        if let Some((_, q)) = current {
             put_pixel_run(out, run, &q, alpha.is_some());
         }
-        previous = Some(px);
+        current = Some((bits, px));
         run = 1;
     }
-    if let Some(q) = previous {
+    if let Some((_, q)) = current {
         put_pixel_run(out, run, &q, alpha.is_some());
     }
     true

@@ -464,12 +464,14 @@ pub(crate) fn crossing_sections(list: &[Section], tol: f64) -> usize {
                 .fold(0.0, f64::max)
         })
         .collect();
+    // the list is in painting order: where each sampling index sits in it
+    let at: std::collections::HashMap<usize, usize> =
+        list.iter().enumerate().map(|(k, s)| (s.index, k)).collect();
     (0..list.len())
         .into_par_iter()
         .filter(|&i| {
-            (0..list.len()).any(|j| {
-                list[j].index == list[i].index + 1
-                    && list[i].at.distance(list[j].at) <= reach[i] + reach[j]
+            at.get(&(list[i].index + 1)).is_some_and(|&j| {
+                list[i].at.distance(list[j].at) <= reach[i] + reach[j]
                     && sections_cross(&list[i], &list[j], tol)
             })
         })

@@ -740,7 +740,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             }
         }
     }
-    let red = crate::color::on_8bit_levels([0.9, 0.05, 0.05]);
+    // on the 8-bit levels the PNG shows, so the picture is stored run-length coded
+    let [red, failing_texture, narrow_gap] =
+        [[0.9, 0.05, 0.05], [0.75, 0.2, 0.2], [1.0, 0.45, 0.45]].map(crate::color::on_8bit_levels);
     let put = |rgb: &mut Array3<f32>, y: i64, x: i64, c: [f32; 3]| {
         if y >= 0 && x >= 0 && (y as usize) < h && (x as usize) < w {
             for k in 0..3 {
@@ -752,19 +754,14 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         for &li in &failing_textures {
             for ((y, x), &m) in ls[li].mask.indexed_iter() {
                 if m {
-                    put(
-                        &mut rgb,
-                        y as i64,
-                        x as i64,
-                        crate::color::on_8bit_levels([0.75, 0.2, 0.2]),
-                    );
+                    put(&mut rgb, y as i64, x as i64, failing_texture);
                 }
             }
         }
     }
     for b in &texture_bad {
         draw_segment(&mut rgb, b.from, b.to, 0.5, |rgb, y, x| {
-            put(rgb, y, x, crate::color::on_8bit_levels([1.0, 0.45, 0.45]))
+            put(rgb, y, x, narrow_gap)
         });
     }
     for t in &thin {

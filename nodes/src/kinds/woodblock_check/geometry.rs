@@ -55,54 +55,21 @@ pub(super) fn pieces(mask: &Array2<bool>) -> Vec<Piece> {
         .collect()
 }
 
-/// `mask` with every pixel a `k` x `k` square, framed by `pad` pixels of `frame`.
+/// `mask` with every pixel a `k` x `k` square, framed by `pad` pixels of `frame`: each
+/// coarse row written once, into the first of its `k` fine rows, and copied to the rest.
 pub(super) fn upsample(mask: &Array2<bool>, k: usize, pad: usize, frame: bool) -> Array2<bool> {
     let (h, w) = mask.dim();
-    upsample_window(
-        mask,
-        k,
-        frame,
-        [-(pad as i64), -(pad as i64)],
-        [(h * k + 2 * pad), (w * k + 2 * pad)],
-    )
-}
-
-/// The window of `size` = (rows, columns) fine pixels at `origin` = (row, column), in fine
-/// pixels of the print, of `mask` upsampled by `k`, `frame` outside the print: built a
-/// row at a time, each fine row copied from the one above while the coarse row is the same.
-fn upsample_window(
-    mask: &Array2<bool>,
-    k: usize,
-    frame: bool,
-    origin: [i64; 2],
-    size: [usize; 2],
-) -> Array2<bool> {
-    let (h, w) = mask.dim();
-    let (fh, fw) = ((h * k) as i64, (w * k) as i64);
-    let mut out = Array2::from_elem((size[0], size[1]), frame);
-    let mut previous: Option<(usize, usize)> = None;
-    for r in 0..size[0] {
-        let y = origin[0] + r as i64;
-        if y < 0 || y >= fh {
-            continue;
+    let mut out = Array2::from_elem((h * k + 2 * pad, w * k + 2 * pad), frame);
+    for (cy, coarse) in mask.rows().into_iter().enumerate() {
+        let first = pad + cy * k;
+        let mut row = out.row_mut(first);
+        for x in 0..w * k {
+            row[pad + x] = coarse[x / k];
         }
-        let cy = y as usize / k;
-        if let Some((pr, pcy)) = previous {
-            if pcy == cy {
-                let (above, mut rest) = out.view_mut().split_at(ndarray::Axis(0), r);
-                rest.row_mut(0).assign(&above.row(pr));
-                continue;
-            }
+        for r in first + 1..first + k {
+            let (above, mut below) = out.view_mut().split_at(ndarray::Axis(0), r);
+            below.row_mut(0).assign(&above.row(first));
         }
-        let coarse = mask.row(cy);
-        let mut row = out.row_mut(r);
-        for c in 0..size[1] {
-            let x = origin[1] + c as i64;
-            if x >= 0 && x < fw {
-                row[c] = coarse[x as usize / k];
-            }
-        }
-        previous = Some((r, cy));
     }
     out
 }
