@@ -48,6 +48,107 @@ pub fn squared_edt(features: &Array2<bool>) -> Array2<u64> {
     Array2::from_shape_vec((h, w), out).expect("shape matches")
 }
 
+/// [`squared_edt`] where only distances up to a bound matter: the exact squared distance in
+/// px² where it is at most `cap2`, and `cap2 + 1` wherever it is more (no feature within
+/// reach, or none at all). What an opening, a dilation or a "nearer than" test needs, at a
+/// cost that grows with the bound, not with the raster's emptiness.
+///
+/// The horizontal distance to the nearest feature of each row, clamped past the bound (two
+/// linear scans), then down the columns the minimum over the rows within the bound of
+/// `dy² + dx²`: whole rows at a time, so it runs in memory order and vectorizes. Exact
+/// integer arithmetic, independent of scheduling. `cap2` must be below 2^30.
+pub fn squared_edt_within(features: &Array2<bool>, cap2: u64) -> Array2<u32> {
+    assert!(
+        cap2 < 1 << 30,
+        "a distance bound of {cap2} px² is beyond squared_edt_within"
+    );
+    let (h, w) = features.dim();
+    let beyond = cap2 as u32 + 1;
+    if h == 0 || w == 0 {
+        return Array2::zeros((h, w));
+    }
+    let reach = isqrt(cap2) as usize;
+    if reach > MAX_ROW_REACH {
+        // past this many rows each way the envelope of parabolas is the cheaper
+        return squared_edt(features).mapv(|d| d.min(beyond as u64) as u32);
+    }
+    let feats = features.as_standard_layout();
+    let feats = feats.as_slice().expect("standard layout");
+    // per row: the squared horizontal distance to the row's nearest feature, where that is
+    // within reach, else `beyond` (anything farther than `reach` columns is out of bounds
+    // whatever the rows)
+    let mut across = vec![beyond; w * h];
+    across
+        .par_chunks_mut(w)
+        .zip(feats.par_chunks(w))
+        .for_each(|(out, row)| {
+            let far = reach + 1;
+            let mut d = far;
+            for (o, &f) in out.iter_mut().zip(row) {
+                d = if f { 0 } else { (d + 1).min(far) };
+                *o = d as u32;
+            }
+            d = far;
+            for (o, &f) in out.iter_mut().zip(row).rev() {
+                d = if f { 0 } else { (d + 1).min(far) };
+                let m = (*o as usize).min(d);
+                *o = if m > reach { beyond } else { (m * m) as u32 };
+            }
+        });
+    let mut out = vec![beyond; w * h];
+    out.par_chunks_mut(w * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(task, block)| {
+            for (i, o) in block.chunks_exact_mut(w).enumerate() {
+                let y = task * ROWS_PER_TASK + i;
+                o.copy_from_slice(&across[y * w..(y + 1) * w]);
+                for dy in 1..=reach.min(h) {
+                    let add = (dy * dy) as u32;
+                    if add as u64 > cap2 {
+                        break;
+                    }
+                    for yy in [y.checked_sub(dy), Some(y + dy).filter(|&v| v < h)]
+                        .into_iter()
+                        .flatten()
+                    {
+                        for (o, &a) in o.iter_mut().zip(&across[yy * w..(yy + 1) * w]) {
+                            *o = (*o).min(a.saturating_add(add));
+                        }
+                    }
+                }
+                for o in o.iter_mut() {
+                    *o = (*o).min(beyond);
+                }
+            }
+        });
+    Array2::from_shape_vec((h, w), out).expect("shape matches")
+}
+
+/// The farthest [`squared_edt_within`] looks up and down the rows (px); a larger bound takes
+/// the exact transform and clamps it.
+const MAX_ROW_REACH: usize = 48;
+
+/// The rows of a task in [`squared_edt_within`]'s column pass.
+const ROWS_PER_TASK: usize = 16;
+
+/// The pixels within squared distance `r2` px² of a `true` pixel of `features` (a dilation by
+/// the disk of that radius).
+pub fn within(features: &Array2<bool>, r2: u64) -> Array2<bool> {
+    squared_edt_within(features, r2).mapv(|d| d as u64 <= r2)
+}
+
+/// The integer square root, rounded down.
+fn isqrt(n: u64) -> u64 {
+    let mut r = (n as f64).sqrt() as u64;
+    while r * r > n {
+        r -= 1;
+    }
+    while (r + 1) * (r + 1) <= n {
+        r += 1;
+    }
+    r
+}
+
 /// The longest side [`squared_edt`] takes (its integer arithmetic is exact below it).
 pub const MAX_SIDE: usize = 1 << 20;
 
@@ -367,10 +468,11 @@ fn thin_parts_in(solid: &Array2<bool>, r: f64, reach: f64) -> Vec<Thin> {
     p.slice_mut(ndarray::s![pad..pad + h, pad..pad + w]).assign(solid);
     let r2 = (r * r).floor() as u64;
     let reach2 = (reach * reach).floor() as u64;
-    let inner = squared_edt(&p.mapv(|b| !b));
-    let eroded = inner.mapv(|d| d == NO_FEATURE || d > r2);
-    let opened = squared_edt(&eroded).mapv(|d| d != NO_FEATURE && d <= r2);
-    let from_kept = squared_edt(&opened);
+    // only distances up to the reach matter: within it they are exact, past it `cap + 1`
+    let inner = squared_edt_within(&p.mapv(|b| !b), r2);
+    let eroded = inner.mapv(|d| d as u64 > r2);
+    let opened = within(&eroded, r2);
+    let from_kept = squared_edt_within(&opened, reach2);
     let mut seen = Array2::from_elem((ph, pw), false);
     let mut out = Vec::new();
     for y in 0..ph {
@@ -395,9 +497,9 @@ fn thin_parts_in(solid: &Array2<bool>, r: f64, reach: f64) -> Vec<Thin> {
                     bbox[2].max(fx + 0.5),
                     bbox[3].max(fy + 0.5),
                 ];
-                let k = from_kept[[cy, cx]];
-                significant |= k == NO_FEATURE || k > reach2;
-                widest = widest.max(inner[[cy, cx]]);
+                significant |= from_kept[[cy, cx]] as u64 > reach2;
+                // a pixel the opening removes lies within r of the paper: its distance is exact
+                widest = widest.max(inner[[cy, cx]] as u64);
                 for (ny, nx) in neighbours8(cy, cx, ph, pw) {
                     if !seen[[ny, nx]] && p[[ny, nx]] && !opened[[ny, nx]] {
                         seen[[ny, nx]] = true;
@@ -559,6 +661,32 @@ pub(crate) mod tests {
         ];
         for m in random_masks(7, &shapes, 5) {
             assert_eq!(squared_edt(&m), brute_force(&m), "mask {m:?}");
+        }
+    }
+
+    #[test]
+    fn bounded_edt_is_exact_within_its_bound_and_one_past_it_beyond() {
+        let shapes = [
+            (1, 1, 2),
+            (1, 9, 3),
+            (13, 1, 4),
+            (17, 23, 10),
+            (31, 29, 60),
+            (40, 33, 0),
+            (8, 40, 2),
+            // more rows than one task of the column pass
+            (70, 21, 90),
+        ];
+        for m in random_masks(11, &shapes, 4) {
+            let exact = brute_force(&m);
+            for cap2 in [0, 1, 2, 5, 9, 24, 25, 26, 200, 2600] {
+                let got = squared_edt_within(&m, cap2);
+                for ((y, x), &d) in exact.indexed_iter() {
+                    let want = if d <= cap2 { d as u32 } else { cap2 as u32 + 1 };
+                    assert_eq!(got[[y, x]], want, "{:?} at {y},{x}, bound {cap2}", m.dim());
+                }
+                assert_eq!(within(&m, cap2), exact.mapv(|d| d <= cap2));
+            }
         }
     }
 

@@ -20,7 +20,7 @@
 use ndarray::Array2;
 
 use crate::api::*;
-use crate::raster::{squared_edt, NO_FEATURE};
+use crate::raster::within;
 use crate::{canny, superpixels};
 
 pub const KIND: NodeKind = NodeKind {
@@ -132,13 +132,13 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
 /// The pixels within `r` px of a true pixel (the `morphology` kind's dilation).
 pub(crate) fn dilate_mask(mask: &Array2<bool>, r: f64) -> Array2<bool> {
     let r2 = (r * r).floor() as u64;
-    squared_edt(mask).mapv(|d| d != NO_FEATURE && d <= r2)
+    within(mask, r2)
 }
 
 /// The true pixels farther than `r` px from every false one (the `morphology` kind's erosion).
 pub(crate) fn erode_mask(mask: &Array2<bool>, r: f64) -> Array2<bool> {
     let r2 = (r * r).floor() as u64;
-    squared_edt(&mask.mapv(|b| !b)).mapv(|d| d == NO_FEATURE || d > r2)
+    within(&mask.mapv(|b| !b), r2).mapv(|b| !b)
 }
 
 /// The pixels with a 4-neighbour of the other value.

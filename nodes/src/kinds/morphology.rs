@@ -3,8 +3,8 @@
 //! The disk of radius `r` px is every integer offset with `dx² + dy² <= r²` (so fractional
 //! radii matter: 1.5 px includes the diagonals, 1 px does not); a radius above 0 but under one
 //! pixel is one pixel, the 3x3 cross, so a radius in mm acts at every print scale. Both operations use the exact
-//! Euclidean distance transform ([`crate::raster::squared_edt`]), so any radius costs the
-//! same: dilation keeps the pixels within `r` of a true pixel, erosion keeps the true pixels
+//! Euclidean distance transform up to the radius ([`crate::raster::within`]; past 48 px the
+//! full [`crate::raster::squared_edt`], so a large radius costs no more): dilation keeps the pixels within `r` of a true pixel, erosion keeps the true pixels
 //! farther than `r` from every false one.
 //!
 //! Border: the disk is clipped to the image, so only pixels inside it count. For dilation the
@@ -17,7 +17,7 @@
 use ndarray::Array2;
 
 use crate::api::*;
-use crate::raster::{squared_edt, NO_FEATURE};
+use crate::raster::within;
 
 pub const KIND: NodeKind = NodeKind {
     name: "morphology",
@@ -73,12 +73,12 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
 
 /// The pixels within squared distance `r2` of a true pixel of `mask`.
 fn dilate(mask: &Array2<bool>, r2: u64) -> Array2<bool> {
-    squared_edt(mask).mapv(|d| d != NO_FEATURE && d <= r2)
+    within(mask, r2)
 }
 
 /// The pixels farther than squared distance `r2` from every false pixel of `mask`.
 fn erode(mask: &Array2<bool>, r2: u64) -> Array2<bool> {
-    squared_edt(&mask.mapv(|b| !b)).mapv(|d| d == NO_FEATURE || d > r2)
+    within(&mask.mapv(|b| !b), r2).mapv(|b| !b)
 }
 
 #[cfg(test)]
