@@ -393,28 +393,32 @@ pub fn true_bbox(mask: &Array2<bool>) -> Option<(usize, usize, usize, usize)> {
 /// how many there are; [`NO_PIXEL`] outside the mask.
 pub fn components(mask: &Array2<bool>) -> (Array2<u32>, u32) {
     let (h, w) = mask.dim();
-    let mut label = Array2::from_elem((h, w), NO_PIXEL);
+    let cells = mask.as_standard_layout();
+    let m = cells.as_slice().expect("standard layout");
+    let mut label = vec![NO_PIXEL; h * w];
     let mut n = 0u32;
-    let mut stack = Vec::new();
-    for y in 0..h {
-        for x in 0..w {
-            if !mask[[y, x]] || label[[y, x]] != NO_PIXEL {
-                continue;
-            }
-            label[[y, x]] = n;
-            stack.push((y, x));
-            while let Some((cy, cx)) = stack.pop() {
-                for (ny, nx) in neighbours8(cy, cx, h, w) {
-                    if mask[[ny, nx]] && label[[ny, nx]] == NO_PIXEL {
-                        label[[ny, nx]] = n;
-                        stack.push((ny, nx));
+    let mut stack: Vec<usize> = Vec::new();
+    for start in 0..h * w {
+        if !m[start] || label[start] != NO_PIXEL {
+            continue;
+        }
+        label[start] = n;
+        stack.push(start);
+        while let Some(c) = stack.pop() {
+            let (cy, cx) = (c / w, c % w);
+            let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(w - 1));
+            for ny in cy.saturating_sub(1)..=(cy + 1).min(h - 1) {
+                for j in ny * w + x0..=ny * w + x1 {
+                    if m[j] && label[j] == NO_PIXEL {
+                        label[j] = n;
+                        stack.push(j);
                     }
                 }
             }
-            n += 1;
         }
+        n += 1;
     }
-    (label, n)
+    (Array2::from_shape_vec((h, w), label).expect("shape matches"), n)
 }
 
 /// The up to 8 neighbours of pixel (y, x) inside an h x w raster, row by row.

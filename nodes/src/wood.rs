@@ -58,38 +58,67 @@ impl WoodRule {
     }
 }
 
-/// Along each row, whether the `n` pixels from x rightwards are all true (past the end: the
-/// row is continued with `outside`).
-fn erode_rows(m: &Array2<bool>, n: usize, outside: bool) -> Array2<bool> {
-    let (h, w) = m.dim();
-    let mut out = Array2::from_elem((h, w), false);
-    for y in 0..h {
-        // run: how many true pixels start at x (the outside counting as `n` when true)
-        let mut run = if outside { n } else { 0 };
-        for x in (0..w).rev() {
-            run = if m[[y, x]] { run + 1 } else { 0 };
-            out[[y, x]] = run >= n;
-        }
+/// The cells of a mask in row-major order (a copy only when it is not laid out so).
+fn cells(m: &Array2<bool>) -> std::borrow::Cow<'_, [bool]> {
+    match m.as_slice() {
+        Some(s) => std::borrow::Cow::Borrowed(s),
+        None => std::borrow::Cow::Owned(m.iter().copied().collect()),
     }
-    out
 }
 
-/// Along each row, whether any of the `n` pixels from x leftwards is true.
-fn dilate_rows(m: &Array2<bool>, n: usize) -> Array2<bool> {
+/// Whether the `n` pixels from each pixel rightwards (along `x`, `across`) or downwards (along
+/// `y`) are all true; past the edge the mask is continued with `outside`.
+fn erode_line(m: &Array2<bool>, n: usize, outside: bool, across: bool) -> Array2<bool> {
     let (h, w) = m.dim();
-    let mut out = Array2::from_elem((h, w), false);
-    for y in 0..h {
-        let mut since = usize::MAX;
-        for x in 0..w {
-            since = if m[[y, x]] { 0 } else { since.saturating_add(1) };
-            out[[y, x]] = since < n;
+    let src = cells(m);
+    let mut out = vec![false; h * w];
+    if across {
+        for (o, row) in out.chunks_exact_mut(w).zip(src.chunks_exact(w)) {
+            // run: how many true pixels start at x (the outside counting as `n` when true)
+            let mut run = if outside { n } else { 0 };
+            for (o, &v) in o.iter_mut().zip(row).rev() {
+                run = if v { run + 1 } else { 0 };
+                *o = run >= n;
+            }
+        }
+    } else {
+        // the same down every column, a row at a time from the bottom
+        let mut run = vec![if outside { n } else { 0 }; w];
+        for y in (0..h).rev() {
+            let row = &src[y * w..(y + 1) * w];
+            for ((o, r), &v) in out[y * w..(y + 1) * w].iter_mut().zip(&mut run).zip(row) {
+                *r = if v { *r + 1 } else { 0 };
+                *o = *r >= n;
+            }
         }
     }
-    out
+    Array2::from_shape_vec((h, w), out).expect("shape matches")
 }
 
-fn transposed(m: &Array2<bool>) -> Array2<bool> {
-    m.t().as_standard_layout().to_owned()
+/// Whether any of the `n` pixels from each pixel leftwards (`across`) or upwards is true.
+fn dilate_line(m: &Array2<bool>, n: usize, across: bool) -> Array2<bool> {
+    let (h, w) = m.dim();
+    let src = cells(m);
+    let mut out = vec![false; h * w];
+    if across {
+        for (o, row) in out.chunks_exact_mut(w).zip(src.chunks_exact(w)) {
+            let mut since = usize::MAX;
+            for (o, &v) in o.iter_mut().zip(row) {
+                since = if v { 0 } else { since.saturating_add(1) };
+                *o = since < n;
+            }
+        }
+    } else {
+        let mut since = vec![usize::MAX; w];
+        for y in 0..h {
+            let row = &src[y * w..(y + 1) * w];
+            for ((o, s), &v) in out[y * w..(y + 1) * w].iter_mut().zip(&mut since).zip(row) {
+                *s = if v { 0 } else { s.saturating_add(1) };
+                *o = *s < n;
+            }
+        }
+    }
+    Array2::from_shape_vec((h, w), out).expect("shape matches")
 }
 
 /// The opening of `m` by the n x n square, the grid continued with `outside` (true: the
@@ -103,11 +132,7 @@ pub fn open(m: &Array2<bool>, n: usize, outside: bool) -> Array2<bool> {
     let p = n - 1;
     let mut padded = Array2::from_elem((h + 2 * p, w + 2 * p), outside);
     padded.slice_mut(ndarray::s![p..p + h, p..p + w]).assign(m);
-    let eroded = transposed(&erode_rows(
-        &transposed(&erode_rows(&padded, n, outside)),
-        n,
-        outside,
-    ));
+    let eroded = erode_line(&erode_line(&padded, n, outside, true), n, outside, false);
     let opened = thicken(&eroded, n);
     let mut out = opened.slice(ndarray::s![p..p + h, p..p + w]).to_owned();
     out.zip_mut_with(m, |o, &v| *o &= v);
@@ -131,7 +156,7 @@ pub fn thicken(m: &Array2<bool>, n: usize) -> Array2<bool> {
     if n <= 1 {
         return m.clone();
     }
-    transposed(&dilate_rows(&transposed(&dilate_rows(m, n)), n))
+    dilate_line(&dilate_line(m, n, true), n, false)
 }
 
 /// The pixels of `m` that touch another of `m` only at a corner: in a 2 x 2 window whose
@@ -328,18 +353,111 @@ fn fitting_label(labels: &Array2<u32>, q: (usize, usize), n: usize, own: u32) ->
     None
 }
 
+/// Per pixel, whether its label keeps it: it lies in an n x n square of its label and not in
+/// a speck. Each label is opened on its own bounding box (outside the print counts as no
+/// label's, so nothing beyond the box can widen it).
+fn kept_by_labels(labels: &Array2<u32>, count: usize, n: usize, min_area: usize) -> Array2<bool> {
+    let (h, w) = labels.dim();
+    // per label its bounding box (y0, y1, x0, x1), exclusive ends
+    let mut boxes = vec![(usize::MAX, 0, usize::MAX, 0); count];
+    for ((y, x), &l) in labels.indexed_iter() {
+        if let Some(b) = boxes.get_mut(l as usize) {
+            *b = (b.0.min(y), b.1.max(y + 1), b.2.min(x), b.3.max(x + 1));
+        }
+    }
+    // each label's kept pixels within its box, and the box's corner
+    let kept_by: Vec<_> = (0..count as u32)
+        .into_par_iter()
+        .map(|c| {
+            let (y0, y1, x0, x1) = boxes[c as usize];
+            (y0 < y1).then(|| {
+                let window = labels.slice(ndarray::s![y0..y1, x0..x1]);
+                let m = window.mapv(|l| l == c);
+                ((y0, x0), without_specks(&open(&m, n, false), min_area))
+            })
+        })
+        .collect();
+    let mut kept = Array2::from_elem((h, w), false);
+    for ((y0, x0), k) in kept_by.into_iter().flatten() {
+        let (kh, kw) = k.dim();
+        kept.slice_mut(ndarray::s![y0..y0 + kh, x0..x0 + kw])
+            .zip_mut_with(&k, |a, &b| *a |= b);
+    }
+    kept
+}
+
+/// How far around the pixels it is asked about [`nearest_of`] first looks (px).
+const NEAREST_MARGIN: usize = 24;
+
+/// For each pixel of `at`, the flat index of the nearest pixel where `feature` holds, exactly
+/// as [`raster::nearest_feature`] with [`Ties::Right`] finds it on the whole raster of size
+/// `dim` (`None` where there is none). It is first looked for in a window around `at`; a
+/// pixel whose nearest feature there is not nearer than anything outside the window could
+/// be (strictly, so ties resolve as on the whole raster) takes the whole raster.
+fn nearest_of(
+    dim: (usize, usize),
+    at: &[(usize, usize)],
+    feature: impl Fn((usize, usize)) -> bool,
+) -> Vec<Option<usize>> {
+    let (h, w) = dim;
+    let (mut y0, mut y1, mut x0, mut x1) = (h, 0, w, 0);
+    for &(y, x) in at {
+        (y0, y1, x0, x1) = (y0.min(y), y1.max(y + 1), x0.min(x), x1.max(x + 1));
+    }
+    if y0 >= y1 {
+        return Vec::new();
+    }
+    let (y0, x0) = (
+        y0.saturating_sub(NEAREST_MARGIN),
+        x0.saturating_sub(NEAREST_MARGIN),
+    );
+    let (y1, x1) = ((y1 + NEAREST_MARGIN).min(h), (x1 + NEAREST_MARGIN).min(w));
+    let near = raster::nearest_feature(
+        &Array2::from_shape_fn((y1 - y0, x1 - x0), |(y, x)| feature((y + y0, x + x0))),
+        Ties::Right,
+    );
+    let ww = x1 - x0;
+    let found: Vec<Option<Option<usize>>> = at
+        .iter()
+        .map(|&(y, x)| {
+            let i = near[[y - y0, x - x0]];
+            // the nearest pixel outside the window along each axis, squared
+            let outside = [
+                (y0 > 0).then(|| y - y0 + 1),
+                (y1 < h).then(|| y1 - y),
+                (x0 > 0).then(|| x - x0 + 1),
+                (x1 < w).then(|| x1 - x),
+            ]
+            .into_iter()
+            .flatten()
+            .min()
+            .map(|d| d * d);
+            if i == NO_PIXEL {
+                return outside.is_none().then_some(None);
+            }
+            let (fy, fx) = (i as usize / ww + y0, i as usize % ww + x0);
+            let d2 = fy.abs_diff(y).pow(2) + fx.abs_diff(x).pow(2);
+            match outside {
+                Some(o) if o <= d2 => None,
+                _ => Some(Some(fy * w + fx)),
+            }
+        })
+        .collect();
+    if found.iter().all(Option::is_some) {
+        return found.into_iter().flatten().collect();
+    }
+    let whole = raster::nearest_feature(&Array2::from_shape_fn(dim, feature), Ties::Right);
+    at.iter()
+        .map(|&q| (whole[q] != NO_PIXEL).then(|| whole[q] as usize))
+        .collect()
+}
+
 /// The pixels of a partition that are not yet cuttable: those outside every n x n square of
 /// their own label, those in specks, and the upper pixel of each corner-only contact of a
 /// label with itself (see [`pinches`]).
 fn unsettled(labels: &Array2<u32>, count: usize, n: usize, min_area: usize) -> Array2<bool> {
-    let kept_by: Vec<Array2<bool>> = (0..count as u32)
-        .into_par_iter()
-        .map(|c| without_specks(&open(&labels.mapv(|l| l == c), n, false), min_area))
-        .collect();
-    let mut bad = Array2::from_elem(labels.dim(), true);
-    for k in &kept_by {
-        bad.zip_mut_with(k, |b, &k| *b &= !k);
-    }
+    let mut bad = kept_by_labels(labels, count, n, min_area);
+    bad.mapv_inplace(|k| !k);
     let (h, w) = labels.dim();
     for y in 0..h.saturating_sub(1) {
         for x in 0..w.saturating_sub(1) {
@@ -447,17 +565,7 @@ pub fn clean_partition(labels: &mut Array2<u32>, count: usize, rule: &WoodRule) 
     let n = rule.partition_side();
     let mut moved = 0;
     for _ in 0..2 * MAX_ROUNDS {
-        let kept_by: Vec<Array2<bool>> = (0..count as u32)
-            .into_par_iter()
-            .map(|c| {
-                let m = labels.mapv(|l| l == c);
-                without_specks(&open(&m, n, false), rule.min_area)
-            })
-            .collect();
-        let mut kept = Array2::from_elem(labels.dim(), false);
-        for k in &kept_by {
-            kept.zip_mut_with(k, |a, &b| *a |= b);
-        }
+        let kept = kept_by_labels(labels, count, n, rule.min_area);
         let lost = kept.iter().filter(|&&b| !b).count();
         if lost == 0 || lost == kept.len() {
             break;
@@ -476,13 +584,14 @@ pub fn clean_partition(labels: &mut Array2<u32>, count: usize, rule: &WoodRule) 
                 if lost_here.is_empty() {
                     return Vec::new();
                 }
-                let others = Array2::from_shape_fn(labels.dim(), |q| kept[q] && labels[q] != c);
-                let nearest = raster::nearest_feature(&others, Ties::Right);
+                let others = |q: (usize, usize)| kept[q] && labels[q] != c;
+                let nearest = nearest_of(labels.dim(), &lost_here, others);
                 lost_here
                     .into_iter()
-                    .filter_map(|q| {
+                    .zip(nearest)
+                    .filter_map(|(q, near)| {
                         fitting_label(labels, q, n, c)
-                            .or_else(|| (nearest[q] != NO_PIXEL).then(|| flat[nearest[q] as usize]))
+                            .or_else(|| near.map(|i| flat[i]))
                             .map(|to| (q, to))
                     })
                     .collect()
@@ -504,6 +613,31 @@ mod tests {
         Array2::from_shape_fn((rows.len(), rows[0].len()), |(y, x)| {
             rows[y].as_bytes()[x] == b'#'
         })
+    }
+
+    #[test]
+    fn nearest_of_finds_what_the_whole_transform_finds() {
+        let shapes = [
+            (9, 13, 3),
+            (40, 70, 25),
+            (60, 90, 400),
+            (75, 80, 0),
+            (30, 120, 2000),
+        ];
+        for m in raster::tests::random_masks(5, &shapes, 3) {
+            let whole = raster::nearest_feature(&m, Ties::Right);
+            let (h, w) = m.dim();
+            // a few scattered pixels, and a cluster (the window then misses far features)
+            let at: Vec<(usize, usize)> = (0..h * w).step_by(7).map(|i| (i / w, i % w)).collect();
+            let cluster: Vec<(usize, usize)> = vec![(h / 2, w / 2), (h / 2, w / 2 + 1)];
+            for at in [at, cluster] {
+                let got = nearest_of(m.dim(), &at, |q| m[q]);
+                for (q, g) in at.iter().zip(got) {
+                    let want = (whole[*q] != NO_PIXEL).then(|| whole[*q] as usize);
+                    assert_eq!(g, want, "{h}x{w} at {q:?}");
+                }
+            }
+        }
     }
 
     #[test]
