@@ -386,69 +386,76 @@ fn kept_by_labels(labels: &Array2<u32>, count: usize, n: usize, min_area: usize)
     kept
 }
 
-/// How far around the pixels it is asked about [`nearest_of`] first looks (px).
-const NEAREST_MARGIN: usize = 24;
+/// How far around a pixel [`nearest_of`] looks before it takes the whole raster (px).
+const NEAREST_REACH: usize = 32;
 
 /// For each pixel of `at`, the flat index of the nearest pixel where `feature` holds, exactly
 /// as [`raster::nearest_feature`] with [`Ties::Right`] finds it on the whole raster of size
-/// `dim` (`None` where there is none). It is first looked for in a window around `at`; a
-/// pixel whose nearest feature there is not nearer than anything outside the window could
-/// be (strictly, so ties resolve as on the whole raster) takes the whole raster.
+/// `dim` (`None` where there is none): of the nearest, the rightmost, then the upper. Looked
+/// for ring by ring (the square rings of pixels `r` away along the larger axis) until no
+/// farther ring can hold one as near; a pixel with nothing within [`NEAREST_REACH`] takes
+/// the whole raster's transform.
 fn nearest_of(
     dim: (usize, usize),
     at: &[(usize, usize)],
     feature: impl Fn((usize, usize)) -> bool,
 ) -> Vec<Option<usize>> {
     let (h, w) = dim;
-    let (mut y0, mut y1, mut x0, mut x1) = (h, 0, w, 0);
-    for &(y, x) in at {
-        (y0, y1, x0, x1) = (y0.min(y), y1.max(y + 1), x0.min(x), x1.max(x + 1));
-    }
-    if y0 >= y1 {
-        return Vec::new();
-    }
-    let (y0, x0) = (
-        y0.saturating_sub(NEAREST_MARGIN),
-        x0.saturating_sub(NEAREST_MARGIN),
-    );
-    let (y1, x1) = ((y1 + NEAREST_MARGIN).min(h), (x1 + NEAREST_MARGIN).min(w));
-    let near = raster::nearest_feature(
-        &Array2::from_shape_fn((y1 - y0, x1 - x0), |(y, x)| feature((y + y0, x + x0))),
-        Ties::Right,
-    );
-    let ww = x1 - x0;
-    let found: Vec<Option<Option<usize>>> = at
-        .iter()
-        .map(|&(y, x)| {
-            let i = near[[y - y0, x - x0]];
-            // the nearest pixel outside the window along each axis, squared
-            let outside = [
-                (y0 > 0).then(|| y - y0 + 1),
-                (y1 < h).then(|| y1 - y),
-                (x0 > 0).then(|| x - x0 + 1),
-                (x1 < w).then(|| x1 - x),
-            ]
-            .into_iter()
-            .flatten()
-            .min()
-            .map(|d| d * d);
-            if i == NO_PIXEL {
-                return outside.is_none().then_some(None);
-            }
-            let (fy, fx) = (i as usize / ww + y0, i as usize % ww + x0);
-            let d2 = fy.abs_diff(y).pow(2) + fx.abs_diff(x).pow(2);
-            match outside {
-                Some(o) if o <= d2 => None,
-                _ => Some(Some(fy * w + fx)),
-            }
-        })
-        .collect();
-    if found.iter().all(Option::is_some) {
-        return found.into_iter().flatten().collect();
-    }
-    let whole = raster::nearest_feature(&Array2::from_shape_fn(dim, feature), Ties::Right);
+    let mut whole: Option<Array2<u32>> = None;
     at.iter()
-        .map(|&q| (whole[q] != NO_PIXEL).then(|| whole[q] as usize))
+        .map(|&(y, x)| {
+            // (squared distance, the column reversed, the row): the smallest wins
+            let mut best: Option<(usize, std::cmp::Reverse<usize>, usize)> = None;
+            let consider = |best: &mut Option<_>, fy: usize, fx: usize| {
+                if feature((fy, fx)) {
+                    let key = (
+                        fy.abs_diff(y).pow(2) + fx.abs_diff(x).pow(2),
+                        std::cmp::Reverse(fx),
+                        fy,
+                    );
+                    if best.is_none_or(|b| key < b) {
+                        *best = Some(key);
+                    }
+                }
+            };
+            for r in 0..=NEAREST_REACH {
+                let (ya, yb) = (y.checked_sub(r), Some(y + r).filter(|&v| v < h));
+                let (xa, xb) = (x.saturating_sub(r), (x + r).min(w - 1));
+                for fy in [ya, yb.filter(|_| r > 0)].into_iter().flatten() {
+                    for fx in xa..=xb {
+                        consider(&mut best, fy, fx);
+                    }
+                }
+                let (y_lo, y_hi) = (
+                    y.saturating_sub(r - r.min(1)),
+                    (y + r.saturating_sub(1)).min(h - 1),
+                );
+                if r > 0 {
+                    for fx in [x.checked_sub(r), Some(x + r).filter(|&v| v < w)]
+                        .into_iter()
+                        .flatten()
+                    {
+                        for fy in y_lo..=y_hi {
+                            consider(&mut best, fy, fx);
+                        }
+                    }
+                }
+                let covers = y <= r && y + r >= h - 1 && x <= r && x + r >= w - 1;
+                match best {
+                    // nothing on a farther ring is within (r + 1)²
+                    Some((d2, std::cmp::Reverse(fx), fy)) if d2 < (r + 1) * (r + 1) => {
+                        return Some(fy * w + fx)
+                    }
+                    None if covers => return None,
+                    _ => {}
+                }
+            }
+            let whole = whole.get_or_insert_with(|| {
+                raster::nearest_feature(&Array2::from_shape_fn(dim, &feature), Ties::Right)
+            });
+            let i = whole[[y, x]];
+            (i != NO_PIXEL).then_some(i as usize)
+        })
         .collect()
 }
 
