@@ -74,10 +74,56 @@ pub fn squared_edt_within(features: &Array2<bool>, cap2: u64) -> Array2<u32> {
     }
     let feats = features.as_standard_layout();
     let feats = feats.as_slice().expect("standard layout");
-    // per row: the squared horizontal distance to the row's nearest feature, where that is
-    // within reach, else `beyond` (anything farther than `reach` columns is out of bounds
-    // whatever the rows)
-    let mut across = vec![beyond; w * h];
+    let across = row_distances(feats, w, cap2);
+    // per row the columns its features reach (none: the row adds nothing), so sparse
+    // features cost what they touch
+    let spans: Vec<Option<(usize, usize)>> = feats
+        .par_chunks(w)
+        .map(|row| {
+            let first = row.iter().position(|&f| f)?;
+            let last = w - 1 - row.iter().rev().position(|&f| f).expect("a feature");
+            Some((first.saturating_sub(reach), (last + reach + 1).min(w)))
+        })
+        .collect();
+    let mut out = vec![beyond; w * h];
+    out.par_chunks_mut(w * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(task, block)| {
+            for (i, o) in block.chunks_exact_mut(w).enumerate() {
+                let y = task * ROWS_PER_TASK + i;
+                if let Some((a, b)) = spans[y] {
+                    o[a..b].copy_from_slice(&across[y * w + a..y * w + b]);
+                }
+                for dy in 1..=reach.min(h) {
+                    let add = (dy * dy) as u32;
+                    if add as u64 > cap2 {
+                        break;
+                    }
+                    for yy in [y.checked_sub(dy), Some(y + dy).filter(|&v| v < h)]
+                        .into_iter()
+                        .flatten()
+                    {
+                        let Some((a, b)) = spans[yy] else { continue };
+                        for (o, &v) in o[a..b].iter_mut().zip(&across[yy * w + a..yy * w + b]) {
+                            *o = (*o).min(v.saturating_add(add));
+                        }
+                    }
+                }
+                for o in o.iter_mut() {
+                    *o = (*o).min(beyond);
+                }
+            }
+        });
+    Array2::from_shape_vec((h, w), out).expect("shape matches")
+}
+
+/// Per row, the squared distance to the row's nearest feature where that is within
+/// `isqrt(cap2)` columns, else `cap2 + 1` (farther than that many columns is out of bounds
+/// whatever the rows): two linear scans a row.
+fn row_distances(feats: &[bool], w: usize, cap2: u64) -> Vec<u32> {
+    let reach = isqrt(cap2) as usize;
+    let beyond = cap2 as u32 + 1;
+    let mut across = vec![beyond; feats.len()];
     across
         .par_chunks_mut(w)
         .zip(feats.par_chunks(w))
@@ -95,33 +141,74 @@ pub fn squared_edt_within(features: &Array2<bool>, cap2: u64) -> Array2<u32> {
                 *o = if m > reach { beyond } else { (m * m) as u32 };
             }
         });
-    let mut out = vec![beyond; w * h];
-    out.par_chunks_mut(w * ROWS_PER_TASK)
-        .enumerate()
-        .for_each(|(task, block)| {
-            for (i, o) in block.chunks_exact_mut(w).enumerate() {
-                let y = task * ROWS_PER_TASK + i;
-                o.copy_from_slice(&across[y * w..(y + 1) * w]);
-                for dy in 1..=reach.min(h) {
-                    let add = (dy * dy) as u32;
-                    if add as u64 > cap2 {
-                        break;
-                    }
-                    for yy in [y.checked_sub(dy), Some(y + dy).filter(|&v| v < h)]
-                        .into_iter()
-                        .flatten()
-                    {
-                        for (o, &a) in o.iter_mut().zip(&across[yy * w..(yy + 1) * w]) {
-                            *o = (*o).min(a.saturating_add(add));
-                        }
-                    }
-                }
-                for o in o.iter_mut() {
-                    *o = (*o).min(beyond);
+    across
+}
+
+/// [`squared_edt_within`] read a pixel at a time: the rows' distances are computed up front,
+/// the minimum down the column only where asked (stopping where the rows left cannot come
+/// nearer), so a few thousand readings over a large window cost far less than the window.
+pub struct DistancesWithin {
+    w: usize,
+    h: usize,
+    cap2: u64,
+    across: Vec<u32>,
+    /// Whether each row holds a feature.
+    any: Vec<bool>,
+}
+
+impl DistancesWithin {
+    /// The distances to the `true` pixels of `features` up to `cap2` px² (below 2^30).
+    pub fn new(features: &Array2<bool>, cap2: u64) -> DistancesWithin {
+        assert!(
+            cap2 < 1 << 30,
+            "a distance bound of {cap2} px² is beyond DistancesWithin"
+        );
+        let (h, w) = features.dim();
+        let feats = features.as_standard_layout();
+        let feats = feats.as_slice().expect("standard layout");
+        let (across, any) = if w == 0 {
+            (Vec::new(), vec![false; h])
+        } else {
+            (
+                row_distances(feats, w, cap2),
+                feats.chunks(w).map(|r| r.contains(&true)).collect(),
+            )
+        };
+        DistancesWithin {
+            w,
+            h,
+            cap2,
+            across,
+            any,
+        }
+    }
+
+    /// What [`squared_edt_within`] gives at row `y`, column `x`: the exact squared distance
+    /// where it is at most the bound, the bound + 1 where it is more.
+    pub fn squared_at(&self, y: usize, x: usize) -> u32 {
+        let beyond = self.cap2 as u32 + 1;
+        let w = self.w;
+        let mut best = if self.any[y] {
+            self.across[y * w + x]
+        } else {
+            beyond
+        };
+        for dy in 1..self.h.max(1) {
+            let add = (dy * dy) as u64;
+            if add > self.cap2 || add >= best as u64 {
+                break;
+            }
+            for yy in [y.checked_sub(dy), Some(y + dy).filter(|&v| v < self.h)]
+                .into_iter()
+                .flatten()
+            {
+                if self.any[yy] {
+                    best = best.min(self.across[yy * w + x].saturating_add(add as u32));
                 }
             }
-        });
-    Array2::from_shape_vec((h, w), out).expect("shape matches")
+        }
+        best.min(beyond)
+    }
 }
 
 /// The farthest [`squared_edt_within`] looks up and down the rows (px); a larger bound takes
@@ -690,6 +777,27 @@ pub(crate) mod tests {
                     assert_eq!(got[[y, x]], want, "{:?} at {y},{x}, bound {cap2}", m.dim());
                 }
                 assert_eq!(within(&m, cap2), exact.mapv(|d| d <= cap2));
+            }
+        }
+    }
+
+    #[test]
+    fn distances_within_read_what_the_bounded_transform_gives() {
+        let shapes = [
+            (1, 1, 2),
+            (13, 1, 4),
+            (17, 23, 10),
+            (40, 33, 0),
+            (70, 21, 90),
+            (30, 60, 300),
+        ];
+        for m in random_masks(13, &shapes, 3) {
+            for cap2 in [0, 2, 25, 200, 2600] {
+                let whole = squared_edt_within(&m, cap2);
+                let lazy = DistancesWithin::new(&m, cap2);
+                for ((y, x), &d) in whole.indexed_iter() {
+                    assert_eq!(lazy.squared_at(y, x), d, "{:?} at {y},{x}, bound {cap2}", m.dim());
+                }
             }
         }
     }

@@ -802,13 +802,12 @@ impl Canvas {
         outside
             .slice_mut(s![1..h + 1, 1..w + 1])
             .zip_mut_with(&self.mask, |o, &m| *o = !m);
-        let d = edt(&outside);
-        let lim = width_px * width_px;
+        let near = crate::raster::within(&outside, bound(width_px * width_px));
         let mut out = Canvas::new(self.px_per_mm, self.window());
         ndarray::Zip::from(&mut out.mask)
             .and(&self.mask)
-            .and(&d.slice(s![1..h + 1, 1..w + 1]))
-            .for_each(|o, &m, &d| *o = m && (d as f64) <= lim);
+            .and(&near.slice(s![1..h + 1, 1..w + 1]))
+            .for_each(|o, &m, &n| *o = m && n);
         out
     }
 
@@ -835,25 +834,22 @@ impl Canvas {
                     || !m[[r, c - 1]]
                     || !m[[r, c + 1]])
         });
-        let d = edt(&boundary);
-        let inner = if width_px >= 1.0 {
-            (width_px - 1.0) * (width_px - 1.0)
-        } else {
-            -1.0
-        };
-        let lim = radius_px * radius_px;
+        // both tests need the distance only up to their limits (in whole px²)
+        let inner = (width_px >= 1.0).then(|| bound((width_px - 1.0) * (width_px - 1.0)));
+        let lim = bound(radius_px * radius_px);
+        let d = crate::raster::squared_edt_within(&boundary, lim.max(inner.unwrap_or(0)));
         let mut grown = Canvas::new(self.px_per_mm, big.window());
         ndarray::Zip::from(&mut grown.mask)
             .and(m)
             .and(&d)
-            .for_each(|o, &s, &d| *o = s || (d != FAR && (d as f64) <= lim));
+            .for_each(|o, &s, &d| *o = s || d as u64 <= lim);
         let mut outline = Canvas::new(self.px_per_mm, self.window());
         let (p, q) = (pad as usize, pad as usize);
         let (sh, sw) = self.mask.dim();
         ndarray::Zip::from(&mut outline.mask)
             .and(&self.mask)
             .and(&d.slice(s![p..p + sh, q..q + sw]))
-            .for_each(|o, &s, &d| *o = s && d != FAR && (d as f64) <= inner);
+            .for_each(|o, &s, &d| *o = s && inner.is_some_and(|i| d as u64 <= i));
         (outline, grown)
     }
 
@@ -862,24 +858,26 @@ impl Canvas {
     pub fn grown(&self, radius_px: f64) -> Canvas {
         let pad = radius_px.max(0.0).ceil() as i64;
         let big = self.reframed(self.window().grown(pad));
-        let d = edt(&big.mask);
-        let lim = radius_px * radius_px;
         let mut out = Canvas::new(self.px_per_mm, big.window());
-        ndarray::Zip::from(&mut out.mask)
-            .and(&d)
-            .for_each(|o, &d| *o = d != FAR && (d as f64) <= lim);
+        out.mask = crate::raster::within(&big.mask, bound(radius_px * radius_px));
         out
     }
 
     /// The distance from points of `window` to this canvas' nearest `true` pixel centre
-    /// (pixels outside `window` are not seen), for sampling along a vector path.
-    pub fn distances(&self, window: Window) -> Distances {
+    /// (pixels outside `window` are not seen), for sampling along a vector path and comparing
+    /// with `limit_px`: pixel distances are exact up to `limit_px + 2` and read 1e9 past it,
+    /// so a reading (interpolated between pixels at most √2 apart, the distance being
+    /// 1-Lipschitz) falls on the same side of `limit_px` as the exact one would.
+    pub fn distances(&self, window: Window, limit_px: f64) -> Distances {
         let framed = self.reframed(window);
-        let d = edt(&framed.mask);
+        let reach = limit_px.max(0.0) + 2.0;
+        let cap = (reach * reach).ceil() as u64;
         Distances {
             px_per_mm: self.px_per_mm,
             window,
-            d: d.mapv(|v| if v == FAR { 1e9 } else { (v as f32).sqrt() }),
+            dim: framed.mask.dim(),
+            d: crate::raster::DistancesWithin::new(&framed.mask, cap),
+            cap,
         }
     }
 
@@ -919,6 +917,12 @@ impl Canvas {
     }
 }
 
+/// A limit on a squared distance in px² as the whole px² a pixel distance can be and meet it
+/// (distances between pixel centres are whole px²; a negative limit is met by nothing but 0).
+fn bound(limit: f64) -> u64 {
+    limit.max(0.0).floor() as u64
+}
+
 /// Sets pixels of a row whose centres c + 0.5 lie in [xa, xb).
 fn fill_span(row: &mut ndarray::ArrayViewMut1<bool>, xa: f64, xb: f64, w: usize, value: bool) {
     let c0 = ((xa - 0.5).ceil().max(0.0)) as usize;
@@ -934,13 +938,16 @@ fn fill_span(row: &mut ndarray::ArrayViewMut1<bool>, xa: f64, xb: f64, w: usize,
 pub struct Distances {
     px_per_mm: f64,
     window: Window,
-    d: Array2<f32>,
+    dim: (usize, usize),
+    d: crate::raster::DistancesWithin,
+    /// Past this many px² a pixel reads 1e9.
+    cap: u64,
 }
 
 impl Distances {
     /// The distance in px at `p` (sheet mm); points outside the window read its border.
     pub fn at(&self, p: [f64; 2]) -> f64 {
-        let (h, w) = self.d.dim();
+        let (h, w) = self.dim;
         if h == 0 || w == 0 {
             return 1e9;
         }
@@ -949,7 +956,14 @@ impl Distances {
         let (c, r) = (u.floor() as usize, v.floor() as usize);
         let (c1, r1) = ((c + 1).min(w - 1), (r + 1).min(h - 1));
         let (fu, fv) = (u - c as f64, v - r as f64);
-        let at = |r: usize, c: usize| self.d[[r, c]] as f64;
+        let at = |r: usize, c: usize| {
+            let d2 = self.d.squared_at(r, c);
+            (if d2 as u64 > self.cap {
+                1e9
+            } else {
+                (d2 as f32).sqrt()
+            }) as f64
+        };
         (at(r, c) * (1.0 - fu) + at(r, c1) * fu) * (1.0 - fv)
             + (at(r1, c) * (1.0 - fu) + at(r1, c1) * fu) * fv
     }

@@ -308,7 +308,7 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
     // the lines drawn so far, as later sections' fills leave them: what a new section's
     // lines are kept clear of (only needed when crowded stretches are left out)
     let mut drawn = Canvas::new(res, silhouette.window());
-    let near_outline = outline.distances(silhouette.window());
+    let near_outline = outline.distances(silhouette.window(), section_gap_px + 1.0 + texture_px / 2.0);
     let mut strokes = Vec::with_capacity(p.sections.len());
     for rings in &p.sections {
         let rings: Vec<Vec<[f64; 2]>> = rings
@@ -456,7 +456,7 @@ fn uncrowded_runs(
     // centre lines this far from a drawn pixel centre leave `gap_px` between pixel edges
     let clear = gap_px + 1.0 + width_px / 2.0;
     let around = Window::covering(k, bounds, clear.ceil() as i64 + 2);
-    let crowd = drawn.distances(around);
+    let crowd = drawn.distances(around, clear);
     // the section's own lines crowd too: its two sides where it is seen nearly edge-on, its
     // inner and outer walls where they are thin; of two stretches closer than this centre to
     // centre the one met first along the rings is kept
