@@ -580,14 +580,20 @@ pub fn clean_partition(labels: &mut Array2<u32>, count: usize, rule: &WoodRule) 
         // each lost pixel goes to the nearest kept pixel of another label (its own label's
         // nearest kept pixel would hand it straight back)
         let flat: Vec<u32> = labels.iter().copied().collect();
-        let moves: Vec<Vec<((usize, usize), u32)>> = (0..count as u32)
+        // each label's lost pixels in raster order
+        let mut lost_by = vec![Vec::new(); count];
+        for ((q, &l), &k) in labels.indexed_iter().zip(kept.iter()) {
+            if !k {
+                if let Some(v) = lost_by.get_mut(l as usize) {
+                    v.push(q);
+                }
+            }
+        }
+        let moves: Vec<Vec<((usize, usize), u32)>> = lost_by
             .into_par_iter()
-            .map(|c| {
-                let lost_here: Vec<(usize, usize)> = labels
-                    .indexed_iter()
-                    .filter(|&(q, &l)| l == c && !kept[q])
-                    .map(|(q, _)| q)
-                    .collect();
+            .enumerate()
+            .map(|(c, lost_here)| {
+                let c = c as u32;
                 if lost_here.is_empty() {
                     return Vec::new();
                 }
