@@ -20,8 +20,13 @@
 //! `min_line` (what is not more than half of `min_line` from the background somewhere goes) so
 //! no sliver the cut leaves is raised, and a label: the part's name (`_`,
 //! `-` and `.` read as spaces), or the words all its parts' names begin with ("leg" for
-//! leg-1 ... leg-4), or the names joined with commas. The label stands `gap` to the right of
-//! its swatch, centred on it.
+//! leg-1 ... leg-4), or the names joined with commas. With `key_names = "short"` (the
+//! default) the labels then lose the words every one of them begins with (a file's prefix:
+//! "tea set 01 teapot 01" and "tea set 01 cup small 02" are "teapot" and "cup small") and
+//! their numbers, where every label keeps a word (not a number) and no two become alike,
+//! since braille is long to read (a cell is 6.2 mm) and the prefix tells a reader nothing;
+//! `full` keeps the names whole. The label stands `gap` to the right of its swatch, centred
+//! on it.
 //!
 //! **Placement.** Inside the margins (the paper's `title_space` and `key_space`, which
 //! `layout` and `baseline` leave free, are where they usually land), no element within
@@ -107,6 +112,13 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Choice("textures"),
             unit: "",
             doc: "textures: a key entry per distinct texture when the sheet has textures; none: the title only",
+        },
+        ParamSpec {
+            name: "key_names",
+            ty: ParamType::Choice(&["short", "full"]),
+            default: Default::Choice("short"),
+            unit: "",
+            doc: "short: the key's labels without the words every label begins with and without trailing numbers, where the entries stay distinct; full: the part names as they are",
         },
         ParamSpec {
             name: "dot_diameter",
@@ -342,13 +354,23 @@ impl Room {
     }
 }
 
-/// `name` as label text: `_ - .` read as spaces, characters braille has no sign for dropped.
+/// `name` as label text: `_ - .` read as spaces, a number run into a word set apart,
+/// characters braille has no sign for dropped.
 fn label_text(name: &str) -> String {
-    let spaced: String = name
-        .chars()
-        .map(|c| if matches!(c, '_' | '-' | '.') { ' ' } else { c })
-        .filter(|c| c.is_ascii_alphanumeric() || *c == ' ')
-        .collect();
+    let mut spaced = String::new();
+    let mut last: Option<char> = None;
+    for c in name.chars() {
+        let c = if matches!(c, '_' | '-' | '.') { ' ' } else { c };
+        if !(c.is_ascii_alphanumeric() || c == ' ') {
+            continue;
+        }
+        // a number run into a word is a word of its own ("Drawer4": "Drawer 4")
+        if last.is_some_and(|l| l.is_ascii_alphabetic() != c.is_ascii_alphabetic() && l != ' ' && c != ' ') {
+            spaced.push(' ');
+        }
+        spaced.push(c);
+        last = Some(c);
+    }
     spaced.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
@@ -373,6 +395,63 @@ fn group_label(parts: &[String]) -> String {
     } else {
         names.join(", ")
     }
+}
+
+/// Key labels made shorter: the words every label begins with dropped (where every label
+/// keeps a word that is not a number and they stay as distinct as they were), then the numbers of each label
+/// that stays apart from the others without them.
+fn shortened(labels: Vec<String>) -> Vec<String> {
+    let distinct = |ls: &[String]| ls.iter().collect::<std::collections::BTreeSet<_>>().len();
+    let want = distinct(&labels);
+    let words: Vec<Vec<&str>> = labels
+        .iter()
+        .map(|l| l.split(' ').filter(|w| !w.is_empty()).collect())
+        .collect();
+    let mut out = labels.clone();
+    if words.len() > 1 {
+        let shared = (0..)
+            .take_while(|&k| {
+                words
+                    .iter()
+                    .all(|ws| ws.len() > k + 1 && ws.get(k) == words[0].get(k))
+            })
+            .count();
+        if shared > 0 {
+            let cut: Vec<String> = words.iter().map(|ws| ws[shared..].join(" ")).collect();
+            // a label of numbers alone ("2" for "Object 2") says less than the prefix
+            let worded = cut
+                .iter()
+                .all(|l| l.split(' ').any(|w| !w.chars().all(|c| c.is_ascii_digit())));
+            if worded && distinct(&cut) == want {
+                out = cut;
+            }
+        }
+    }
+    // numbers go from each label that stays apart from the others without them
+    let number = |w: &&str| w.chars().all(|c| c.is_ascii_digit());
+    let trimmed: Vec<String> = out
+        .iter()
+        .map(|l| {
+            let ws: Vec<&str> = l.split(' ').collect();
+            if ws.iter().all(number) {
+                return l.clone();
+            }
+            ws.into_iter()
+                .filter(|w| !number(w))
+                .collect::<Vec<_>>()
+                .join(" ")
+        })
+        .collect();
+    out.into_iter()
+        .zip(&trimmed)
+        .map(|(l, t)| {
+            if trimmed.iter().filter(|u| *u == t).count() == 1 {
+                t.clone()
+            } else {
+                l
+            }
+        })
+        .collect()
 }
 
 /// The densest `side` x `side` window of `mask` (most true pixels; the first in row-major
@@ -560,17 +639,26 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             }
         }
     }
-    let mut entries = Vec::new();
-    for (_, members) in &groups {
-        let mut parts: Vec<String> = Vec::new();
-        for &i in members {
-            let l = &layers_in[i];
-            let p = l.part().unwrap_or(&l.name).to_string();
-            if !parts.contains(&p) {
-                parts.push(p);
+    let group_parts: Vec<Vec<String>> = groups
+        .iter()
+        .map(|(_, members)| {
+            let mut parts: Vec<String> = Vec::new();
+            for &i in members {
+                let l = &layers_in[i];
+                let p = l.part().unwrap_or(&l.name).to_string();
+                if !parts.contains(&p) {
+                    parts.push(p);
+                }
             }
-        }
-        let label = group_label(&parts);
+            parts
+        })
+        .collect();
+    let mut labels: Vec<String> = group_parts.iter().map(|p| group_label(p)).collect();
+    if params.choice("key_names")? == "short" {
+        labels = shortened(labels);
+    }
+    let mut entries = Vec::new();
+    for (((_, members), parts), label) in groups.iter().zip(group_parts).zip(labels) {
         let label = if label.is_empty() {
             "part".to_string()
         } else {
@@ -1154,5 +1242,30 @@ mod tests {
             "earpiece"
         );
         assert_eq!(group_label(&["seat".into(), "back".into()]), "seat, back");
+        let s = |v: &[&str]| shortened(v.iter().map(|x| x.to_string()).collect());
+        assert_eq!(
+            s(&[
+                "tea set 01 teapot 01",
+                "tea set 01 teapot 01 lid",
+                "tea set 01 cup small 01",
+                "tea set 01 cup small 02"
+            ]),
+            ["teapot", "teapot lid", "cup small 01", "cup small 02"]
+        );
+        // the numbers stay where they tell two entries apart, a lone label keeps its words
+        assert_eq!(
+            s(&["cup 01", "cup 02", "plate 01"]),
+            ["cup 01", "cup 02", "plate"]
+        );
+        assert_eq!(label_text("Desk_Drawer4"), "Desk Drawer 4");
+        assert_eq!(
+            group_label(&["Desk_Drawer1".into(), "Desk_Drawer2".into()]),
+            "Desk Drawer"
+        );
+        assert_eq!(s(&["leg"]), ["leg"]);
+        assert_eq!(s(&["Object 2", "Object 3"]), ["Object 2", "Object 3"]);
+        assert_eq!(s(&["leg 2"]), ["leg"]);
+        // a prefix that is a whole label stays
+        assert_eq!(s(&["body", "body handle"]), ["body", "body handle"]);
     }
 }
