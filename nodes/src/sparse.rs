@@ -66,18 +66,32 @@ impl Csr {
     /// A matrix from its rows, each a list of `(column, value)` sorted by column.
     pub fn from_rows(rows: Vec<Vec<(u32, f64)>>) -> Csr {
         let n = rows.len();
-        let nnz: usize = rows.iter().map(Vec::len).sum();
         let mut indptr = Vec::with_capacity(n + 1);
         indptr.push(0);
-        let mut indices = Vec::with_capacity(nnz);
-        let mut values = Vec::with_capacity(nnz);
-        for row in rows {
-            for (c, v) in row {
-                indices.push(c);
-                values.push(v);
-            }
-            indptr.push(indices.len());
+        for row in &rows {
+            indptr.push(indptr[indptr.len() - 1] + row.len());
         }
+        let nnz = indptr[n];
+        let mut indices = vec![0u32; nnz];
+        let mut values = vec![0f64; nnz];
+        // runs of rows copied in parallel, each into its own stretch of the arrays
+        const RUN: usize = 4096;
+        let mut pieces = Vec::with_capacity(n.div_ceil(RUN));
+        let (mut idx, mut val) = (&mut indices[..], &mut values[..]);
+        for (k, run) in rows.chunks(RUN).enumerate() {
+            let len = indptr[k * RUN + run.len()] - indptr[k * RUN];
+            let (i, rest_i) = idx.split_at_mut(len);
+            let (v, rest_v) = val.split_at_mut(len);
+            (idx, val) = (rest_i, rest_v);
+            pieces.push((run, i, v));
+        }
+        pieces.into_par_iter().for_each(|(run, idx, val)| {
+            let entries = run.iter().flatten();
+            for ((i, v), &(c, x)) in idx.iter_mut().zip(val.iter_mut()).zip(entries) {
+                *i = c;
+                *v = x;
+            }
+        });
         Csr {
             n,
             indptr,
