@@ -78,9 +78,9 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "min_contrast",
             ty: ParamType::Int { min: 0, max: 255 },
-            default: Default::Int(0),
+            default: Default::Int(12),
             unit: "0-255",
-            doc: "a dark region must be this many gray levels darker than all its neighbours",
+            doc: "a dark region must be this many gray levels darker than all its neighbours (ours, so JPEG noise is no detail; the thesis: 0)",
         },
         ParamSpec {
             name: "dry_edges",

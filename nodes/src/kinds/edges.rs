@@ -64,9 +64,9 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "smooth",
             ty: ParamType::Length { min: 0.0, max: 50.0 },
-            default: Default::Length(Length::mm(0.25)),
+            default: Default::Length(Length::mm(0.5)),
             unit: "mm",
-            doc: "radius of the gray opening then closing before Canny (appendix B.1.1); 0 = none",
+            doc: "radius of the gray opening then closing before Canny (appendix B.1.1, where it is 0.25 mm; ours 0.5 mm keeps fur, ripples and JPEG noise from becoming masking-fluid dots); 0 = none",
         },
         ParamSpec {
             name: "close_radius",
@@ -88,9 +88,9 @@ pub const KIND: NodeKind = NodeKind {
                 min: 0.0,
                 max: 1000.0,
             },
-            default: Default::Length(Length::mm(0.0)),
+            default: Default::Length(Length::mm(2.0)),
             unit: "mm",
-            doc: "edge pieces whose extent (bounding-box diagonal) is shorter are dropped; 0 = keep all",
+            doc: "edge pieces whose extent (bounding-box diagonal) is shorter are dropped (ours; the thesis keeps all: 0)",
         },
     ],
     run,
@@ -303,8 +303,11 @@ mod tests {
             }
         };
         let none = || ParamValue::Length(Length::mm(0.0));
-        assert!(found(&[("smooth", none()), ("close_radius", none())]) > 0);
-        assert_eq!(found(&[("close_radius", none())]), 0);
+        // min_length off, so only the smoothing can drop the speck
+        let thesis = || ParamValue::Length(Length::mm(0.25));
+        let off = [("close_radius", none()), ("min_length", none())];
+        assert!(found(&[&off[..], &[("smooth", none())]].concat()) > 0);
+        assert_eq!(found(&[&off[..], &[("smooth", thesis())]].concat()), 0);
     }
 
     #[test]
