@@ -286,6 +286,9 @@ fn gc_keeps_exactly_what_a_recipe_uses() {
     let cache = dir.path().join("cache");
     run(&cache, &demo(), &["--set", "closed.radius=2"]);
     run(&cache, &demo(), &[]);
+    // gc spares what was written within its clock slack (20 ms) before it began, and the
+    // second run (two small nodes) can take less than that
+    std::thread::sleep(std::time::Duration::from_millis(100));
     let before = store_files(&cache, "nodes").len();
     let out = stylfab(&cache, &["cache", "gc", demo().to_str().unwrap()]);
     assert!(out.status.success());
