@@ -152,8 +152,11 @@ fn handle(shared: &Shared, request: tiny_http::Request, loopback: bool) {
         let head = format!(
             "HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-store\r\nConnection: keep-alive\r\n\r\nretry: 500\ndata: {seq}\n\n"
         );
+        // under the clients' lock, so no event broadcast between the head and the joining
+        // is missed: a client that has the head hears every event after it
+        let mut clients = shared.clients.lock().unwrap();
         if w.write_all(head.as_bytes()).and_then(|_| w.flush()).is_ok() {
-            shared.clients.lock().unwrap().push(w);
+            clients.push(w);
         }
         return;
     }

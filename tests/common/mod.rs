@@ -523,7 +523,17 @@ impl Events {
         let mut s = TcpStream::connect(addr).unwrap();
         s.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
         write!(s, "GET /events HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
-        Events(BufReader::new(s))
+        // the response's head: the server has joined this stream to its clients by then, so
+        // no event sent after this returns is missed
+        let mut r = BufReader::new(s);
+        loop {
+            let mut line = String::new();
+            assert!(r.read_line(&mut line).unwrap() > 0, "the event stream closed");
+            if line.trim().is_empty() {
+                break;
+            }
+        }
+        Events(r)
     }
 
     /// The next event: its name (`message` when unnamed) and data.
