@@ -58,10 +58,6 @@ pub fn squared_edt(features: &Array2<bool>) -> Array2<u64> {
 /// `dy² + dx²`: whole rows at a time, so it runs in memory order and vectorizes. Exact
 /// integer arithmetic, independent of scheduling. `cap2` must be below 2^30.
 pub fn squared_edt_within(features: &Array2<bool>, cap2: u64) -> Array2<u32> {
-    assert!(
-        cap2 < 1 << 30,
-        "a distance bound of {cap2} px² is beyond squared_edt_within"
-    );
     let (h, w) = features.dim();
     let beyond = cap2 as u32 + 1;
     if h == 0 || w == 0 {
@@ -96,9 +92,6 @@ pub fn squared_edt_within(features: &Array2<bool>, cap2: u64) -> Array2<u32> {
                 }
                 for dy in 1..=reach.min(h) {
                     let add = (dy * dy) as u32;
-                    if add as u64 > cap2 {
-                        break;
-                    }
                     for yy in [y.checked_sub(dy), Some(y + dy).filter(|&v| v < h)]
                         .into_iter()
                         .flatten()
@@ -119,8 +112,9 @@ pub fn squared_edt_within(features: &Array2<bool>, cap2: u64) -> Array2<u32> {
 
 /// Per row, the squared distance to the row's nearest feature where that is within
 /// `isqrt(cap2)` columns, else `cap2 + 1` (farther than that many columns is out of bounds
-/// whatever the rows): two linear scans a row.
+/// whatever the rows): two linear scans a row. `cap2` must be below 2^30.
 fn row_distances(feats: &[bool], w: usize, cap2: u64) -> Vec<u32> {
+    assert!(cap2 < 1 << 30, "a distance bound of {cap2} px² is beyond 2^30");
     let reach = isqrt(cap2) as usize;
     let beyond = cap2 as u32 + 1;
     let mut across = vec![beyond; feats.len()];
@@ -151,6 +145,8 @@ pub struct DistancesWithin {
     w: usize,
     h: usize,
     cap2: u64,
+    /// The rows looked up and down: `isqrt(cap2)`.
+    reach: usize,
     across: Vec<u32>,
     /// Whether each row holds a feature.
     any: Vec<bool>,
@@ -159,10 +155,6 @@ pub struct DistancesWithin {
 impl DistancesWithin {
     /// The distances to the `true` pixels of `features` up to `cap2` px² (below 2^30).
     pub fn new(features: &Array2<bool>, cap2: u64) -> DistancesWithin {
-        assert!(
-            cap2 < 1 << 30,
-            "a distance bound of {cap2} px² is beyond DistancesWithin"
-        );
         let (h, w) = features.dim();
         let feats = features.as_standard_layout();
         let feats = feats.as_slice().expect("standard layout");
@@ -178,9 +170,20 @@ impl DistancesWithin {
             w,
             h,
             cap2,
+            reach: isqrt(cap2) as usize,
             across,
             any,
         }
+    }
+
+    /// The raster's (height, width).
+    pub fn dim(&self) -> (usize, usize) {
+        (self.h, self.w)
+    }
+
+    /// The bound in px² the distances are exact up to.
+    pub fn bound(&self) -> u64 {
+        self.cap2
     }
 
     /// What [`squared_edt_within`] gives at row `y`, column `x`: the exact squared distance
@@ -193,9 +196,9 @@ impl DistancesWithin {
         } else {
             beyond
         };
-        for dy in 1..self.h.max(1) {
+        for dy in 1..=self.reach {
             let add = (dy * dy) as u64;
-            if add > self.cap2 || add >= best as u64 {
+            if add >= best as u64 {
                 break;
             }
             for yy in [y.checked_sub(dy), Some(y + dy).filter(|&v| v < self.h)]

@@ -875,9 +875,7 @@ impl Canvas {
         Distances {
             px_per_mm: self.px_per_mm,
             window,
-            dim: framed.mask.dim(),
             d: crate::raster::DistancesWithin::new(&framed.mask, cap),
-            cap,
         }
     }
 
@@ -938,16 +936,14 @@ fn fill_span(row: &mut ndarray::ArrayViewMut1<bool>, xa: f64, xb: f64, w: usize,
 pub struct Distances {
     px_per_mm: f64,
     window: Window,
-    dim: (usize, usize),
+    /// Past its bound a pixel reads 1e9.
     d: crate::raster::DistancesWithin,
-    /// Past this many px² a pixel reads 1e9.
-    cap: u64,
 }
 
 impl Distances {
     /// The distance in px at `p` (sheet mm); points outside the window read its border.
     pub fn at(&self, p: [f64; 2]) -> f64 {
-        let (h, w) = self.dim;
+        let (h, w) = self.d.dim();
         if h == 0 || w == 0 {
             return 1e9;
         }
@@ -958,7 +954,7 @@ impl Distances {
         let (fu, fv) = (u - c as f64, v - r as f64);
         let at = |r: usize, c: usize| {
             let d2 = self.d.squared_at(r, c);
-            (if d2 as u64 > self.cap {
+            (if d2 as u64 > self.d.bound() {
                 1e9
             } else {
                 (d2 as f32).sqrt()

@@ -58,19 +58,12 @@ impl WoodRule {
     }
 }
 
-/// The cells of a mask in row-major order (a copy only when it is not laid out so).
-fn cells(m: &Array2<bool>) -> std::borrow::Cow<'_, [bool]> {
-    match m.as_slice() {
-        Some(s) => std::borrow::Cow::Borrowed(s),
-        None => std::borrow::Cow::Owned(m.iter().copied().collect()),
-    }
-}
-
 /// Whether the `n` pixels from each pixel rightwards (along `x`, `across`) or downwards (along
 /// `y`) are all true; past the edge the mask is continued with `outside`.
 fn erode_line(m: &Array2<bool>, n: usize, outside: bool, across: bool) -> Array2<bool> {
     let (h, w) = m.dim();
-    let src = cells(m);
+    let src = m.as_standard_layout();
+    let src = src.as_slice().expect("standard layout");
     let mut out = vec![false; h * w];
     if across {
         for (o, row) in out.chunks_exact_mut(w).zip(src.chunks_exact(w)) {
@@ -98,7 +91,8 @@ fn erode_line(m: &Array2<bool>, n: usize, outside: bool, across: bool) -> Array2
 /// Whether any of the `n` pixels from each pixel leftwards (`across`) or upwards is true.
 fn dilate_line(m: &Array2<bool>, n: usize, across: bool) -> Array2<bool> {
     let (h, w) = m.dim();
-    let src = cells(m);
+    let src = m.as_standard_layout();
+    let src = src.as_slice().expect("standard layout");
     let mut out = vec![false; h * w];
     if across {
         for (o, row) in out.chunks_exact_mut(w).zip(src.chunks_exact(w)) {
@@ -419,23 +413,16 @@ fn nearest_of(
                 }
             };
             for r in 0..=NEAREST_REACH {
-                let (ya, yb) = (y.checked_sub(r), Some(y + r).filter(|&v| v < h));
+                // the ring r away: its top and bottom rows whole, the rows between at its two ends
                 let (xa, xb) = (x.saturating_sub(r), (x + r).min(w - 1));
-                for fy in [ya, yb.filter(|_| r > 0)].into_iter().flatten() {
-                    for fx in xa..=xb {
-                        consider(&mut best, fy, fx);
-                    }
-                }
-                let (y_lo, y_hi) = (
-                    y.saturating_sub(r - r.min(1)),
-                    (y + r.saturating_sub(1)).min(h - 1),
-                );
-                if r > 0 {
-                    for fx in [x.checked_sub(r), Some(x + r).filter(|&v| v < w)]
-                        .into_iter()
-                        .flatten()
-                    {
-                        for fy in y_lo..=y_hi {
+                for fy in y.saturating_sub(r)..=(y + r).min(h - 1) {
+                    if fy.abs_diff(y) == r {
+                        (xa..=xb).for_each(|fx| consider(&mut best, fy, fx));
+                    } else {
+                        for fx in [x.checked_sub(r), Some(x + r).filter(|&v| v < w)]
+                            .into_iter()
+                            .flatten()
+                        {
                             consider(&mut best, fy, fx);
                         }
                     }

@@ -118,7 +118,7 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Choice(&["short", "full"]),
             default: Default::Choice("short"),
             unit: "",
-            doc: "short: the key's labels without the words every label begins with and without trailing numbers, where the entries stay distinct; full: the part names as they are",
+            doc: "short: the key's labels without the words every label begins with and without the numbers that tell no two entries apart; full: the part names as they are",
         },
         ParamSpec {
             name: "dot_diameter",
@@ -398,10 +398,11 @@ fn group_label(parts: &[String]) -> String {
 }
 
 /// Key labels made shorter: the words every label begins with dropped (where every label
-/// keeps a word that is not a number and they stay as distinct as they were), then the numbers of each label
-/// that stays apart from the others without them.
+/// keeps a word that is not a number and they stay as distinct as they were), then the
+/// numbers of each label that stays apart from the others without them.
 fn shortened(labels: Vec<String>) -> Vec<String> {
     let distinct = |ls: &[String]| ls.iter().collect::<std::collections::BTreeSet<_>>().len();
+    let number = |w: &&str| w.chars().all(|c| c.is_ascii_digit());
     let want = distinct(&labels);
     let words: Vec<Vec<&str>> = labels
         .iter()
@@ -419,16 +420,13 @@ fn shortened(labels: Vec<String>) -> Vec<String> {
         if shared > 0 {
             let cut: Vec<String> = words.iter().map(|ws| ws[shared..].join(" ")).collect();
             // a label of numbers alone ("2" for "Object 2") says less than the prefix
-            let worded = cut
-                .iter()
-                .all(|l| l.split(' ').any(|w| !w.chars().all(|c| c.is_ascii_digit())));
+            let worded = cut.iter().all(|l| !l.split(' ').all(|w| number(&w)));
             if worded && distinct(&cut) == want {
                 out = cut;
             }
         }
     }
     // numbers go from each label that stays apart from the others without them
-    let number = |w: &&str| w.chars().all(|c| c.is_ascii_digit());
     let trimmed: Vec<String> = out
         .iter()
         .map(|l| {
