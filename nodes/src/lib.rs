@@ -36,6 +36,7 @@ mod kinds {
     pub mod edges;
     pub mod gaussian_blur;
     pub mod grayscale;
+    pub mod joint_upsample;
     pub mod laser_export;
     pub mod layout;
     pub mod load_image;
@@ -76,6 +77,7 @@ pub const ALL: &[NodeKind] = &[
     kinds::edges::KIND,
     kinds::gaussian_blur::KIND,
     kinds::grayscale::KIND,
+    kinds::joint_upsample::KIND,
     kinds::laser_export::KIND,
     kinds::layout::KIND,
     kinds::load_image::KIND,

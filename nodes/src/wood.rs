@@ -388,7 +388,9 @@ const NEAREST_REACH: usize = 32;
 /// `dim` (`None` where there is none): of the nearest, the rightmost, then the upper. Looked
 /// for ring by ring (the square rings of pixels `r` away along the larger axis) until no
 /// farther ring can hold one as near; a pixel with nothing within [`NEAREST_REACH`] takes
-/// the whole raster's transform.
+/// the whole raster's transform, and so does every pixel after it, or after the rings have
+/// read four times the raster's pixels (many lost pixels far from a feature, as on a fine
+/// print raster): the transform is then the cheaper way to the same answer.
 fn nearest_of(
     dim: (usize, usize),
     at: &[(usize, usize)],
@@ -396,8 +398,20 @@ fn nearest_of(
 ) -> Vec<Option<usize>> {
     let (h, w) = dim;
     let mut whole: Option<Array2<u32>> = None;
+    let whole_of = |whole: &mut Option<Array2<u32>>, (y, x): (usize, usize)| {
+        let whole = whole.get_or_insert_with(|| {
+            raster::nearest_feature(&Array2::from_shape_fn(dim, &feature), Ties::Right)
+        });
+        let i = whole[[y, x]];
+        (i != NO_PIXEL).then_some(i as usize)
+    };
+    let budget = 4 * h * w;
+    let mut read = 0;
     at.iter()
         .map(|&(y, x)| {
+            if whole.is_some() || read > budget {
+                return whole_of(&mut whole, (y, x));
+            }
             // (squared distance, the column reversed, the row): the smallest wins
             let mut best: Option<(usize, std::cmp::Reverse<usize>, usize)> = None;
             let consider = |best: &mut Option<_>, fy: usize, fx: usize| {
@@ -415,6 +429,7 @@ fn nearest_of(
             for r in 0..=NEAREST_REACH {
                 // the ring r away: its top and bottom rows whole, the rows between at its two ends
                 let (xa, xb) = (x.saturating_sub(r), (x + r).min(w - 1));
+                read += 8 * r + 1;
                 for fy in y.saturating_sub(r)..=(y + r).min(h - 1) {
                     if fy.abs_diff(y) == r {
                         (xa..=xb).for_each(|fx| consider(&mut best, fy, fx));
@@ -437,11 +452,7 @@ fn nearest_of(
                     _ => {}
                 }
             }
-            let whole = whole.get_or_insert_with(|| {
-                raster::nearest_feature(&Array2::from_shape_fn(dim, &feature), Ties::Right)
-            });
-            let i = whole[[y, x]];
-            (i != NO_PIXEL).then_some(i as usize)
+            whole_of(&mut whole, (y, x))
         })
         .collect()
 }

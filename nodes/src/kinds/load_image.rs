@@ -21,6 +21,17 @@
 //! downstream uses the right pixel lengths. A photo that already fits is passed through
 //! unchanged, bit for bit.
 //!
+//! The blocks need not be that coarse: their edges are cut at the laser's resolution. So a
+//! second output, `print`, is the photo at the print's resolution: fitted inside the recipe's
+//! `[print]` size with pixels of `print_pitch` (0.14 mm, 7.1 px/mm, by default, ours: 1.8
+//! times the thesis' 800 px over 200 mm, about the finest at which a 12 MP photo's whole
+//! woodblock pipeline keeps within 10 s on 2 cores; 0.25 mm is the thesis'), by the same
+//! area average, never upscaled and never smaller than `image`. The recipes analyse `image` and build the colour map, the edges,
+//! shading, details and blocks on `print`, with the water map refined to it
+//! (`joint-upsample`), so a camera photo gives the working raster's design with the
+//! photo's own edges. Without a `[print]` size, or with `resolution = "full"`, `print` is
+//! `image`; so it is for every photo that already fits the working box.
+//!
 //! Downsampling is an exact area average (a box filter: each output pixel is the mean of the
 //! source area it covers, partial pixels weighted by the share covered), computed in linear
 //! light (sRGB decoded, averaged, encoded again), as a camera with larger pixels would see the
@@ -40,14 +51,21 @@ use crate::color::{linear_to_srgb, srgb_to_linear};
 
 pub const KIND: NodeKind = NodeKind {
     name: "load-image",
-    version: 2,
+    version: 3,
     doc: "decode a PNG or JPEG photo into an sRGB image, upright per its EXIF orientation, at the working resolution (800 x 600 by default)",
     inputs: &[],
-    outputs: &[PortSpec::new(
-        "image",
-        PortType::Image,
-        "the photo, sRGB values in [0, 1], at the working resolution",
-    )],
+    outputs: &[
+        PortSpec::new(
+            "image",
+            PortType::Image,
+            "the photo, sRGB values in [0, 1], at the working resolution",
+        ),
+        PortSpec::new(
+            "print",
+            PortType::Image,
+            "the photo at the print's resolution (pixels of print_pitch on the [print] size, never upscaled, never smaller than image; image itself without a [print] size)",
+        ),
+    ],
     params: &[
         ParamSpec {
             name: "path",
@@ -77,6 +95,13 @@ pub const KIND: NodeKind = NodeKind {
             unit: "px",
             doc: "the box's height for a landscape photo (the thesis' 600)",
         },
+        ParamSpec {
+            name: "print_pitch",
+            ty: ParamType::Length { min: 0.01, max: 10.0 },
+            default: Default::Length(Length::mm(0.14)),
+            unit: "mm",
+            doc: "the print output's pixel size on the [print] (ours 0.14 mm, 7.1 px/mm; the thesis' 800 px over 200 mm is 0.25 mm; \"0.5 px\" is half a working pixel); never finer than the file's own pixels",
+        },
     ],
     run,
 };
@@ -93,9 +118,53 @@ fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, Node
             params.int("working_height")?.max(1) as usize,
         )),
     };
-    let image = decode(&file.bytes, &ctx.limits, box_size)
+    let pitch = params.length("print_pitch")?;
+    let print_box = |w: usize, h: usize| match (box_size, ctx.print) {
+        (Some(b), Some(print)) => {
+            let working = working_size(w, h, b);
+            // the pitch in working pixels, then in mm
+            let scale = ctx.scale_for(working.0, working.1);
+            let px_per_mm = scale.px_per_mm / pitch.to_px(scale);
+            print_size(w, h, print, px_per_mm, working)
+        }
+        _ => None,
+    };
+    let (image, print) = decode(&file.bytes, &ctx.limits, box_size, print_box)
         .map_err(|why| NodeError::new(format!("cannot decode {:?}: {why}", file.path)))?;
-    Ok(Outputs::from([("image", Value::Image(image))]))
+    let print = print.unwrap_or_else(|| image.clone());
+    Ok(Outputs::from([
+        ("image", Value::Image(image)),
+        ("print", Value::Image(print)),
+    ]))
+}
+
+/// The size of the `print` output for a `width` x `height` photo: fitted inside the print
+/// size at `px_per_mm` (`round(width * s)` x `round(height * s)` for the largest `s <= 1`
+/// that fits the given sides), but never smaller than the working raster `working`; `None`
+/// when that is the working raster itself.
+pub fn print_size(
+    width: usize,
+    height: usize,
+    print: PrintSize,
+    px_per_mm: f64,
+    working: (usize, usize),
+) -> Option<(usize, usize)> {
+    let sx = print.width_mm.map(|mm| mm * px_per_mm / width as f64);
+    let sy = print.height_mm.map(|mm| mm * px_per_mm / height as f64);
+    let s = match (sx, sy) {
+        (Some(a), Some(b)) => a.min(b),
+        (Some(a), None) | (None, Some(a)) => a,
+        (None, None) => return None,
+    }
+    .min(1.0);
+    let size = if s >= 1.0 {
+        (width, height)
+    } else {
+        let fit = |n: usize| ((n as f64 * s).round() as usize).clamp(1, n);
+        (fit(width), fit(height))
+    };
+    let larger = size.0 >= working.0 && size.1 >= working.1 && size != working;
+    larger.then_some(size)
 }
 
 /// The size a `width` x `height` photo is reduced to so it fits inside the box
@@ -129,7 +198,13 @@ fn format_name(format: ImageFormat) -> String {
 }
 
 /// The decoded, upright image, or why not (lower case, for after "cannot decode ...: ").
-fn decode(bytes: &[u8], limits: &Limits, box_size: Option<(usize, usize)>) -> Result<Image, String> {
+/// With it, the image at the size `print_box` gives for the upright photo's size, if any.
+fn decode(
+    bytes: &[u8],
+    limits: &Limits,
+    box_size: Option<(usize, usize)>,
+    print_box: impl Fn(usize, usize) -> Option<(usize, usize)>,
+) -> Result<(Image, Option<Image>), String> {
     const SUPPORTED: &str = "load-image reads PNG and JPEG only";
     let mut reader = ImageReader::new(Cursor::new(bytes))
         .with_guessed_format()
@@ -173,9 +248,16 @@ fn decode(bytes: &[u8], limits: &Limits, box_size: Option<(usize, usize)>) -> Re
     let (w, h) = (img.width() as usize, img.height() as usize);
     let (tw, th) = box_size.map_or((w, h), |b| working_size(w, h, b));
     if (tw, th) == (w, h) {
-        return Ok(to_image(img));
+        return Ok((to_image(img), None));
     }
-    Ok(downsample(&img, tw, th))
+    let print = print_box(w, h).map(|(pw, ph)| {
+        if (pw, ph) == (w, h) {
+            to_image(img.clone())
+        } else {
+            downsample(&img, pw, ph)
+        }
+    });
+    Ok((downsample(&img, tw, th), print))
 }
 
 fn too_much_memory(max_decoder_bytes: u64) -> String {

@@ -24,18 +24,22 @@
 //! output marks them, for `blocks` to print no paint there (the thesis' flower and bird prints
 //! leave the background unprinted, figures 3.16-3.17).
 //!
+//! The decision is made on the semantic map's raster (the working one). With
+//! `print_regions` wired (the same regions carried to the print's raster by
+//! `joint-upsample`), the `water` and `unprinted` masks are painted on that raster instead,
+//! so the blocks built there keep the photo's own region edges.
+//!
 //! The `summary` output records the threshold used and how it was chosen (`"threshold_from"`:
 //! `"auto"` or `"set"`), and per region its mean, share, and whether it is wet, forced or
 //! unprinted.
 
-use ndarray::Array2;
 use serde_json::json;
 
 use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "water-map",
-    version: 3,
+    version: 4,
     doc: "mark whole semantic regions wet where their mean smoothness reaches a threshold (auto: the widest gap between the regions' means)",
     inputs: &[
         PortSpec::new(
@@ -47,6 +51,11 @@ pub const KIND: NodeKind = NodeKind {
             "regions",
             PortType::Labels,
             "the semantic map (every pixel in one region)",
+        ),
+        PortSpec::optional(
+            "print_regions",
+            PortType::Labels,
+            "the same regions on the print's raster (joint-upsample of the semantic map): the masks are painted on it (unwired: on the semantic map)",
         ),
     ],
     outputs: &[
@@ -184,14 +193,23 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     let wet: Vec<bool> = (0..n)
         .map(|i| forced[i].unwrap_or(count[i] > 0 && threshold.is_some_and(|t| mean[i] >= t)))
         .collect();
-    let water = Array2::from_shape_fn(regions.labels.dim(), |p| {
-        let l = regions.labels[p] as usize;
-        l < n && wet[l]
-    });
-    let paper = Array2::from_shape_fn(regions.labels.dim(), |p| {
-        let l = regions.labels[p] as usize;
-        l < n && unprinted[l]
-    });
+    // the decision is the working raster's; the masks are painted where the recipe builds
+    let painted = match inputs.get("print_regions") {
+        None => regions,
+        Some(_) => {
+            let print = inputs.labels("print_regions")?;
+            if print.names != regions.names {
+                return Err(NodeError::new(format!(
+                    "print_regions has the regions {} but the semantic map {}; wire joint-upsample of the same map",
+                    print.names.join(", "),
+                    regions.names.join(", ")
+                )));
+            }
+            print
+        }
+    };
+    let water = painted.labels.mapv(|l| (l as usize) < n && wet[l as usize]);
+    let paper = painted.labels.mapv(|l| (l as usize) < n && unprinted[l as usize]);
     let total = regions.labels.len().max(1) as f64;
     let round = |v: f64| (v * 1e6).round() / 1e6;
     let summary: Vec<_> = (0..n)
@@ -268,6 +286,7 @@ fn balanced_split(regions: &[(f64, f64)]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use ndarray::Array2;
     use std::collections::BTreeMap;
     use std::sync::Arc;
 
@@ -457,5 +476,55 @@ mod tests {
         );
         assert!(err.message.contains("sky, skin, eye"));
         assert!(run_with(0.5, &["sky"], &["sky"]).is_err());
+    }
+
+    #[test]
+    fn print_regions_carry_the_working_rasters_decision() {
+        // the decision from the working raster: sky wet at 0.5, skin and eye dry; painted on
+        // a finer raster whose boundary between sky and skin lies elsewhere
+        let mut fine = Array2::from_shape_fn((8, 12), |(_, x)| if x < 5 { 0 } else { 1 });
+        fine[[7, 11]] = 2;
+        let run_on = |print: LabelMap| {
+            let inputs = Inputs::new(BTreeMap::from([
+                ("smoothness", Arc::new(Value::Map(smoothness()))),
+                ("regions", Arc::new(Value::Labels(labels()))),
+                ("print_regions", Arc::new(Value::Labels(print))),
+            ]));
+            let params = KIND.params_with(&[
+                ("threshold", ParamValue::Float(0.5)),
+                ("unprinted", ParamValue::Names(vec!["eye".into()])),
+            ]);
+            run(&inputs, &params, &Context::default())
+        };
+        let mut out = run_on(LabelMap {
+            labels: fine.clone(),
+            ..labels()
+        })
+        .unwrap();
+        let Some(Value::Mask(water)) = out.remove("water") else {
+            panic!("no water")
+        };
+        let Some(Value::Mask(paper)) = out.remove("unprinted") else {
+            panic!("no unprinted")
+        };
+        assert_eq!(water, fine.mapv(|l| l == 0));
+        assert_eq!(paper, fine.mapv(|l| l == 2));
+        // the same summary as without it: the means are the working raster's
+        let Some(Value::Data(summary)) = out.remove("summary") else {
+            panic!("no summary")
+        };
+        let (_, _, alone) = run_full(smoothness(), Some(0.5), &[], &[], &["eye"]).unwrap();
+        assert_eq!(summary, alone);
+        // another map's regions are refused by name
+        let other = LabelMap {
+            labels: fine,
+            colors: vec![[0, 0, 0]; 3],
+            names: vec!["sea".into(), "skin".into(), "eye".into()],
+        };
+        let err = run_on(other).unwrap_err().message;
+        assert!(
+            err.contains("print_regions has the regions sea, skin, eye"),
+            "{err}"
+        );
     }
 }
