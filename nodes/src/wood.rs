@@ -634,6 +634,7 @@ mod tests {
             (60, 90, 400),
             (75, 80, 0),
             (30, 120, 2000),
+            (60, 90, 3),
         ];
         for m in raster::tests::random_masks(5, &shapes, 3) {
             let whole = raster::nearest_feature(&m, Ties::Right);
@@ -641,7 +642,10 @@ mod tests {
             // a few scattered pixels, and a cluster (the window then misses far features)
             let at: Vec<(usize, usize)> = (0..h * w).step_by(7).map(|i| (i / w, i % w)).collect();
             let cluster: Vec<(usize, usize)> = vec![(h / 2, w / 2), (h / 2, w / 2 + 1)];
-            for at in [at, cluster] {
+            // every pixel: with few features the rings pass their budget and the rest of the
+            // pixels are read off the whole transform
+            let every: Vec<(usize, usize)> = (0..h * w).map(|i| (i / w, i % w)).collect();
+            for at in [at, cluster, every] {
                 let got = nearest_of(m.dim(), &at, |q| m[q]);
                 for (q, g) in at.iter().zip(got) {
                     let want = (whole[*q] != NO_PIXEL).then(|| whole[*q] as usize);

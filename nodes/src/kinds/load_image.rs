@@ -541,6 +541,15 @@ mod tests {
 
     /// Loads with the default parameters and `extra` over them.
     fn load_with(bytes: Vec<u8>, extra: &[(&str, ParamValue)]) -> Result<Image, NodeError> {
+        Ok(load_both(bytes, extra, None)?.0)
+    }
+
+    /// Both outputs, `image` and `print`, printed at `print` (if any).
+    fn load_both(
+        bytes: Vec<u8>,
+        extra: &[(&str, ParamValue)],
+        print: Option<PrintSize>,
+    ) -> Result<(Image, Image), NodeError> {
         let file = ParamValue::File(FileInput {
             path: "photos/x.png".into(),
             bytes: Arc::new(bytes),
@@ -549,10 +558,14 @@ mod tests {
         let mut set = vec![("path", file)];
         set.extend(extra.iter().cloned());
         let params = KIND.params_with(&set);
-        let ctx = Context::default();
-        match (KIND.run)(&Inputs::default(), &params, &ctx)?.remove("image") {
-            Some(Value::Image(i)) => Ok(i),
-            other => panic!("unexpected output {other:?}"),
+        let ctx = Context {
+            print,
+            ..Context::default()
+        };
+        let mut out = (KIND.run)(&Inputs::default(), &params, &ctx)?;
+        match (out.remove("image"), out.remove("print")) {
+            (Some(Value::Image(i)), Some(Value::Image(p))) => Ok((i, p)),
+            other => panic!("unexpected outputs {other:?}"),
         }
     }
 
@@ -804,6 +817,61 @@ mod tests {
         }
         // a panorama keeps at least a pixel
         assert_eq!(working_size(100_000, 10, thesis), (800, 1));
+    }
+
+    #[test]
+    fn print_size_fits_the_print_at_the_pitch_never_above_the_photo() {
+        let wide = |mm| PrintSize {
+            width_mm: Some(mm),
+            height_mm: None,
+        };
+        // a 12 MP photo printed 200 mm wide at 7 px/mm: 1400 px across
+        assert_eq!(print_size(4240, 2829, wide(200.0), 7.0, (800, 534)), Some((1400, 934)));
+        // both sides given: the tighter one decides
+        let both = PrintSize {
+            width_mm: Some(200.0),
+            height_mm: Some(100.0),
+        };
+        assert_eq!(print_size(4000, 3000, both, 7.0, (800, 600)), Some((933, 700)));
+        // never upscaled: a finer pitch than the photo's gives its own pixels
+        assert_eq!(print_size(1800, 1200, wide(200.0), 20.0, (800, 533)), Some((1800, 1200)));
+        // a photo that fits the working box: the working raster itself, so no print output
+        assert_eq!(print_size(640, 427, wide(200.0), 7.0, (640, 427)), None);
+        // a pitch coarser than the working raster's, or no print size: none either
+        assert_eq!(print_size(4240, 2829, wide(200.0), 2.0, (800, 534)), None);
+        let none = PrintSize {
+            width_mm: None,
+            height_mm: None,
+        };
+        assert_eq!(print_size(4240, 2829, none, 7.0, (800, 534)), None);
+    }
+
+    #[test]
+    fn print_is_the_photo_at_the_pitch_as_a_working_box_of_its_size_would_give() {
+        let big = blocky(96, 64);
+        let small = working_box(24, 20);
+        // 24 px of working raster over 12 mm (2 px/mm); pixels of 0.25 mm: 48 x 32
+        let print = Some(PrintSize {
+            width_mm: Some(12.0),
+            height_mm: None,
+        });
+        let mut set = small.to_vec();
+        set.push(("print_pitch", ParamValue::Length(Length::mm(0.25))));
+        let (image, fine) = load_both(big.clone(), &set, print).unwrap();
+        assert_eq!(image.rgb.dim(), (16, 24, 3));
+        assert_eq!(fine.rgb.dim(), (32, 48, 3));
+        // the same area average as a working box of that size, bit for bit
+        assert_eq!(fine, load_with(big.clone(), &working_box(48, 32)).unwrap());
+        // the pitch in working pixels: half a pixel is the same raster
+        set.pop();
+        set.push(("print_pitch", ParamValue::Length(Length::px(0.5))));
+        assert_eq!(load_both(big.clone(), &set, print).unwrap().1, fine);
+        // without a print size, or with resolution = "full", print is image
+        let (image, same) = load_both(big.clone(), &set, None).unwrap();
+        assert_eq!(image, same);
+        set.push(("resolution", ParamValue::Choice("full".into())));
+        let (image, same) = load_both(big, &set, print).unwrap();
+        assert_eq!((image.rgb.dim(), &image), (same.rgb.dim(), &same));
     }
 
     /// A `w` x `h` RGB PNG, each 4 x 4 block one colour (from its position).
