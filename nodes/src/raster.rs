@@ -480,33 +480,73 @@ pub fn true_bbox(mask: &Array2<bool>) -> Option<(usize, usize, usize, usize)> {
 }
 
 /// 8-connected parts of a mask, numbered from 0 in raster order (of their first pixel), and
-/// how many there are; [`NO_PIXEL`] outside the mask.
+/// how many there are; [`NO_PIXEL`] outside the mask. Works on the rows' runs of true pixels:
+/// a run joins the runs of the row above that it touches, diagonally included (union-find),
+/// so a solid region costs its runs, not its pixels' neighbourhoods.
 pub fn components(mask: &Array2<bool>) -> (Array2<u32>, u32) {
     let (h, w) = mask.dim();
+    if h == 0 || w == 0 {
+        return (Array2::from_elem((h, w), NO_PIXEL), 0);
+    }
     let cells = mask.as_standard_layout();
     let m = cells.as_slice().expect("standard layout");
-    let mut label = vec![NO_PIXEL; h * w];
-    let mut n = 0u32;
-    let mut stack: Vec<usize> = Vec::new();
-    for start in 0..h * w {
-        if !m[start] || label[start] != NO_PIXEL {
-            continue;
-        }
-        label[start] = n;
-        stack.push(start);
-        while let Some(c) = stack.pop() {
-            let (cy, cx) = (c / w, c % w);
-            let (x0, x1) = (cx.saturating_sub(1), (cx + 1).min(w - 1));
-            for ny in cy.saturating_sub(1)..=(cy + 1).min(h - 1) {
-                for j in ny * w + x0..=ny * w + x1 {
-                    if m[j] && label[j] == NO_PIXEL {
-                        label[j] = n;
-                        stack.push(j);
-                    }
+    // every run (row, first, past-last), in raster order; each row's runs from row_start[y]
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    let mut row_start = Vec::with_capacity(h + 1);
+    for (y, row) in m.chunks_exact(w).enumerate() {
+        row_start.push(runs.len());
+        let mut x = 0;
+        while x < w {
+            if row[x] {
+                let a = x;
+                while x < w && row[x] {
+                    x += 1;
                 }
+                runs.push((y, a, x));
+            } else {
+                x += 1;
             }
         }
-        n += 1;
+    }
+    row_start.push(runs.len());
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    fn root(parent: &mut [u32], mut i: u32) -> u32 {
+        while parent[i as usize] != i {
+            let up = parent[parent[i as usize] as usize];
+            parent[i as usize] = up;
+            i = up;
+        }
+        i
+    }
+    for y in 1..h {
+        let (above, here) = (row_start[y - 1]..row_start[y], row_start[y]..row_start[y + 1]);
+        let mut j = above.start;
+        for i in here {
+            let (_, a, b) = runs[i];
+            // runs above touching [a - 1, b]: skip those ending before a - 1
+            while j < above.end && runs[j].2 < a {
+                j += 1;
+            }
+            let mut k = j;
+            while k < above.end && runs[k].1 <= b {
+                let (ri, rk) = (root(&mut parent, i as u32), root(&mut parent, k as u32));
+                // the earlier run is the root, so a part's root is its first run
+                let (lo, hi) = (ri.min(rk), ri.max(rk));
+                parent[hi as usize] = lo;
+                k += 1;
+            }
+        }
+    }
+    let mut number = vec![NO_PIXEL; runs.len()];
+    let mut n = 0u32;
+    let mut label = vec![NO_PIXEL; h * w];
+    for (i, &(y, a, b)) in runs.iter().enumerate() {
+        let r = root(&mut parent, i as u32) as usize;
+        if number[r] == NO_PIXEL {
+            number[r] = n;
+            n += 1;
+        }
+        label[y * w + a..y * w + b].fill(number[r]);
     }
     (Array2::from_shape_vec((h, w), label).expect("shape matches"), n)
 }
@@ -720,6 +760,53 @@ pub(crate) mod tests {
         assert_eq!(true_bbox(&m), Some((1, 1, 5, 5)));
         m[[4, 2]] = true;
         assert_eq!(true_bbox(&m), Some((1, 4, 2, 5)));
+    }
+
+    /// Components by flood fill, pixel by pixel: the reference for [`components`].
+    fn flood_components(mask: &Array2<bool>) -> (Array2<u32>, u32) {
+        let (h, w) = mask.dim();
+        let mut label = Array2::from_elem((h, w), NO_PIXEL);
+        let mut n = 0;
+        for ((y, x), &b) in mask.indexed_iter() {
+            if !b || label[[y, x]] != NO_PIXEL {
+                continue;
+            }
+            label[[y, x]] = n;
+            let mut stack = vec![(y, x)];
+            while let Some((cy, cx)) = stack.pop() {
+                for q in neighbours8(cy, cx, h, w) {
+                    if mask[q] && label[q] == NO_PIXEL {
+                        label[q] = n;
+                        stack.push(q);
+                    }
+                }
+            }
+            n += 1;
+        }
+        (label, n)
+    }
+
+    #[test]
+    fn components_by_runs_match_a_flood_fill() {
+        // one in 1 to 4 pixels true: parts that wind and merge late, and a full raster
+        let shapes = [
+            (1, 1, 1),
+            (1, 40, 2),
+            (40, 1, 2),
+            (17, 23, 2),
+            (31, 29, 3),
+            (60, 90, 2),
+            (60, 90, 4),
+            (20, 20, 0),
+        ];
+        for m in random_masks(11, &shapes, 6) {
+            assert_eq!(components(&m), flood_components(&m), "mask {m:?}");
+        }
+        // a comb: one part, its teeth joined only along the bottom row
+        let comb = Array2::from_shape_fn((6, 9), |(y, x)| y == 5 || x % 2 == 0);
+        assert_eq!(components(&comb).1, 1);
+        assert_eq!(components(&Array2::from_elem((0, 5), false)).1, 0);
+        assert_eq!(components(&Array2::from_elem((5, 0), false)).1, 0);
     }
 
     #[test]

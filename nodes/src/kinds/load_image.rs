@@ -826,7 +826,10 @@ mod tests {
             height_mm: None,
         };
         // a 12 MP photo printed 200 mm wide at 7 px/mm: 1400 px across
-        assert_eq!(print_size(4240, 2829, wide(200.0), 7.0, (800, 534)), Some((1400, 934)));
+        assert_eq!(
+            print_size(4240, 2829, wide(200.0), 7.0, (800, 534)),
+            Some((1400, 934))
+        );
         // both sides given: the tighter one decides
         let both = PrintSize {
             width_mm: Some(200.0),
@@ -834,7 +837,10 @@ mod tests {
         };
         assert_eq!(print_size(4000, 3000, both, 7.0, (800, 600)), Some((933, 700)));
         // never upscaled: a finer pitch than the photo's gives its own pixels
-        assert_eq!(print_size(1800, 1200, wide(200.0), 20.0, (800, 533)), Some((1800, 1200)));
+        assert_eq!(
+            print_size(1800, 1200, wide(200.0), 20.0, (800, 533)),
+            Some((1800, 1200))
+        );
         // a photo that fits the working box: the working raster itself, so no print output
         assert_eq!(print_size(640, 427, wide(200.0), 7.0, (640, 427)), None);
         // a pitch coarser than the working raster's, or no print size: none either
