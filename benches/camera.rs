@@ -1,9 +1,10 @@
 //! A photo straight from a camera (`cargo bench --bench camera`): the Summer Palace photo
 //! upscaled to 12 MP (4240 x 2829, Lanczos, saved as a JPEG of quality 92), run through
 //! `recipes/woodblocks-pagoda.toml` from a cold store: load-image reduces it to the working
-//! resolution (800 x 534), then the analysis, the blocks, the print plan, the preview, the
-//! check and the cut files. The pagoda's scribbles (640 x 427, drawn on the original) are
-//! resampled to the working raster. The run happens in a fresh process so its peak resident
+//! resolution (800 x 534) for the analysis and to the print raster (pixels of 0.14 mm on the
+//! 200 mm print, 1429 x 953) for the colour map, edges, shading, details, the blocks, the
+//! check and the cut files, then the print plan and the preview. The pagoda's scribbles
+//! (640 x 427, drawn on the original) are resampled to the working raster. The run happens in a fresh process so its peak resident
 //! memory is the pipeline's own. Goal (issue 15 item 9): under 10 s and 2 GB peak.
 
 use std::path::Path;

@@ -112,7 +112,8 @@ fn a_bundle_holds_its_recipes_inputs_and_final_outputs_and_verifies() {
     );
     assert!(o.status.success(), "{}", output_text(&o));
     let m = read_json(&all.join("manifest.json"));
-    assert_eq!(m["outputs"].as_array().unwrap().len(), 6);
+    // the demo's six nodes have seven outputs: load-image gives image and print
+    assert_eq!(m["outputs"].as_array().unwrap().len(), 7);
     let (code, out) = verify(&all);
     assert_eq!(code, 0, "{out}");
 }
