@@ -160,9 +160,19 @@ pub fn thicken(m: &Array2<bool>, n: usize) -> Array2<bool> {
 fn pinches(m: &Array2<bool>) -> Vec<((usize, usize), (usize, usize))> {
     let (h, w) = m.dim();
     let mut out = Vec::new();
+    if w < 2 {
+        return out;
+    }
+    let cells = m.as_standard_layout();
+    let cells = cells.as_slice().expect("standard layout");
     for y in 0..h.saturating_sub(1) {
-        for x in 0..w.saturating_sub(1) {
-            let (a, b, c, d) = (m[[y, x]], m[[y, x + 1]], m[[y + 1, x]], m[[y + 1, x + 1]]);
+        let (top, bottom) = (&cells[y * w..(y + 1) * w], &cells[(y + 1) * w..(y + 2) * w]);
+        for x in 0..w - 1 {
+            let (a, b, c, d) = (top[x], top[x + 1], bottom[x], bottom[x + 1]);
+            // most windows are flat along their rows, so not one diagonal
+            if a == b && c == d {
+                continue;
+            }
             if a && d && !b && !c {
                 out.push(((y, x), (y, x + 1)));
             } else if b && c && !a && !d {
@@ -675,6 +685,27 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn pinches_are_the_diagonal_only_windows() {
+        let shapes = [(1, 7, 2), (7, 1, 2), (2, 2, 2), (13, 17, 2), (30, 40, 3)];
+        for m in raster::tests::random_masks(9, &shapes, 4) {
+            let (h, w) = m.dim();
+            let mut want = Vec::new();
+            for y in 0..h.saturating_sub(1) {
+                for x in 0..w.saturating_sub(1) {
+                    let (a, b, c, d) = (m[[y, x]], m[[y, x + 1]], m[[y + 1, x]], m[[y + 1, x + 1]]);
+                    if a && d && !b && !c {
+                        want.push(((y, x), (y, x + 1)));
+                    } else if b && c && !a && !d {
+                        want.push(((y, x + 1), (y, x)));
+                    }
+                }
+            }
+            assert_eq!(pinches(&m), want, "{m:?}");
+        }
+        assert!(pinches(&Array2::from_elem((4, 0), false)).is_empty());
     }
 
     #[test]
