@@ -11,7 +11,13 @@
 //!   constants ε = 216/24389 and κ = 24389/27 for the linear segment near black.
 //!
 //! Values outside the sRGB gamut pass through unclamped; [`lab_to_srgb`] may return values
-//! outside [0, 1], which [`to_u8`] clamps when quantising.
+//! outside [0, 1], which [`to_u8`] clamps when quantising. [`image_lab`] converts a whole
+//! image, rows in parallel.
+
+use ndarray::Array3;
+use rayon::prelude::*;
+
+use crate::api::Image;
 
 /// The D65 reference white in XYZ, Y normalised to 1.
 pub const D65: [f64; 3] = [0.95047, 1.0, 1.08883];
@@ -189,6 +195,29 @@ pub fn parse_hex(text: &str) -> Option<[u8; 3]> {
     }
     let channel = |i: usize| u8::from_str_radix(&digits[i..i + 2], 16).ok();
     Some([channel(0)?, channel(2)?, channel(4)?])
+}
+
+/// Per pixel CIE Lab of an sRGB image.
+pub fn image_lab(img: &Image) -> Array3<f32> {
+    let (h, w) = (img.height(), img.width());
+    lab_rows(h, w, |y, x| {
+        srgb_to_lab([0, 1, 2].map(|k| img.rgb[[y, x, k]] as f64))
+    })
+}
+
+/// An (h, w, 3) array of `f(y, x)`, rows in parallel.
+pub fn lab_rows(h: usize, w: usize, f: impl Fn(usize, usize) -> [f64; 3] + Sync) -> Array3<f32> {
+    let mut data = vec![0f32; h * w * 3];
+    data.par_chunks_mut((w * 3).max(1))
+        .enumerate()
+        .for_each(|(y, row)| {
+            for x in 0..w {
+                for (k, v) in f(y, x).into_iter().enumerate() {
+                    row[3 * x + k] = v as f32;
+                }
+            }
+        });
+    Array3::from_shape_vec((h, w, 3), data).expect("shape matches")
 }
 
 #[cfg(test)]

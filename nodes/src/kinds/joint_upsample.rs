@@ -97,7 +97,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             sigma_spatial: params.float("sigma_spatial")?,
             sigma_range: params.float("sigma_range")?,
         };
-        upsample(&labels.labels, &lab_of(&image.rgb), guide, &settings)
+        upsample(&labels.labels, &color::image_lab(image), guide, &settings)
     };
     Ok(Outputs::from([(
         "labels",
@@ -114,19 +114,6 @@ pub struct Settings {
     pub radius: usize,
     pub sigma_spatial: f64,
     pub sigma_range: f64,
-}
-
-/// Per pixel its CIE-Lab colour.
-fn lab_of(rgb: &Array3<f32>) -> Array2<[f32; 3]> {
-    let (h, w, _) = rgb.dim();
-    let mut lab = vec![[0f32; 3]; h * w];
-    lab.par_chunks_mut(w.max(1)).enumerate().for_each(|(y, row)| {
-        for (x, out) in row.iter_mut().enumerate() {
-            let c = [0, 1, 2].map(|k| f64::from(rgb[[y, x, k]]));
-            *out = color::srgb_to_lab(c).map(|v| v as f32);
-        }
-    });
-    Array2::from_shape_vec((h, w), lab).expect("one colour per pixel")
 }
 
 /// Along one axis: for each of `fine` positions, the nearest of `coarse` positions and the
@@ -157,7 +144,7 @@ fn axis_taps(fine: usize, coarse: usize, s: &Settings) -> Vec<(usize, Vec<f64>)>
 /// The labels carried to the guide's raster (`guide`'s size) by the weighted vote. A print
 /// pixel whose window holds one label takes it without weighing (the vote could not differ),
 /// so the colours are read only along boundaries.
-pub fn upsample(labels: &Array2<u32>, lab: &Array2<[f32; 3]>, guide: &Image, s: &Settings) -> Array2<u32> {
+pub fn upsample(labels: &Array2<u32>, lab: &Array3<f32>, guide: &Image, s: &Settings) -> Array2<u32> {
     let (h, w) = labels.dim();
     let (gh, gw) = (guide.height(), guide.width());
     let (xs, ys) = (axis_taps(gw, w, s), axis_taps(gh, h, s));
@@ -187,8 +174,9 @@ pub fn upsample(labels: &Array2<u32>, lab: &Array2<[f32; 3]>, guide: &Image, s: 
         let mut votes: [(u32, f64); 121] = [(UNLABELED, 0.0); 121];
         let mut n = 0;
         for (q, spatial) in window() {
-            let c = lab[q];
-            let d2: f64 = (0..3).map(|k| (g[k] - f64::from(c[k])).powi(2)).sum();
+            let d2: f64 = (0..3)
+                .map(|k| (g[k] - f64::from(lab[[q.0, q.1, k]])).powi(2))
+                .sum();
             let weight = spatial * (-d2 * range).exp();
             let l = labels[q];
             match votes[..n].iter_mut().find(|v| v.0 == l) {
@@ -251,7 +239,7 @@ mod tests {
     fn boundaries_move_onto_the_finer_photos_edge() {
         // the coarse photo's edge runs through the middle of pixel 4 (at 4.5 of 10); its
         // labels put pixel 4 on the dark side; at 4x the edge is at print pixel 18
-        let coarse = lab_of(&step(10, 6, 4.5).rgb);
+        let coarse = color::image_lab(&step(10, 6, 4.5));
         let labels = Array2::from_shape_fn((6, 10), |(_, x)| u32::from(x > 4));
         let fine = step(40, 24, 18.0);
         let out = upsample(&labels, &coarse, &fine, &settings());
@@ -275,7 +263,7 @@ mod tests {
     fn flat_colour_keeps_the_nearest_labels_shape() {
         // one colour everywhere: the spatial weight alone decides, and a 2 x 2 block of
         // label 1 in a field of 0 comes out where it was, enlarged
-        let coarse = lab_of(&photo(Array2::from_elem((8, 8), [50f32, 0.0, 0.0])).rgb);
+        let coarse = color::image_lab(&photo(Array2::from_elem((8, 8), [50f32, 0.0, 0.0])));
         let fine = photo(Array2::from_elem((24, 24), [50f32, 0.0, 0.0]));
         let labels = Array2::from_shape_fn((8, 8), |(y, x)| {
             u32::from((3..5).contains(&y) && (3..5).contains(&x))
@@ -327,12 +315,9 @@ mod tests {
 
     #[test]
     fn the_result_does_not_depend_on_the_thread_count() {
-        let coarse = lab_of(
-            &photo(Array2::from_shape_fn((20, 30), |(y, x)| {
-                [((x * 13 + y * 7) % 100) as f32, 0.0, 0.0]
-            }))
-            .rgb,
-        );
+        let coarse = color::image_lab(&photo(Array2::from_shape_fn((20, 30), |(y, x)| {
+            [((x * 13 + y * 7) % 100) as f32, 0.0, 0.0]
+        })));
         let fine = photo(Array2::from_shape_fn((60, 90), |(y, x)| {
             [((x / 3 * 13 + y / 3 * 7) % 100) as f32, 5.0, 0.0]
         }));

@@ -119,15 +119,13 @@ fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, Node
         )),
     };
     let pitch = params.length("print_pitch")?;
-    let print_box = |w: usize, h: usize| match (box_size, ctx.print) {
-        (Some(b), Some(print)) => {
-            let working = working_size(w, h, b);
-            // the pitch in working pixels, then in mm
-            let scale = ctx.scale_for(working.0, working.1);
-            let px_per_mm = scale.px_per_mm / pitch.to_px(scale);
-            print_size(w, h, print, px_per_mm, working)
-        }
-        _ => None,
+    // the print raster's size for the photo's and the working raster's sizes
+    let print_box = |(w, h): (usize, usize), working: (usize, usize)| {
+        let print = ctx.print?;
+        // the pitch in working pixels, then in mm
+        let scale = ctx.scale_for(working.0, working.1);
+        let px_per_mm = scale.px_per_mm / pitch.to_px(scale);
+        print_size(w, h, print, px_per_mm, working)
     };
     let (image, print) = decode(&file.bytes, &ctx.limits, box_size, print_box)
         .map_err(|why| NodeError::new(format!("cannot decode {:?}: {why}", file.path)))?;
@@ -157,12 +155,8 @@ pub fn print_size(
         (None, None) => return None,
     }
     .min(1.0);
-    let size = if s >= 1.0 {
-        (width, height)
-    } else {
-        let fit = |n: usize| ((n as f64 * s).round() as usize).clamp(1, n);
-        (fit(width), fit(height))
-    };
+    let fit = |n: usize| ((n as f64 * s).round() as usize).clamp(1, n);
+    let size = (fit(width), fit(height));
     let larger = size.0 >= working.0 && size.1 >= working.1 && size != working;
     larger.then_some(size)
 }
@@ -198,12 +192,13 @@ fn format_name(format: ImageFormat) -> String {
 }
 
 /// The decoded, upright image, or why not (lower case, for after "cannot decode ...: ").
-/// With it, the image at the size `print_box` gives for the upright photo's size, if any.
+/// With it, when the photo is reduced to the working box, the image at the size `print_box`
+/// gives for the upright photo's size and the working size, if any.
 fn decode(
     bytes: &[u8],
     limits: &Limits,
     box_size: Option<(usize, usize)>,
-    print_box: impl Fn(usize, usize) -> Option<(usize, usize)>,
+    print_box: impl Fn((usize, usize), (usize, usize)) -> Option<(usize, usize)>,
 ) -> Result<(Image, Option<Image>), String> {
     const SUPPORTED: &str = "load-image reads PNG and JPEG only";
     let mut reader = ImageReader::new(Cursor::new(bytes))
@@ -250,14 +245,13 @@ fn decode(
     if (tw, th) == (w, h) {
         return Ok((to_image(img), None));
     }
-    let print = print_box(w, h).map(|(pw, ph)| {
-        if (pw, ph) == (w, h) {
-            to_image(img.clone())
-        } else {
-            downsample(&img, pw, ph)
-        }
-    });
-    Ok((downsample(&img, tw, th), print))
+    let image = downsample(&img, tw, th);
+    let print = match print_box((w, h), (tw, th)) {
+        Some(size) if size == (w, h) => Some(to_image(img)),
+        Some((pw, ph)) => Some(downsample(&img, pw, ph)),
+        None => None,
+    };
+    Ok((image, print))
 }
 
 fn too_much_memory(max_decoder_bytes: u64) -> String {

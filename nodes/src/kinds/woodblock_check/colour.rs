@@ -5,7 +5,7 @@ use ndarray::{Array2, Array3};
 use rayon::prelude::*;
 
 use crate::api::*;
-use crate::color;
+use crate::color::{self, image_lab, lab_rows};
 use crate::kinds::gaussian_blur;
 
 /// The mean of `values` over the pixels where `keep`, summed row by row in a fixed order.
@@ -26,29 +26,6 @@ pub(super) fn mean_where(values: &Array2<f32>, keep: impl Fn(usize, usize) -> bo
         .collect();
     let (s, n) = rows.iter().fold((0.0, 0), |(a, b), &(s, n)| (a + s, b + n));
     (n > 0).then(|| s / n as f64)
-}
-
-/// Per pixel CIE Lab of an sRGB image.
-pub(super) fn image_lab(img: &Image) -> Array3<f32> {
-    let (h, w) = (img.height(), img.width());
-    lab_rows(h, w, |y, x| {
-        color::srgb_to_lab([0, 1, 2].map(|k| img.rgb[[y, x, k]] as f64))
-    })
-}
-
-/// An (h, w, 3) array of `f(y, x)`, rows in parallel.
-pub(super) fn lab_rows(h: usize, w: usize, f: impl Fn(usize, usize) -> [f64; 3] + Sync) -> Array3<f32> {
-    let mut data = vec![0f32; h * w * 3];
-    data.par_chunks_mut((w * 3).max(1))
-        .enumerate()
-        .for_each(|(y, row)| {
-            for x in 0..w {
-                for (k, v) in f(y, x).into_iter().enumerate() {
-                    row[3 * x + k] = v as f32;
-                }
-            }
-        });
-    Array3::from_shape_vec((h, w, 3), data).expect("shape matches")
 }
 
 /// The photo blurred in linear light by a Gaussian of `sigma` px, in CIE Lab.

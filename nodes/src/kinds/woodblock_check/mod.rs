@@ -50,9 +50,10 @@ use serde_json::{json, Value as Json};
 
 use crate::api::*;
 use crate::color;
+use crate::color::image_lab;
 use crate::raster::Thin;
 use crate::sheet::r6;
-use colour::{blurred_lab, image_lab, lab_at, mean_where};
+use colour::{blurred_lab, lab_at, mean_where};
 use geometry::{pieces, wood_rules, Piece, Scale};
 
 pub const KIND: NodeKind = NodeKind {
