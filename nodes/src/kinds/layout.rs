@@ -381,6 +381,7 @@ pub(crate) fn place(
                 .fold(f64::NEG_INFINITY, f64::max)
         })
         .collect();
+    let user_order = !order.is_empty();
     let order = painting_order(&s.names, &depth, order)?;
     let rank: Vec<usize> = {
         let mut r = vec![0; n];
@@ -507,6 +508,13 @@ pub(crate) fn place(
         let diag = ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt();
         separate_overlaps(s, mesh, &components, &parent, &adj, &mut offset, limit, diag);
     }
+    // parts seen alike stay overlapping as in the object: the one in front there is painted
+    // after the one behind (a listed order is the user's and stays)
+    let order = if separate.is_some() && !user_order {
+        front_after_back(s, mesh, order)
+    } else {
+        order
+    };
     // where the unconnected components go
     if components.len() > 1 {
         let m2 = |p: usize| s.master.project(s.centers[p]).truncate();
@@ -577,6 +585,80 @@ fn away_from_parent(
     (dir.length() > eps).then(|| dir.normalize())
 }
 
+/// Views within this angle of each other, in direction and in up, draw their parts as one
+/// picture of the object would.
+const SAME_VIEW_DEG: f64 = 10.0;
+
+/// Whether two part cameras see alike ([`SAME_VIEW_DEG`]): a door and the cabinet it hangs
+/// on, both from the front, overlap where the door covers the cabinet in the object too.
+fn same_view(a: &View, b: &View) -> bool {
+    let c = SAME_VIEW_DEG.to_radians().cos();
+    a.direction.dot(b.direction) >= c && a.up.dot(b.up) >= c
+}
+
+/// The cells across the larger side of the frame in which [`front_after_back`] renders two
+/// parts to see which is in front.
+const OCCLUSION_PX: usize = 128;
+
+/// The painting order with each pair of parts seen alike ([`same_view`]) whose pictures
+/// overlap painted back to front as the object shows them: both are rendered from the
+/// first one's camera, and where they cover the same pixels, the part nearer in most of them
+/// is in front. The master's farthest-vertex order (4.3.6) can put a cushion under the frame
+/// it lies on, whose box reaches nearer the master; such a part moves to just after the one
+/// it covers. Pairs are taken in painting order; a move that a later pair undoes is left.
+fn front_after_back(s: &Scene, mesh: &Mesh, mut order: Vec<usize>) -> Vec<usize> {
+    let n = order.len();
+    let tris = ortho::part_triangles(mesh);
+    let mut moves = Vec::new();
+    for a in 0..n {
+        for b in a + 1..n {
+            let (p, q) = (order[a], order[b]);
+            if !same_view(&s.views[p], &s.views[q]) {
+                continue;
+            }
+            let view = &s.views[p];
+            let (bp, bq) = (ortho::bounds(mesh, &tris[p], view), ortho::bounds(mesh, &tris[q], view));
+            if bp[0] >= bq[2] || bq[0] >= bp[2] || bp[1] >= bq[3] || bq[1] >= bp[3] {
+                continue;
+            }
+            let frame = ortho::Frame::fit(
+                [bp[0].min(bq[0]), bp[1].min(bq[1]), bp[2].max(bq[2]), bp[3].max(bq[3])],
+                OCCLUSION_PX,
+                0,
+            );
+            let (rp, rq) = (
+                ortho::rasterize(mesh, &tris[p], view, &frame),
+                ortho::rasterize(mesh, &tris[q], view, &frame),
+            );
+            let (mut p_front, mut q_front) = (0usize, 0usize);
+            for (&dp, &dq) in rp.depth.iter().zip(rq.depth.iter()) {
+                if dp.is_finite() && dq.is_finite() {
+                    if dp < dq {
+                        p_front += 1;
+                    } else if dq < dp {
+                        q_front += 1;
+                    }
+                }
+            }
+            // p is painted first: it belongs in front where it covers q more than q covers it
+            if p_front > q_front {
+                moves.push((p, q));
+            }
+        }
+    }
+    for (front, back) in moves {
+        let (f, b) = (
+            order.iter().position(|&x| x == front).unwrap_or(0),
+            order.iter().position(|&x| x == back).unwrap_or(0),
+        );
+        if f < b {
+            order.remove(f);
+            order.insert(b, front);
+        }
+    }
+    order
+}
+
 /// Resolves parts drawn across their parent (a table top seen from above over its legs, a
 /// drawer drawn over its cabinet): every part's silhouette is rasterised on a coarse grid (a
 /// 400th of the drawing's diagonal per cell) in its own view; walking each component's tree
@@ -584,7 +666,9 @@ fn away_from_parent(
 /// the smaller of the two moves, with the parts hanging from it, away from the parent along
 /// its connection (as `explode` moves it), in steps of a cell, until they overlap no more
 /// than that or it has moved half the diagonal. Parts that only meet at their connection
-/// (legs under a seat, a handle on a mug) overlap little and stay where they are.
+/// (legs under a seat, a handle on a mug) overlap little and stay where they are; a part seen
+/// as its parent is ([`same_view`]: a door or a drawer front on a cabinet's front) overlaps
+/// it as in the object, and stays.
 #[allow(clippy::too_many_arguments)]
 fn separate_overlaps(
     s: &Scene,
@@ -665,7 +749,7 @@ fn separate_overlaps(
         for &p in comp {
             let Some(q) = parent[p] else { continue };
             let smaller = area[p].min(area[q]);
-            if smaller == 0 {
+            if smaller == 0 || same_view(&s.views[p], &s.views[q]) {
                 continue;
             }
             let too_much = |offset: &[DVec2]| {

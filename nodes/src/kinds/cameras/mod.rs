@@ -207,7 +207,7 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "front_share",
             ty: ParamType::Float { min: 0.0, max: 1.0 },
-            default: Default::Float(0.3),
+            default: Default::Float(0.14),
             unit: "",
             doc: "with face = front, the least area of the side face, as a share of the top or bottom face, for the side to be the view",
         },

@@ -241,9 +241,16 @@ pub(super) fn turned(view: &View, alpha: f64) -> View {
     View::new(view.direction, up, view.center)
 }
 
-/// The sign of a part's view axis that puts the eye on the master's side.
+/// The sign of a part's view axis that puts the eye on the master's side; a view from above
+/// or below ([`is_steep`]) looks down, whatever the few degrees by which its axis leans
+/// toward or away from the master (a drawer's lid or a board, not their undersides).
 pub(super) fn master_side(e: DVec3, master: &View) -> DVec3 {
-    for (axis, want) in [(master.direction, 1.0), (DVec3::Z, -1.0), (master.right, 1.0)] {
+    let order = if is_steep(e) {
+        [(DVec3::Z, -1.0), (master.direction, 1.0), (master.right, 1.0)]
+    } else {
+        [(master.direction, 1.0), (DVec3::Z, -1.0), (master.right, 1.0)]
+    };
+    for (axis, want) in order {
         let d = e.dot(axis);
         if d.abs() > 1e-6 {
             return if d * want > 0.0 { e } else { -e };

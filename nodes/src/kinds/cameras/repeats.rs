@@ -4,10 +4,14 @@
 use glam::{DMat3, DVec3};
 use rayon::prelude::*;
 
-use super::part::{PartCamera, PartGeom, COARSE_STRIDE, SAMPLES};
+use super::part::{wrap, PartCamera, PartGeom, COARSE_STRIDE, SAMPLES};
 use crate::ortho::View;
 
 pub(super) const HIST_BINS: usize = 16;
+
+/// An up vector with at least this vertical component points up (within 60° of the world
+/// vertical); a repeat whose mapped up points as far down is turned the right way up.
+const UPRIGHT_Z: f64 = 0.5;
 
 pub(super) fn radial_histogram(g: &PartGeom, rmax: f64) -> [f64; HIST_BINS] {
     let mut h = [0.0; HIST_BINS];
@@ -214,6 +218,16 @@ pub(super) fn assign_repeats(
             cams[i].align,
             cams[i].front,
         );
+        // a motion that turns the part over (a door that repeats its neighbour turned 180°
+        // about its own normal) turns the camera over too: the copy is drawn the right way
+        // up, its picture the original's turned a half turn, so the two sit side by side
+        // on the sheet as in the object, not one on the other
+        let upside_down = src.up.z > UPRIGHT_Z && u.z < -UPRIGHT_Z;
+        let (u, rotation) = if upside_down {
+            (-u, wrap(rotation + std::f64::consts::PI))
+        } else {
+            (u, rotation)
+        };
         let cam = &mut cams[j];
         cam.view = View::new(d, u, centers[j]);
         cam.dropped = dropped;
