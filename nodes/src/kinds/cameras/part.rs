@@ -386,14 +386,20 @@ pub(super) fn upright_turn(
     master: &View,
     scale: f64,
 ) -> Option<f64> {
+    let alpha = upright_alpha(view)?;
+    let upright = turned(view, alpha);
+    keeps_order(&upright, center, connections, master, scale, false).then_some(alpha)
+}
+
+/// The turn that brings the view's up onto the world vertical, if the view shows it (it is
+/// not within [`STEEP_DEG`] of looking straight up or down).
+fn upright_alpha(view: &View) -> Option<f64> {
     if is_steep(view.direction) {
         return None;
     }
     let vertical = DVec3::Z - view.direction * view.direction.z;
     let alpha = vertical.dot(view.right).atan2(vertical.dot(view.up));
-    let alpha = if alpha.abs() < 1e-12 { 0.0 } else { alpha };
-    let upright = turned(view, alpha);
-    keeps_order(&upright, center, connections, master, scale, false).then_some(alpha)
+    Some(if alpha.abs() < 1e-12 { 0.0 } else { alpha })
 }
 
 /// Whether `view` keeps the left-right order the master shows between the centre and the
@@ -556,7 +562,17 @@ pub(super) fn part_camera(
                     (ls, Align::LeastSquares)
                 }
             }
-            None => (least_squares(), Align::LeastSquares),
+            None => {
+                // a view that shows the vertical is never drawn upside down: where least
+                // squares would turn the world's up below the page's horizontal (a bed frame
+                // seen end on, its connections one behind the other), the upright turn is the
+                // lesser harm to the left-right order
+                let ls = least_squares();
+                match upright_alpha(&initial) {
+                    Some(up) if turned(&initial, ls).up.z < 0.0 => (up, Align::Upright),
+                    _ => (ls, Align::LeastSquares),
+                }
+            }
         },
         Align::LeastSquares => (least_squares(), Align::LeastSquares),
         Align::ThesisAverage => (
