@@ -24,7 +24,12 @@
 //!   smaller one (a drawer or table top its camera sees from above, over the body seen from
 //!   the front), moves with the parts hanging from it away from the parent, the way
 //!   `explode` moves it, until they overlap no more than that. Parts that meet only at their
-//!   connection overlap little and stay.
+//!   connection overlap little and stay, and so do parts their cameras see alike (within 10°
+//!   in direction and up: doors and drawer fronts on a cabinet's front, cushions on a
+//!   frame), which overlap as the object shows them. Such pairs are painted back to front as
+//!   a render from their common view shows them (the one nearer in most shared pixels
+//!   after the other), which the farthest-vertex order can get wrong (a cushion whose box
+//!   reaches behind the frame it lies on went under it). A listed `order` is kept as given.
 //! - The union of the layers' extents is fitted inside the paper minus margins, centred.
 
 use std::collections::{BTreeMap, VecDeque};
@@ -42,7 +47,7 @@ use crate::sheet::{KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
 
 pub const KIND: NodeKind = NodeKind {
     name: "layout",
-    version: 2,
+    version: 3,
     doc: "places the part layers on the paper: depth order, connection points meeting, fitted in the margins",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -108,7 +113,7 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Choice(&["separate", "keep"]),
             default: Default::Choice("separate"),
             unit: "",
-            doc: "a part drawn across its parent (overlapping it by more than overlap_limit of the smaller) moves away from it along their connection until it does not; keep places every part where its connection puts it (the thesis)",
+            doc: "a part drawn across its parent (overlapping it by more than overlap_limit of the smaller) moves away from it along their connection until it does not, unless the two are seen alike (a door on a cabinet's front), which stay and are painted in the order a render from their view shows; keep places every part where its connection puts it, in the farthest-vertex order (the thesis)",
         },
         ParamSpec {
             name: "overlap_limit",
@@ -617,12 +622,20 @@ fn front_after_back(s: &Scene, mesh: &Mesh, mut order: Vec<usize>) -> Vec<usize>
                 continue;
             }
             let view = &s.views[p];
-            let (bp, bq) = (ortho::bounds(mesh, &tris[p], view), ortho::bounds(mesh, &tris[q], view));
+            let (bp, bq) = (
+                ortho::bounds(mesh, &tris[p], view),
+                ortho::bounds(mesh, &tris[q], view),
+            );
             if bp[0] >= bq[2] || bq[0] >= bp[2] || bp[1] >= bq[3] || bq[1] >= bp[3] {
                 continue;
             }
             let frame = ortho::Frame::fit(
-                [bp[0].min(bq[0]), bp[1].min(bq[1]), bp[2].max(bq[2]), bp[3].max(bq[3])],
+                [
+                    bp[0].min(bq[0]),
+                    bp[1].min(bq[1]),
+                    bp[2].max(bq[2]),
+                    bp[3].max(bq[3]),
+                ],
                 OCCLUSION_PX,
                 0,
             );
@@ -1321,6 +1334,48 @@ pub(crate) mod tests {
         assert!(moved > 0.2, "moved farther than needed: {moved}");
         let looser = drawer_overlap(&[("overlap_limit", ParamValue::Float(0.6))]);
         assert!(looser > moved + 0.2 && looser <= 0.62, "{looser} against {moved}");
+    }
+
+    /// A low frame and a cushion on it, both seen from the front (the master's view): the
+    /// cushion covers the frame's front, yet its box reaches farther back than the frame's.
+    fn cushion_on_frame(extra: &[(&str, ParamValue)]) -> (Vec<String>, f64, f64) {
+        let m = boxes(&[
+            ("frame", [0.0, 0.0, 0.0], [4.0, 1.0, 1.0]),
+            ("cushion", [0.5, -0.5, 0.5], [3.5, 1.5, 2.0]),
+        ]);
+        let names = ["frame", "cushion"];
+        let centers = [[2.0, 0.5, 0.5], [2.0, 0.5, 1.25]];
+        let g = graph(&names, &centers, &[(0, 1, [2.0, 0.5, 0.75])]);
+        let front = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
+        let c = cameras(&names, &centers, &[front, front]);
+        let out = run_layout(&m, &g, &c, extra).unwrap();
+        let l = layout_of(&out);
+        let order = strs(&l["order"]).into_iter().map(String::from).collect();
+        let a = floats(&part_named(l, "frame")["bounds_mm"]);
+        let b = floats(&part_named(l, "cushion")["bounds_mm"]);
+        let h = (a[3].min(b[3]) - a[1].max(b[1])).max(0.0);
+        let miss = l["connections"][0]["miss_mm"].as_f64().unwrap();
+        (order, h / (a[3] - a[1]), miss)
+    }
+
+    #[test]
+    fn parts_seen_alike_overlap_as_in_the_object_the_front_one_painted_last() {
+        // the thesis: farthest box vertex first, so the cushion goes under the frame
+        let (order, _, _) = cushion_on_frame(&[("overlap", ParamValue::Choice("keep".into()))]);
+        assert_eq!(order, ["cushion", "frame"]);
+        // by default the cushion, in front where the two cover the same place, is painted
+        // after the frame, and neither moves: they overlap as the object shows them
+        let (order, overlap, miss) = cushion_on_frame(&[]);
+        assert_eq!(order, ["frame", "cushion"]);
+        assert!(
+            overlap > 0.4,
+            "the cushion still covers half the frame's height: {overlap}"
+        );
+        assert!(miss < 1e-6, "the connection still meets: {miss} mm");
+        // a listed order is the user's
+        let listed = ParamValue::Names(vec!["cushion".into(), "frame".into()]);
+        let (order, _, _) = cushion_on_frame(&[("order", listed)]);
+        assert_eq!(order, ["cushion", "frame"]);
     }
 
     #[test]

@@ -47,11 +47,14 @@
 //! axis of the larger box face is the view axis (`face = "largest"`, the thesis). With
 //! `face = "front"` (the default) a reader's face wins where the thesis' rule looks at a top
 //! or bottom (view axis within 30° of the vertical): a face seen from the side, among those
-//! the skeleton leaves, whose area is at least `front_share` of the top's, becomes the view
-//! (a drawer is known by its front, not its lid; a seat or table top, whose edge is a
-//! sliver, keeps its top). The sign is chosen so the camera's eye is on the master's side
+//! the skeleton leaves, whose area is at least `front_share` (0.14, a side at least a
+//! seventh of the depth high) of the top's, becomes the view (a drawer, a lid or a mattress
+//! is known by its front; a seat, a plate or a table top, whose edge is under a tenth of its
+//! depth, keeps its top; 0.3 before 2026-12-22 left the furniture meshes' drawers, at 0.18,
+//! seen from above). The sign is chosen so the camera's eye is on the master's side
 //! (direction·master.direction > 0; when perpendicular, looking down, then along the
-//! master's right). The up vector starts from B.7's vector field (Lopes et al.), evaluated
+//! master's right); a view within 30° of the vertical looks down whatever the sign of its
+//! small lean toward the master (which had shown a board, a drawer or a label from below). The up vector starts from B.7's vector field (Lopes et al.), evaluated
 //! in the thesis' frame (master's right, master's direction, z), then the camera turns
 //! about its view axis (`align`):
 //! - `least-squares`: so that for every connection point a_ij the horizontal offset v·x'_j
@@ -66,7 +69,10 @@
 //!   different heights). Where the view is not within 30° of looking straight up or down,
 //!   its up is the world vertical, unless that view would swap the left-right order the
 //!   master shows between c̄_j and the connection points (any pair more than 5% of the
-//!   part's box diagonal apart horizontally in both pictures): then least-squares. Steep
+//!   part's box diagonal apart horizontally in both pictures): then least-squares, unless
+//!   that turns the world's up below the page's horizontal (a bed frame seen end on came out
+//!   at 163°): a part that shows the vertical is never drawn upside down, so it stays upright
+//!   with its connections' order swapped. Steep
 //!   views (tops, bottoms) have no vertical to keep: they take least-squares squared to the
 //!   page, the nearest of the four turns that lay the part's box edges along the page's
 //!   axes (reported as `box-aligned`), so a table top or a drawer seen from above is not
@@ -83,7 +89,11 @@
 //! earlier, non-repeated part gets `repeat_of` and that part's camera mapped through the
 //! motion (so both render alike, up to translation); with `mirrors` on, a part matching only
 //! by a reflection gets `mirror_of` and the mirrored camera (its picture is the mirror image
-//! of the other's). Among matching motions one putting the eye on the master's side wins.
+//! of the other's). Among matching motions one putting the eye on the master's side wins. A
+//! motion that turns the part over (a door that repeats its neighbour turned a half turn
+//! about its own normal, its stile on the other side) would turn the camera upside down;
+//! such a camera is turned back a half turn, so the two doors are drawn side by side the
+//! right way up, not one on the other.
 
 mod master;
 mod part;
@@ -118,7 +128,7 @@ const ATTRIBUTES: &[&str] = &[
 
 pub const KIND: NodeKind = NodeKind {
     name: "cameras",
-    version: 2,
+    version: 3,
     doc: "the master camera (longest silhouette on the ring) and a PCA camera per part, repeats alike",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),

@@ -669,13 +669,20 @@ fn upright_falls_back_where_the_vertical_would_swap_left_and_right() {
     let c = cameras_under(&m, &sk, &ring_view(center, 0.0), Align::Upright, FRONT);
     assert_eq!(c[0].align, Align::Upright);
     assert!(is_up(&c[0].view));
-    // nearly from the side (+x) the master sees the back stub to the right of the front one
+    // nearly from the side (+x) the master sees the back stub to the right of the front one;
+    // least squares matches that by turning the block upside down, which upright does not
+    // do: it keeps the block upright, the stubs' order swapped
     let master = ring_view(center, 80.0);
     let c = cameras_under(&m, &sk, &master, Align::Upright, FRONT);
     assert!(c[0].view.direction.y > 0.999, "{:?}", c[0].view.direction);
-    assert_eq!(c[0].align, Align::LeastSquares);
     let ls = cameras_under(&m, &sk, &master, Align::LeastSquares, FRONT);
-    assert_eq!(c[0].rotation, ls[0].rotation);
+    assert!(
+        ls[0].view.up.z < 0.0,
+        "least squares turns it over: {:?}",
+        ls[0].view.up
+    );
+    assert_eq!(c[0].align, Align::Upright);
+    assert!(is_up(&c[0].view));
     // a seat seen from above has no vertical to keep; squared to the page its four legs
     // would pair up one behind the other, which the master sees side by side, so it keeps
     // least squares
@@ -976,4 +983,105 @@ fn chess_board_timing() {
             p["name"], p["repeat_of"], p["mirror_of"]
         );
     }
+}
+
+// ------------------------------------------------------------------ turned-over repeats, tops
+
+/// [`cabinet`] with a raised stile along each door's inner edge: the right door is the left
+/// one turned a half turn about its own normal (and its mirror image), not a shifted copy.
+fn cabinet_with_handles() -> (Mesh, Json) {
+    let (cab, _) = cabinet();
+    let mut list: Vec<(usize, [f64; 3], [f64; 3])> = Vec::new();
+    for (k, c) in cab.vertices.chunks(8).enumerate() {
+        let lo = c[0].map(f64::from);
+        let hi = c[6].map(f64::from);
+        list.push((cab.triangle_parts[12 * k] as usize, lo, hi));
+    }
+    list.push((1, [-0.085, -0.31, 0.04], [-0.005, -0.27, 0.8]));
+    list.push((2, [0.005, -0.31, 0.04], [0.085, -0.27, 0.8]));
+    let m = boxes(&list, &["carcass", "door-left", "door-right", "drawer"]);
+    let z = |x: f64, y: f64, z0: f64, z1: f64| Some((DVec3::new(x, y, z0), DVec3::new(x, y, z1)));
+    let sk = line_skeleton(
+        &m,
+        &[
+            z(0.0, 0.0, 0.05, 1.15),
+            z(-0.23, -0.26, 0.1, 0.75),
+            z(0.23, -0.26, 0.1, 0.75),
+            Some((DVec3::new(-0.4, -0.02, 0.94), DVec3::new(0.4, -0.02, 0.94))),
+        ],
+    );
+    (m, sk)
+}
+
+#[test]
+fn a_repeat_turned_over_is_drawn_the_right_way_up() {
+    let (m, sk) = cabinet_with_handles();
+    let c = cams(&m, &sk, &[]);
+    assert_eq!(c.cams[2].repeat_of, Some(1), "the right door repeats the left");
+    let (left, right) = (&c.cams[1].view, &c.cams[2].view);
+    assert!(is_up(left), "{:?}", left.up);
+    // the motion turns the door over about its normal; its camera is turned back
+    assert!(
+        is_up(right),
+        "the right door is drawn upside down: {:?}",
+        right.up
+    );
+    assert!(left.direction.dot(right.direction) > 0.99);
+    // so the two doors' stiles, side by side in the object, meet in the middle on the sheet
+    let stile = |v: &View, x: f64| {
+        v.project(DVec3::new(x, -0.31, 0.42)).x - v.project(DVec3::new(x.signum() * 0.23, -0.25, 0.42)).x
+    };
+    assert!(stile(left, -0.045) > 0.0, "the left door's stile on its right");
+    assert!(stile(right, 0.045) < 0.0, "the right door's stile on its left");
+}
+
+/// One flat box `w` x `d` x `h` about the origin, tilted by `tilt` degrees about x.
+fn slab(w: f64, d: f64, h: f64, tilt: f64) -> Mesh {
+    let mut m = boxes(
+        &[(0, [-w / 2.0, -d / 2.0, -h / 2.0], [w / 2.0, d / 2.0, h / 2.0])],
+        &["slab"],
+    );
+    let r = DMat3::from_rotation_x(tilt.to_radians());
+    for v in &mut m.vertices {
+        *v = (r * DVec3::from_array(v.map(f64::from)))
+            .to_array()
+            .map(|x| x as f32);
+    }
+    m
+}
+
+#[test]
+fn a_top_is_seen_from_above_however_it_leans() {
+    // a board leaning 2° toward or away from the master: its camera looks down on it, not up
+    // at its underside because the axis leans a little toward the master's eye
+    for tilt in [-2.0, 2.0] {
+        let m = slab(1.0, 0.8, 0.03, tilt);
+        let sk = line_skeleton(&m, &[None]);
+        let c = cams(&m, &sk, &[("azimuth", ParamValue::Float(0.0))]);
+        assert!(
+            c.cams[0].view.direction.z < -0.99,
+            "tilt {tilt}: {:?}",
+            c.cams[0].view.direction
+        );
+    }
+}
+
+#[test]
+fn a_shallow_drawer_shows_its_front_a_plate_its_top() {
+    // a tray 1 wide, 0.6 deep, 0.11 high: its front has 0.18 of its lid's area
+    let tray = slab(1.0, 0.6, 0.11, 0.0);
+    let sk = line_skeleton(&tray, &[None]);
+    let c = cams(&tray, &sk, &[]);
+    assert!(c.cams[0].front, "the default share (0.14) takes the front");
+    assert!(
+        c.cams[0].view.direction.y.abs() > 0.999,
+        "{:?}",
+        c.cams[0].view.direction
+    );
+    let thesis = cams(&tray, &sk, &[("face", ParamValue::Choice("largest".into()))]);
+    assert!(thesis.cams[0].view.direction.z.abs() > 0.999);
+    // a plate (rim 0.08 of its width) keeps its top
+    let plate = slab(1.0, 1.0, 0.08, 0.0);
+    let c = cams(&plate, &line_skeleton(&plate, &[None]), &[]);
+    assert!(!c.cams[0].front && c.cams[0].view.direction.z.abs() > 0.999);
 }
