@@ -41,7 +41,7 @@ use crate::sheet::{mask_image, opened, without_nibs, without_stubs, Canvas, Dist
 
 pub const KIND: NodeKind = NodeKind {
     name: "composite",
-    version: 6,
+    version: 7,
     doc: "the multi-projection tactile sheet: part outlines and section textures placed by the layout, nearer parts hiding farther ones behind a gap",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -131,6 +131,13 @@ pub const KIND: NodeKind = NodeKind {
             unit: "mm",
             doc: "the most paper between section lines in the median before the part falls back (BANA: 2-3 mm)",
         },
+        ParamSpec {
+            name: "texture_bare_max",
+            ty: ParamType::Length { min: 0.1, max: 500.0 },
+            default: Default::Length(Length::mm(16.0)),
+            unit: "mm",
+            doc: "the widest patch of a part's visible inside that its section lines may leave without a line (the diameter of the largest disc none touches) before the part falls back: sections fanned over one side of a cup or an earpiece leave the other side bare",
+        },
     ],
     run,
 };
@@ -143,6 +150,9 @@ struct Placed {
     sections: Vec<Vec<Vec<[f64; 2]>>>,
     /// How many of them cross another in space (the sections' `crossing_sections`).
     crossing: usize,
+    /// The part this one repeats or mirrors (the cameras' `repeat_of` / `mirror_of`): a
+    /// uniform texture it is given is that part's, so two earpieces feel alike.
+    copy_of: Option<usize>,
 }
 
 /// A part's drawing before occlusion.
@@ -208,6 +218,7 @@ fn read(
         origins[k] = Some(point2(p.get("origin_mm").unwrap_or(&Json::Null), &what)?);
     }
     let mut views: Vec<Option<View>> = vec![None; names.len()];
+    let mut copy_of: Vec<Option<usize>> = vec![None; names.len()];
     for c in cameras
         .get("parts")
         .and_then(Json::as_array)
@@ -216,6 +227,11 @@ fn read(
     {
         let k = find(c.get("name").and_then(Json::as_str).unwrap_or(""), "the cameras")?;
         views[k] = Some(View::from_json(c).map_err(|e| NodeError::new(format!("part {:?}: {e}", names[k])))?);
+        for key in ["repeat_of", "mirror_of"] {
+            if let Some(n) = c.get(key).and_then(Json::as_str) {
+                copy_of[k] = Some(find(n, "the cameras' repeats")?);
+            }
+        }
     }
     let mut loops: Vec<Vec<Vec<Vec<[f64; 2]>>>> = vec![Vec::new(); names.len()];
     let mut crossing = vec![0usize; names.len()];
@@ -275,6 +291,7 @@ fn read(
             origin,
             sections: std::mem::take(&mut loops[k]),
             crossing: crossing[k],
+            copy_of: copy_of[k],
         });
     }
     Ok((paper, scale, order, placed))
@@ -668,6 +685,9 @@ struct Fallback {
     min_gap: f64,
     /// Their median at most this.
     max_gap: f64,
+    /// The widest disc of the part's visible inside that no line touches, at most this
+    /// across (px).
+    max_bare: f64,
     /// Half a pixel, as the check allows.
     tolerance: f64,
     pattern: Pattern,
@@ -681,7 +701,34 @@ struct PartReport {
     pattern: usize,
     why: Option<String>,
     gaps: Option<(f64, f64)>,
+    /// The largest bare disc's radius among the section lines, px ([`bare_radius`]).
+    bare: Option<f64>,
     hidden_share: f64,
+}
+
+/// The radius in px (to `cap` px, then `cap + 1`) of the largest disc inside a part's visible
+/// inside (silhouette less its outline and what nearer parts hide) that no texture line
+/// touches: the bare patch a finger finds where the sections leave part of a face without
+/// lines (a cup seen from its side, its sections fanned over one half).
+fn bare_radius(d: &Drawn, hidden: Option<&Canvas>, lines: &Canvas, cap: f64) -> f64 {
+    let win = d.silhouette.window();
+    let (c0, r0) = (win.col0 - 1, win.row0 - 1);
+    let (w, h) = ((win.col1 - win.col0 + 2) as usize, (win.row1 - win.row0 + 2) as usize);
+    let features = ndarray::Array2::from_shape_fn((h, w), |(row, col)| {
+        let (c, r) = (c0 + col as i64, r0 + row as i64);
+        let inside = d.silhouette.get(c, r) && !d.outline.get(c, r) && !hidden.is_some_and(|x| x.get(c, r));
+        !inside || lines.get(c, r)
+    });
+    let cap2 = ((cap + 1.0) * (cap + 1.0)).ceil() as u64;
+    let d2 = crate::raster::squared_edt_within(&features, cap2);
+    let most = d2
+        .iter()
+        .zip(features.iter())
+        .filter(|(_, &f)| !f)
+        .map(|(&x, _)| x)
+        .max()
+        .unwrap_or(0);
+    (most as f64).sqrt().min(cap + 1.0)
 }
 
 /// The part's inside (silhouette less its outline) filled with the baseline's uniform
@@ -727,8 +774,15 @@ fn composite(
             .then(a.cmp(&b))
     });
     let mut texture_of = vec![0; drawn.len()];
-    for (rank, &j) in by_size.iter().enumerate() {
+    let mut rank = 0;
+    for &j in by_size.iter().filter(|&&j| placed[j].copy_of.is_none()) {
         texture_of[j] = rank % TEXTURES.len();
+        rank += 1;
+    }
+    for j in 0..drawn.len() {
+        if let Some(i) = placed[j].copy_of {
+            texture_of[j] = texture_of[i];
+        }
     }
     // every nearer part hides its grown silhouette from the farther ones: their outlines
     // are erased there, their section lines drawn again stopping short of it
@@ -783,6 +837,7 @@ fn composite(
                 pattern: texture_of[j],
                 why: None,
                 gaps: None,
+                bare: None,
                 hidden_share,
             };
             let texture = if sections {
@@ -793,6 +848,7 @@ fn composite(
                     None => lines,
                     Some(f) => {
                         report.gaps = crate::kinds::tactile_check::gap_quantiles(&lines.mask, f.max_gap);
+                        report.bare = Some(bare_radius(d, h.as_ref(), &lines, f.max_bare));
                         let (crossing, count) = (placed[j].crossing, placed[j].sections.len());
                         let why = match report.gaps {
                             // a fan of cuts: their lines cross each other however far apart
@@ -810,6 +866,16 @@ fn composite(
                                 (median / res * 100.0).round() / 100.0,
                                 f.max_gap / res
                             )),
+                            // a fan of sections over one side of a face leaves the rest bare
+                            _ if report.bare.is_some_and(|r| 2.0 * r > f.max_bare + f.tolerance) => {
+                                let r = report.bare.unwrap_or(0.0);
+                                Some(format!(
+                                    "the section lines leave part of it bare: a patch {:.1} mm across{} has no line, over {:.1} mm",
+                                    (2.0 * r / res * 10.0).floor() / 10.0,
+                                    if r > f.max_bare { " or more" } else { "" },
+                                    f.max_bare / res
+                                ))
+                            }
                             _ => None,
                         };
                         if why.is_some() {
@@ -858,11 +924,19 @@ fn composite(
     // read less surely in the small parts that fall back most), the largest first, so
     // neighbours differ where they can
     if let Some(f) = fallback {
+        // a repeat or mirror takes its original's texture where both fall back
+        let falls: Vec<bool> = parts.iter().map(|p| p.2.why.is_some()).collect();
+        let shares = |j: usize| placed[j].copy_of.filter(|&i| falls[i] && falls[j]);
         let mut rank = 0;
         for &j in &by_size {
-            if parts[j].2.why.is_some() {
+            if falls[j] && shares(j).is_none() {
                 parts[j].2.pattern = rank % FALLBACK_TEXTURES;
                 rank += 1;
+            }
+        }
+        for j in 0..parts.len() {
+            if let Some(i) = shares(j) {
+                parts[j].2.pattern = parts[i].2.pattern;
             }
         }
         parts
@@ -924,6 +998,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         "uniform" => Some(Fallback {
             min_gap: widths[3].max(0.0),
             max_gap: params.length("texture_gap_max")?.to_px(px),
+            max_bare: params.length("texture_bare_max")?.to_px(px),
             tolerance: 0.5,
             pattern,
         }),
@@ -958,6 +1033,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         }
         if let Some(why) = &report.why {
             j["fallback"] = json!(why);
+        }
+        if let Some(bare) = report.bare {
+            j["section_bare_mm"] = json!(crate::sheet::r6(2.0 * bare / res));
         }
         if let Some((p5, median)) = report.gaps {
             j["section_gap_p5_mm"] = json!(crate::sheet::r6(p5 / res));
