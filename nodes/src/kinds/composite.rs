@@ -713,7 +713,10 @@ struct PartReport {
 fn bare_radius(d: &Drawn, hidden: Option<&Canvas>, lines: &Canvas, cap: f64) -> f64 {
     let win = d.silhouette.window();
     let (c0, r0) = (win.col0 - 1, win.row0 - 1);
-    let (w, h) = ((win.col1 - win.col0 + 2) as usize, (win.row1 - win.row0 + 2) as usize);
+    let (w, h) = (
+        (win.col1 - win.col0 + 2) as usize,
+        (win.row1 - win.row0 + 2) as usize,
+    );
     let features = ndarray::Array2::from_shape_fn((h, w), |(row, col)| {
         let (c, r) = (c0 + col as i64, r0 + row as i64);
         let inside = d.silhouette.get(c, r) && !d.outline.get(c, r) && !hidden.is_some_and(|x| x.get(c, r));
@@ -774,10 +777,12 @@ fn composite(
             .then(a.cmp(&b))
     });
     let mut texture_of = vec![0; drawn.len()];
-    let mut rank = 0;
-    for &j in by_size.iter().filter(|&&j| placed[j].copy_of.is_none()) {
+    for (rank, &j) in by_size
+        .iter()
+        .filter(|&&j| placed[j].copy_of.is_none())
+        .enumerate()
+    {
         texture_of[j] = rank % TEXTURES.len();
-        rank += 1;
     }
     for j in 0..drawn.len() {
         if let Some(i) = placed[j].copy_of {
@@ -1093,6 +1098,11 @@ mod tests {
         (KIND.run)(&Inputs::new(m), &Params::new(p), &ctx)
     }
 
+    /// The bare-patch rule off: the tests' line sets cover a strip of a box, not all of it.
+    fn no_bare() -> (&'static str, ParamValue) {
+        ("texture_bare_max", ParamValue::Length(Length::mm(500.0)))
+    }
+
     /// A big box behind, a smaller one in front overlapping its lower right, both seen from
     /// the front (the master's view), not connected: the layout keeps the master's places.
     fn two_boxes() -> (Mesh, Json, Json) {
@@ -1270,7 +1280,7 @@ mod tests {
             {"name": "back", "sections": [{"loops": [sq(-1.8, 0.0, 1.2)]}, {"loops": [sq(-1.4, 0.4, 1.2)]}]},
             {"name": "front", "sections": [{"loops": [sq(-3.0, -3.0, 6.0)]}]},
         ]});
-        let out = run_composite(&m, &c, &l, Some(&sections), &[], None).unwrap();
+        let out = run_composite(&m, &c, &l, Some(&sections), &[no_bare()], None).unwrap();
         let tex = layer(&out, "back", "texture");
         assert!(tex.iter().any(|&b| b));
         let s = l["scale"].as_f64().unwrap();
@@ -1386,7 +1396,7 @@ mod tests {
         let (m, c, l) = two_boxes();
         // 4.5 mm apart: 4 mm of paper between lines, more than BANA's 3 mm
         let sections = line_sections(&l, 4.5);
-        let out = run_composite(&m, &c, &l, Some(&sections), &[], None).unwrap();
+        let out = run_composite(&m, &c, &l, Some(&sections), &[no_bare()], None).unwrap();
         let Value::Data(r) = &out["report"] else { panic!() };
         let back = &r["parts"][0];
         assert_eq!(back["name"], json!("back"));
@@ -1427,6 +1437,70 @@ mod tests {
     }
 
     #[test]
+    fn section_lines_over_part_of_a_face_leave_it_bare_and_fall_back() {
+        let (m, c, l) = two_boxes();
+        let s = l["scale"].as_f64().unwrap();
+        // lines 3 mm apart from y0 to y1 across the back box (mesh units about its centre)
+        let lines = |y0: f64, y1: f64| {
+            let n = ((y1 - y0) * s / 3.0).floor() as usize + 1;
+            let v: Vec<Json> = (0..n)
+                .map(
+                    |i| json!({"loops": [[[-2.2, y0 + i as f64 * 3.0 / s], [2.2, y0 + i as f64 * 3.0 / s]]]}),
+                )
+                .collect();
+            json!({"parts": [{"name": "back", "sections": v}, {"name": "front", "sections": []}]})
+        };
+        let back = |sections: &Json, extra: &[(&str, ParamValue)]| {
+            let out = run_composite(&m, &c, &l, Some(sections), extra, None).unwrap();
+            let Value::Data(r) = &out["report"] else { panic!() };
+            r["parts"][0].clone()
+        };
+        // the whole face lined: nothing bare wider than the spacing
+        let whole = back(&lines(-2.2, 2.2), &[]);
+        assert_eq!(whole["texture"], json!("sections"), "{whole}");
+        assert!(whole["section_bare_mm"].as_f64().unwrap() < 6.0, "{whole}");
+        // the lower third lined, the rest bare: it falls back, and the report says why
+        let third = back(&lines(-2.2, -0.9), &[]);
+        assert_eq!(third["texture"], json!("uniform"), "{third}");
+        assert!(third["fallback"].as_str().unwrap().contains("bare"), "{third}");
+        assert!(third["section_bare_mm"].as_f64().unwrap() > 16.0, "{third}");
+        // a wider allowance, or the thesis' keep, leaves the lines
+        let wide = ParamValue::Length(Length::mm(4.0 * s));
+        assert_eq!(
+            back(&lines(-2.2, -0.9), &[("texture_bare_max", wide)])["texture"],
+            json!("sections")
+        );
+        let keep = ("fallback", ParamValue::Choice("keep".into()));
+        assert_eq!(back(&lines(-2.2, -0.9), &[keep])["texture"], json!("sections"));
+    }
+
+    #[test]
+    fn a_repeat_that_falls_back_takes_its_originals_texture() {
+        let (m, mut c, l) = two_boxes();
+        // no sections: both parts are bare, and fall back
+        let none = json!({"parts": [{"name": "back", "sections": []}, {"name": "front", "sections": []}]});
+        let textures = |c: &Json| {
+            let out = run_composite(&m, c, &l, Some(&none), &[], None).unwrap();
+            let Value::Data(r) = &out["report"] else { panic!() };
+            let t: Vec<Json> = r["parts"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| p["uniform_texture"].clone())
+                .collect();
+            (t[0].clone(), t[1].clone())
+        };
+        let (a, b) = textures(&c);
+        assert!(
+            a.is_string() && b.is_string() && a != b,
+            "neighbours differ: {a} {b}"
+        );
+        c["parts"][1]["mirror_of"] = json!("back");
+        let (a, b) = textures(&c);
+        assert_eq!(a, b, "a mirror feels like its original");
+    }
+
+    #[test]
     fn sections_that_cross_in_space_fall_back_however_well_spaced_their_lines() {
         let (m, c, l) = two_boxes();
         // lines 3 mm apart, which pass the gap rules, but most of them cross another
@@ -1434,14 +1508,14 @@ mod tests {
         let n = sections["parts"][0]["sections"].as_array().unwrap().len();
         assert!(n >= 4, "{sections}");
         sections["parts"][0]["crossing_sections"] = json!(n / 2);
-        let out = run_composite(&m, &c, &l, Some(&sections), &[], None).unwrap();
+        let out = run_composite(&m, &c, &l, Some(&sections), &[no_bare()], None).unwrap();
         let Value::Data(r) = &out["report"] else { panic!() };
         let back = &r["parts"][0];
         assert_eq!(back["texture"], json!("uniform"), "{r}");
         assert!(back["fallback"].as_str().unwrap().contains("cross"), "{r}");
         // one crossing in ten sections is hidden by the fills: kept
         sections["parts"][0]["crossing_sections"] = json!(n / 10);
-        let out = run_composite(&m, &c, &l, Some(&sections), &[], None).unwrap();
+        let out = run_composite(&m, &c, &l, Some(&sections), &[no_bare()], None).unwrap();
         let Value::Data(r) = &out["report"] else { panic!() };
         assert_eq!(r["parts"][0]["texture"], json!("sections"), "{r}");
     }
