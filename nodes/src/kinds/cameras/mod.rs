@@ -75,8 +75,11 @@
 //!   with its connections' order swapped. Steep
 //!   views (tops, bottoms) have no vertical to keep: they take least-squares squared to the
 //!   page, the nearest of the four turns that lay the part's box edges along the page's
-//!   axes (reported as `box-aligned`), so a table top or a drawer seen from above is not
-//!   drawn at whatever angle the connections' offsets give (45° on the glass table's slabs).
+//!   axes that keeps every pair of connections the master sees side by side apart and in
+//!   order (reported as `box-aligned`; a slab whose nearest square turn would stand its two
+//!   legs one above the other takes the quarter turn), so a table top or a drawer seen from
+//!   above is not drawn at whatever angle the connections' offsets give (45° on the glass
+//!   table's slabs); where none of the four does (a seat over four legs), least squares.
 //!
 //! The camera's centre is c̄_j from the parts graph.
 //!

@@ -271,7 +271,7 @@ pub(super) enum Align {
     ThesisAverage,
     /// What `upright` does with a view from above or below, which shows no vertical: the
     /// least-squares turn, squared to the nearest turn that lays the part's box edges along
-    /// the page ([`box_aligned_turn`]). Not a parameter value.
+    /// the page ([`box_aligned_turns`]). Not a parameter value.
     BoxAligned,
 }
 
@@ -434,15 +434,16 @@ fn keeps_order(
     true
 }
 
-/// For a view from above or below, of the four turns about the view axis that lay one of
-/// the part's in-plane box axes (`axes` less the view axis `s`) along the page's vertical,
-/// the nearest to `alpha`: a table top, a mattress or a drawer seen from above keeps its
+/// For a view from above or below, the four turns about the view axis that lay one of the
+/// part's in-plane box axes (`axes` less the view axis `s`) along the page's vertical, the
+/// nearest to `alpha` first: a table top, a mattress or a drawer seen from above keeps its
 /// edges square to the page (the least-squares turn alone leaves it at whatever angle the
-/// connections' offsets give, 45° on a glass table's slabs), turned no more than 45° from
-/// where least squares put it. `upright` takes it only where the connections keep the
-/// left-right order the master shows, none pairing up ([`keeps_order`], strict).
-pub(super) fn box_aligned_turn(view: &View, axes: &[DVec3; 3], s: usize, alpha: f64) -> f64 {
-    let mut best = (f64::INFINITY, alpha);
+/// connections' offsets give, 45° on a glass table's slabs). `upright` takes the nearest of
+/// them that keeps the left-right order the master shows, none pairing up
+/// ([`keeps_order`], strict): a slab whose nearest square turn would stand two legs one
+/// above the other takes the quarter turn that lays them side by side.
+pub(super) fn box_aligned_turns(view: &View, axes: &[DVec3; 3], s: usize, alpha: f64) -> Vec<f64> {
+    let mut turns: Vec<(f64, f64)> = Vec::with_capacity(4);
     for (k, &a) in axes.iter().enumerate() {
         if k == s {
             continue;
@@ -453,13 +454,18 @@ pub(super) fn box_aligned_turn(view: &View, axes: &[DVec3; 3], s: usize, alpha: 
                 continue;
             }
             let t = wrap(x.atan2(y));
-            let d = wrap(t - alpha).abs();
-            if d < best.0 - 1e-12 {
-                best = (d, t);
-            }
+            turns.push((wrap(t - alpha).abs(), t));
         }
     }
-    best.1
+    // nearest first; ties (within rounding) by the order the axes give them
+    turns.sort_by(|a, b| {
+        if (a.0 - b.0).abs() <= 1e-12 {
+            std::cmp::Ordering::Equal
+        } else {
+            a.0.total_cmp(&b.0)
+        }
+    });
+    turns.into_iter().map(|t| t.1).collect()
 }
 
 /// The index of the PCA axis the camera looks along, and whether the front rule chose it
@@ -548,19 +554,10 @@ pub(super) fn part_camera(
             Some(a) => (a, Align::Upright),
             None if is_steep(initial.direction) => {
                 let ls = least_squares();
-                let squared = box_aligned_turn(&initial, &g.axes, s, ls);
-                if keeps_order(
-                    &turned(&initial, squared),
-                    center,
-                    conns,
-                    master,
-                    g.diagonal,
-                    true,
-                ) {
-                    (squared, Align::BoxAligned)
-                } else {
-                    (ls, Align::LeastSquares)
-                }
+                box_aligned_turns(&initial, &g.axes, s, ls)
+                    .into_iter()
+                    .find(|&t| keeps_order(&turned(&initial, t), center, conns, master, g.diagonal, true))
+                    .map_or((ls, Align::LeastSquares), |t| (t, Align::BoxAligned))
             }
             None => {
                 // a view that shows the vertical is never drawn upside down: where least

@@ -1085,3 +1085,44 @@ fn a_shallow_drawer_shows_its_front_a_plate_its_top() {
     let c = cams(&plate, &line_skeleton(&plate, &[None]), &[]);
     assert!(!c.cams[0].front && c.cams[0].view.direction.z.abs() > 0.999);
 }
+
+#[test]
+fn a_slab_on_two_posts_is_squared_with_its_posts_side_by_side_from_every_side() {
+    // a 2 x 1 slab on posts at its two ends: from every azimuth one of the four square turns
+    // lays the posts side by side in the master's order, though the nearest to least
+    // squares may stand them one above the other
+    let m = boxes(
+        &[
+            (0, [-1.0, -0.5, 1.0], [1.0, 0.5, 1.05]),
+            (1, [-0.95, -0.05, 0.0], [-0.85, 0.05, 1.0]),
+            (2, [0.85, -0.05, 0.0], [0.95, 0.05, 1.0]),
+        ],
+        &["slab", "post-left", "post-right"],
+    );
+    let sk = line_skeleton(
+        &m,
+        &[
+            Some((DVec3::new(-1.0, 0.0, 1.025), DVec3::new(1.0, 0.0, 1.025))),
+            Some((DVec3::new(-0.9, 0.0, 0.0), DVec3::new(-0.9, 0.0, 1.0))),
+            Some((DVec3::new(0.9, 0.0, 0.0), DVec3::new(0.9, 0.0, 1.0))),
+        ],
+    );
+    let square = |v: &View| v.right.x.abs().max(v.right.y.abs()) > 1.0 - 1e-9;
+    for az in (0..360).step_by(15) {
+        let master = ring_view(DVec3::new(0.0, 0.0, 0.5), az as f64);
+        let c = cameras_under(&m, &sk, &master, Align::Upright, FRONT);
+        assert!(c[0].view.direction.z < -0.999, "azimuth {az}");
+        assert_eq!(c[0].align, Align::BoxAligned, "azimuth {az}");
+        assert!(square(&c[0].view), "azimuth {az}: {:?}", c[0].view.right);
+        // where the master sees the posts apart, the slab's picture has them apart, in order
+        let (l, r) = (DVec3::new(-0.9, 0.0, 1.0), DVec3::new(0.9, 0.0, 1.0));
+        let w = (r - l).dot(master.right);
+        if w.abs() > 0.2 {
+            let x = (r - l).dot(c[0].view.right);
+            assert!(
+                x * w > 0.0 && x.abs() > 0.2,
+                "azimuth {az}: {x} against the master's {w}"
+            );
+        }
+    }
+}
