@@ -53,8 +53,9 @@
 //! depth, keeps its top; 0.3 before 2026-12-22 left the furniture meshes' drawers, at 0.18,
 //! seen from above). The sign is chosen so the camera's eye is on the master's side
 //! (direction·master.direction > 0; when perpendicular, looking down, then along the
-//! master's right); a view within 30° of the vertical looks down whatever the sign of its
-//! small lean toward the master (which had shown a board, a drawer or a label from below). The up vector starts from B.7's vector field (Lopes et al.), evaluated
+//! master's right); with `face = "front"` a view within 30° of the vertical looks down
+//! whatever the sign of its small lean toward the master (B.6's half-space rule, which
+//! `face = "largest"` keeps, had shown a board, a drawer or a label from below). The up vector starts from B.7's vector field (Lopes et al.), evaluated
 //! in the thesis' frame (master's right, master's direction, z), then the camera turns
 //! about its view axis (`align`):
 //! - `least-squares`: so that for every connection point a_ij the horizontal offset v·x'_j

@@ -241,11 +241,12 @@ pub(super) fn turned(view: &View, alpha: f64) -> View {
     View::new(view.direction, up, view.center)
 }
 
-/// The sign of a part's view axis that puts the eye on the master's side; a view from above
-/// or below ([`is_steep`]) looks down, whatever the few degrees by which its axis leans
-/// toward or away from the master (a drawer's lid or a board, not their undersides).
-pub(super) fn master_side(e: DVec3, master: &View) -> DVec3 {
-    let order = if is_steep(e) {
+/// The sign of a part's view axis that puts the eye on the master's side (B.6: the part
+/// camera in the master's half-space); with `look_down`, a view from above or below
+/// ([`is_steep`]) looks down, whatever the few degrees by which its axis leans toward or
+/// away from the master (a drawer's lid or a board, not their undersides).
+pub(super) fn master_side(e: DVec3, master: &View, look_down: bool) -> DVec3 {
+    let order = if look_down && is_steep(e) {
         [(DVec3::Z, -1.0), (master.direction, 1.0), (master.right, 1.0)]
     } else {
         [(master.direction, 1.0), (DVec3::Z, -1.0), (master.right, 1.0)]
@@ -544,7 +545,8 @@ pub(super) fn part_camera(
     }
     let dropped = dropped_axis(&g.axes, skeleton);
     let (s, front) = view_axis(g, dropped, face, master);
-    let d = master_side(g.axes[s], master);
+    // the thesis' face rule keeps B.6's half-space sign as printed, even for a top
+    let d = master_side(g.axes[s], master, matches!(face, FaceRule::Front { .. }));
     let initial = View::new(d, field_up(d, master), center);
     let least_squares = || up_rotation(&initial, center, conns, master, g.diagonal);
     let (alpha, align) = match align {

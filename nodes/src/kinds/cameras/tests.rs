@@ -1063,6 +1063,18 @@ fn a_top_is_seen_from_above_however_it_leans() {
             "tilt {tilt}: {:?}",
             c.cams[0].view.direction
         );
+        // B.6 as printed (the thesis' face rule) puts the eye in the master's half-space,
+        // which for one of the two leans is below the board
+        let thesis = cams(
+            &m,
+            &sk,
+            &[
+                ("azimuth", ParamValue::Float(0.0)),
+                ("face", ParamValue::Choice("largest".into())),
+            ],
+        );
+        let d = thesis.cams[0].view.direction;
+        assert!(d.z.abs() > 0.99 && d.y > 0.0, "tilt {tilt}: {d:?}");
     }
 }
 
