@@ -376,22 +376,6 @@ pub(super) fn thesis_average(
     roots.iter().sum::<f64>() / roots.len() as f64
 }
 
-/// The turn that brings the view's up onto the world vertical, if the view shows the
-/// vertical (it is not within [`STEEP_DEG`] of looking straight up or down) and the turned
-/// view keeps the left-right order the master shows between the centre and the connection
-/// points (no pair of them swaps sides).
-pub(super) fn upright_turn(
-    view: &View,
-    center: DVec3,
-    connections: &[DVec3],
-    master: &View,
-    scale: f64,
-) -> Option<f64> {
-    let alpha = upright_alpha(view)?;
-    let upright = turned(view, alpha);
-    keeps_order(&upright, center, connections, master, scale, false).then_some(alpha)
-}
-
 /// The turn that brings the view's up onto the world vertical, if the view shows it (it is
 /// not within [`STEEP_DEG`] of looking straight up or down).
 fn upright_alpha(view: &View) -> Option<f64> {
@@ -458,14 +442,8 @@ pub(super) fn box_aligned_turns(view: &View, axes: &[DVec3; 3], s: usize, alpha:
             turns.push((wrap(t - alpha).abs(), t));
         }
     }
-    // nearest first; ties (within rounding) by the order the axes give them
-    turns.sort_by(|a, b| {
-        if (a.0 - b.0).abs() <= 1e-12 {
-            std::cmp::Ordering::Equal
-        } else {
-            a.0.total_cmp(&b.0)
-        }
-    });
+    // nearest first (a stable sort: of equally near turns, the axes' order)
+    turns.sort_by(|a, b| a.0.total_cmp(&b.0));
     turns.into_iter().map(|t| t.1).collect()
 }
 
@@ -551,28 +529,33 @@ pub(super) fn part_camera(
     let least_squares = || up_rotation(&initial, center, conns, master, g.diagonal);
     let (alpha, align) = match align {
         // BoxAligned is only ever reported, never asked for: it is upright's steep case
-        Align::Upright | Align::BoxAligned => match upright_turn(&initial, center, conns, master, g.diagonal)
-        {
-            Some(a) => (a, Align::Upright),
-            None if is_steep(initial.direction) => {
-                let ls = least_squares();
-                box_aligned_turns(&initial, &g.axes, s, ls)
-                    .into_iter()
-                    .find(|&t| keeps_order(&turned(&initial, t), center, conns, master, g.diagonal, true))
-                    .map_or((ls, Align::LeastSquares), |t| (t, Align::BoxAligned))
-            }
-            None => {
+        Align::Upright | Align::BoxAligned => {
+            let in_order = |t: f64, strict: bool| {
+                keeps_order(&turned(&initial, t), center, conns, master, g.diagonal, strict)
+            };
+            match upright_alpha(&initial) {
+                Some(up) if in_order(up, false) => (up, Align::Upright),
                 // a view that shows the vertical is never drawn upside down: where least
                 // squares would turn the world's up below the page's horizontal (a bed frame
                 // seen end on, its connections one behind the other), the upright turn is the
                 // lesser harm to the left-right order
-                let ls = least_squares();
-                match upright_alpha(&initial) {
-                    Some(up) if turned(&initial, ls).up.z < 0.0 => (up, Align::Upright),
-                    _ => (ls, Align::LeastSquares),
+                Some(up) => {
+                    let ls = least_squares();
+                    if turned(&initial, ls).up.z < 0.0 {
+                        (up, Align::Upright)
+                    } else {
+                        (ls, Align::LeastSquares)
+                    }
+                }
+                None => {
+                    let ls = least_squares();
+                    box_aligned_turns(&initial, &g.axes, s, ls)
+                        .into_iter()
+                        .find(|&t| in_order(t, true))
+                        .map_or((ls, Align::LeastSquares), |t| (t, Align::BoxAligned))
                 }
             }
-        },
+        }
         Align::LeastSquares => (least_squares(), Align::LeastSquares),
         Align::ThesisAverage => (
             thesis_average(&initial, center, conns, master, g.diagonal),

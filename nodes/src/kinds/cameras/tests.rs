@@ -505,20 +505,24 @@ const FRONT: FaceRule = FaceRule::Front { share: 0.3 };
 /// An open carcass (sides, top, bottom, back, a shelf), two doors on its lower front and a
 /// drawer box (wider and deeper than high) in the bay above the shelf.
 fn cabinet() -> (Mesh, Json) {
-    let m = boxes(
-        &[
-            (0, [-0.5, -0.25, 0.0], [-0.46, 0.25, 1.2]),
-            (0, [0.46, -0.25, 0.0], [0.5, 0.25, 1.2]),
-            (0, [-0.46, -0.25, 0.0], [0.46, 0.25, 0.04]),
-            (0, [-0.46, -0.25, 1.16], [0.46, 0.25, 1.2]),
-            (0, [-0.46, 0.21, 0.04], [0.46, 0.25, 1.16]),
-            (0, [-0.46, -0.25, 0.8], [0.46, 0.21, 0.84]),
-            (1, [-0.46, -0.27, 0.04], [-0.005, -0.25, 0.8]),
-            (2, [0.005, -0.27, 0.04], [0.46, -0.25, 0.8]),
-            (3, [-0.46, -0.25, 0.84], [0.46, 0.2, 1.04]),
-        ],
-        &["carcass", "door-left", "door-right", "drawer"],
-    );
+    cabinet_with(&[])
+}
+
+/// [`cabinet`] with `extra` boxes added to its parts.
+fn cabinet_with(extra: &[(usize, [f64; 3], [f64; 3])]) -> (Mesh, Json) {
+    let mut list = vec![
+        (0, [-0.5, -0.25, 0.0], [-0.46, 0.25, 1.2]),
+        (0, [0.46, -0.25, 0.0], [0.5, 0.25, 1.2]),
+        (0, [-0.46, -0.25, 0.0], [0.46, 0.25, 0.04]),
+        (0, [-0.46, -0.25, 1.16], [0.46, 0.25, 1.2]),
+        (0, [-0.46, 0.21, 0.04], [0.46, 0.25, 1.16]),
+        (0, [-0.46, -0.25, 0.8], [0.46, 0.21, 0.84]),
+        (1, [-0.46, -0.27, 0.04], [-0.005, -0.25, 0.8]),
+        (2, [0.005, -0.27, 0.04], [0.46, -0.25, 0.8]),
+        (3, [-0.46, -0.25, 0.84], [0.46, 0.2, 1.04]),
+    ];
+    list.extend_from_slice(extra);
+    let m = boxes(&list, &["carcass", "door-left", "door-right", "drawer"]);
     let z = |x: f64, y: f64, z0: f64, z1: f64| Some((DVec3::new(x, y, z0), DVec3::new(x, y, z1)));
     let sk = line_skeleton(
         &m,
@@ -990,27 +994,10 @@ fn chess_board_timing() {
 /// [`cabinet`] with a raised stile along each door's inner edge: the right door is the left
 /// one turned a half turn about its own normal (and its mirror image), not a shifted copy.
 fn cabinet_with_handles() -> (Mesh, Json) {
-    let (cab, _) = cabinet();
-    let mut list: Vec<(usize, [f64; 3], [f64; 3])> = Vec::new();
-    for (k, c) in cab.vertices.chunks(8).enumerate() {
-        let lo = c[0].map(f64::from);
-        let hi = c[6].map(f64::from);
-        list.push((cab.triangle_parts[12 * k] as usize, lo, hi));
-    }
-    list.push((1, [-0.085, -0.31, 0.04], [-0.005, -0.27, 0.8]));
-    list.push((2, [0.005, -0.31, 0.04], [0.085, -0.27, 0.8]));
-    let m = boxes(&list, &["carcass", "door-left", "door-right", "drawer"]);
-    let z = |x: f64, y: f64, z0: f64, z1: f64| Some((DVec3::new(x, y, z0), DVec3::new(x, y, z1)));
-    let sk = line_skeleton(
-        &m,
-        &[
-            z(0.0, 0.0, 0.05, 1.15),
-            z(-0.23, -0.26, 0.1, 0.75),
-            z(0.23, -0.26, 0.1, 0.75),
-            Some((DVec3::new(-0.4, -0.02, 0.94), DVec3::new(0.4, -0.02, 0.94))),
-        ],
-    );
-    (m, sk)
+    cabinet_with(&[
+        (1, [-0.085, -0.31, 0.04], [-0.005, -0.27, 0.8]),
+        (2, [0.005, -0.31, 0.04], [0.085, -0.27, 0.8]),
+    ])
 }
 
 #[test]

@@ -734,6 +734,29 @@ fn bare_radius(d: &Drawn, hidden: Option<&Canvas>, lines: &Canvas, cap: f64) -> 
     (most as f64).sqrt().min(cap + 1.0)
 }
 
+/// Per part, the index of its uniform texture among `count`: the parts `takes` names, the
+/// largest first (`by_size`), cycle through them, so neighbours differ where they can; a
+/// repeat or mirror whose original takes one too gets the original's, so the two feel alike.
+fn textures_by_size(
+    by_size: &[usize],
+    placed: &[Placed],
+    takes: impl Fn(usize) -> bool,
+    count: usize,
+) -> Vec<usize> {
+    let shares = |j: usize| placed[j].copy_of.filter(|&i| takes(i) && takes(j));
+    let mut index = vec![0; placed.len()];
+    let originals = by_size.iter().filter(|&&j| takes(j) && shares(j).is_none());
+    for (rank, &j) in originals.enumerate() {
+        index[j] = rank % count;
+    }
+    for j in 0..placed.len() {
+        if let Some(i) = shares(j) {
+            index[j] = index[i];
+        }
+    }
+    index
+}
+
 /// The part's inside (silhouette less its outline) filled with the baseline's uniform
 /// texture `t`, anchored to the paper like the baseline's.
 fn uniform_texture(d: &Drawn, pattern: &Pattern, t: usize) -> Canvas {
@@ -776,19 +799,7 @@ fn composite(
             .cmp(&drawn[a].silhouette.count())
             .then(a.cmp(&b))
     });
-    let mut texture_of = vec![0; drawn.len()];
-    for (rank, &j) in by_size
-        .iter()
-        .filter(|&&j| placed[j].copy_of.is_none())
-        .enumerate()
-    {
-        texture_of[j] = rank % TEXTURES.len();
-    }
-    for j in 0..drawn.len() {
-        if let Some(i) = placed[j].copy_of {
-            texture_of[j] = texture_of[i];
-        }
-    }
+    let texture_of = textures_by_size(&by_size, placed, |_| true, TEXTURES.len());
     // every nearer part hides its grown silhouette from the farther ones: their outlines
     // are erased there, their section lines drawn again stopping short of it
     let mut rank = vec![0; drawn.len()];
@@ -929,20 +940,10 @@ fn composite(
     // read less surely in the small parts that fall back most), the largest first, so
     // neighbours differ where they can
     if let Some(f) = fallback {
-        // a repeat or mirror takes its original's texture where both fall back
         let falls: Vec<bool> = parts.iter().map(|p| p.2.why.is_some()).collect();
-        let shares = |j: usize| placed[j].copy_of.filter(|&i| falls[i] && falls[j]);
-        let mut rank = 0;
-        for &j in &by_size {
-            if falls[j] && shares(j).is_none() {
-                parts[j].2.pattern = rank % FALLBACK_TEXTURES;
-                rank += 1;
-            }
-        }
-        for j in 0..parts.len() {
-            if let Some(i) = shares(j) {
-                parts[j].2.pattern = parts[i].2.pattern;
-            }
+        let patterns = textures_by_size(&by_size, placed, |j| falls[j], FALLBACK_TEXTURES);
+        for (j, part) in parts.iter_mut().enumerate().filter(|(j, _)| falls[*j]) {
+            part.2.pattern = patterns[j];
         }
         parts
             .par_iter_mut()
