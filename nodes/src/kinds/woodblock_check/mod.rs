@@ -37,12 +37,28 @@
 //! the print's pixels, under `max_white_loss` (2%); also given as a share of the photo's pixels
 //! darker than that.
 //!
+//! **Likeness** (issue 30), on the same raster and the same blurred photo:
+//! - *SSIM* of L* between the preview and the blurred photo (Wang et al. 2004: Gaussian window
+//!   of σ = `ssim_sigma`, 1.5 mm, the `gaussian-blur` kind's kernel with mirrored borders,
+//!   population moments, constants for a data range of 100, averaged over every pixel); the
+//!   *floor* is the same SSIM for the colour map. The rule: the preview's SSIM is at least the
+//!   floor plus `min_ssim_margin` (0): the blocks beyond the colour map must not make the print
+//!   less like the photo than the flat colour map is;
+//! - *blotches*: the 8-connected pieces where the preview is more than `blotch_darker` (20) L*
+//!   darker than the blurred photo, of `blotch_min_area` to `blotch_max_area` (0.5-50 mm²), per
+//!   100 cm² of print, at most `max_blotches` (15): dark spots the photo does not have;
+//! - *region ΔE* (with the `regions` input, the semantic map on this raster): per named region,
+//!   CIE76 between the preview's and the blurred photo's mean Lab over it; the worst at most
+//!   `max_region_delta_e` (10).
+//!
 //! **Picture**: the preview, faded to half, with thin relief boxed in red, narrow slits in
 //! blue, specks in orange, white loss filled cyan, the worst ΔE cells outlined yellow when the
-//! ΔE rule fails and the shadow overlap of a failing wet block hatched magenta.
+//! ΔE rule fails and the shadow overlap of a failing wet block hatched magenta, blotches
+//! outlined dark red, and a region over its ΔE limit dotted yellow.
 
 mod colour;
 mod geometry;
+mod likeness;
 
 use ndarray::{Array2, Array3};
 use rayon::prelude::*;
@@ -58,8 +74,8 @@ use geometry::{pieces, wood_rules, Piece, Scale};
 
 pub const KIND: NodeKind = NodeKind {
     name: "woodblock-check",
-    version: 1,
-    doc: "measures a woodblock set and its preview: thin relief and slits after spot compensation, specks, shadow share, ΔE against the photo and its floor, white loss",
+    version: 2,
+    doc: "measures a woodblock set and its preview: thin relief and slits after spot compensation, specks, shadow share, ΔE against the photo and its floor, white loss, SSIM against its floor, blotches, region ΔE",
     inputs: &[
         PortSpec::new("blocks", PortType::Layers, "the `blocks` kind's wood blocks (meta role masking/wet/shadow/dry/detail)"),
         PortSpec::new(
@@ -69,6 +85,11 @@ pub const KIND: NodeKind = NodeKind {
         ),
         PortSpec::new("photo", PortType::Image, "the photograph the print reproduces"),
         PortSpec::new("color_map", PortType::Labels, "the colour map (palette index per pixel, with its colours)"),
+        PortSpec::optional(
+            "regions",
+            PortType::Labels,
+            "the semantic map on the blocks' raster (unwired: no region ΔE)",
+        ),
     ],
     outputs: &[
         PortSpec::new("report", PortType::Data, "per rule value, limit, pass and places in mm; per block and in total"),
@@ -181,6 +202,55 @@ pub const KIND: NodeKind = NodeKind {
             doc: "a preview pixel this close (CIE76) to the paper is left paper-white",
         },
         ParamSpec {
+            name: "ssim_sigma",
+            ty: ParamType::Length { min: 0.01, max: 100.0 },
+            default: Default::Length(Length::mm(1.5)),
+            unit: "mm",
+            doc: "σ of the SSIM's Gaussian window",
+        },
+        ParamSpec {
+            name: "min_ssim_margin",
+            ty: ParamType::Float { min: -1.0, max: 1.0 },
+            default: Default::Float(0.0),
+            unit: "",
+            doc: "the preview's SSIM must be at least the colour map's plus this",
+        },
+        ParamSpec {
+            name: "blotch_darker",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Float(20.0),
+            unit: "L*",
+            doc: "a blotch is where the preview is more than this darker than the blurred photo",
+        },
+        ParamSpec {
+            name: "blotch_min_area",
+            ty: ParamType::Float { min: 0.0, max: 1.0e6 },
+            default: Default::Float(0.5),
+            unit: "mm²",
+            doc: "dark pieces smaller than this are not counted as blotches",
+        },
+        ParamSpec {
+            name: "blotch_max_area",
+            ty: ParamType::Float { min: 0.0, max: 1.0e6 },
+            default: Default::Float(50.0),
+            unit: "mm²",
+            doc: "dark pieces larger than this are not counted as blotches",
+        },
+        ParamSpec {
+            name: "max_blotches",
+            ty: ParamType::Float { min: 0.0, max: 1.0e6 },
+            default: Default::Float(15.0),
+            unit: "per 100 cm²",
+            doc: "the most blotches the print may have per 100 cm²",
+        },
+        ParamSpec {
+            name: "max_region_delta_e",
+            ty: ParamType::Float { min: 0.0, max: 1.0e3 },
+            default: Default::Float(10.0),
+            unit: "ΔE",
+            doc: "every region's mean colour in the preview within this (CIE76) of the photo's",
+        },
+        ParamSpec {
             name: "max_places",
             ty: ParamType::Int { min: 0, max: 100_000 },
             default: Default::Int(20),
@@ -239,6 +309,16 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             cmap.regions()
         )));
     }
+    let regions = match inputs.get("regions") {
+        None => None,
+        Some(_) => {
+            let r = inputs.labels("regions")?;
+            if r.labels.dim() != (h, w) {
+                return Err(size_error("input", "\"regions\" ", r.labels.dim(), (h, w)));
+            }
+            Some(r)
+        }
+    };
     let scale = ctx.scale_for(w, h);
     let s = Scale {
         px_per_mm: scale.px_per_mm,
@@ -481,6 +561,100 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         "places_left_off": loss_pieces.len().saturating_sub(max_places),
     });
 
+    // ---- likeness: SSIM of L* against the colour map's, blotches, region ΔE
+    let target_l = likeness::channel(&target, 0);
+    let preview_l = likeness::channel(&prev_lab, 0);
+    let cmap_lab = Array3::from_shape_fn((h, w, 3), |(y, x, k)| match cmap.labels[[y, x]] {
+        UNLABELED => target[[y, x, k]],
+        l => region_lab[l as usize][k] as f32,
+    });
+    let cmap_l = likeness::channel(&cmap_lab, 0);
+    let ssim_sigma = px("ssim_sigma")?;
+    let (ssim_preview, ssim_floor) = rayon::join(
+        || likeness::ssim(&preview_l, &target_l, ssim_sigma),
+        || likeness::ssim(&cmap_l, &target_l, ssim_sigma),
+    );
+    let ssim_margin = params.float("min_ssim_margin")?;
+    let ssim_pass = ssim_preview >= ssim_floor + ssim_margin;
+    let ssim_json = json!({
+        "rule": "min_ssim_margin",
+        "sigma_mm": r6(s.mm(ssim_sigma)),
+        "value": r6(ssim_preview),
+        "floor": r6(ssim_floor),
+        "above_floor": r6(ssim_preview - ssim_floor),
+        "limit": r6(ssim_margin),
+        "pass": ssim_pass,
+    });
+    let mm2 = s.px_per_mm * s.px_per_mm;
+    let blotch_list = likeness::blotches(
+        &preview_l,
+        &target_l,
+        params.float("blotch_darker")?,
+        params.float("blotch_min_area")? * mm2,
+        params.float("blotch_max_area")? * mm2,
+    );
+    let print_cm2 = (w * h) as f64 / mm2 / 100.0;
+    let blotch_density = blotch_list.len() as f64 * 100.0 / print_cm2;
+    let max_blotches = params.float("max_blotches")?;
+    let blotch_pass = blotch_density <= max_blotches;
+    let mut by_size: Vec<&Piece> = blotch_list.iter().collect();
+    by_size.sort_by_key(|p| std::cmp::Reverse(p.pixels));
+    let blotch_json = json!({
+        "rule": "max_blotches",
+        "darker": r6(params.float("blotch_darker")?),
+        "area_mm2": [r6(params.float("blotch_min_area")?), r6(params.float("blotch_max_area")?)],
+        "count": blotch_list.len(),
+        "value": r6(blotch_density),
+        "limit": r6(max_blotches),
+        "pass": blotch_pass,
+        "places": by_size.iter().take(max_places).map(|p| json!({
+            "at_mm": s.at(p.centre[0], p.centre[1]),
+            "area_mm2": r6(p.pixels as f64 / mm2),
+        })).collect::<Vec<_>>(),
+        "places_left_off": blotch_list.len().saturating_sub(max_places),
+    });
+    let max_region_de = params.float("max_region_delta_e")?;
+    let region_list = regions.map(|r| likeness::region_colours(&r.labels, &prev_lab, &target));
+    let worst_region = region_list.as_ref().and_then(|l| {
+        l.iter()
+            .max_by(|a, b| a.delta_e.total_cmp(&b.delta_e).then(b.label.cmp(&a.label)))
+    });
+    let region_name = |l: u32| {
+        regions
+            .and_then(|r| r.names.get(l as usize).cloned())
+            .unwrap_or_else(|| format!("region {l}"))
+    };
+    let regions_pass = worst_region.is_none_or(|r| r.delta_e <= max_region_de);
+    let failing_regions: Vec<u32> = region_list
+        .iter()
+        .flatten()
+        .filter(|r| r.delta_e > max_region_de)
+        .map(|r| r.label)
+        .collect();
+    let region_json = match &region_list {
+        None => Json::Null,
+        Some(list) => json!({
+            "rule": "max_region_delta_e",
+            "value": worst_region.map(|r| r6(r.delta_e)),
+            "worst": worst_region.map(|r| region_name(r.label)),
+            "limit": r6(max_region_de),
+            "pass": regions_pass,
+            "regions": list.iter().map(|r| json!({
+                "region": region_name(r.label),
+                "label": r.label,
+                "area_mm2": r6(r.pixels as f64 / mm2),
+                "at_mm": s.at(r.centre[0], r.centre[1]),
+                "preview_lab": r.print.map(r6),
+                "photo_lab": r.photo.map(r6),
+                "delta_e": r6(r.delta_e),
+                "pass": r.delta_e <= max_region_de,
+            })).collect::<Vec<_>>(),
+        }),
+    };
+    if region_list.is_none() {
+        notes.push("no regions input: region ΔE not measured".into());
+    }
+
     // ---- shadow share per wet colour block
     let mut shadow = Array2::from_elem((h, w), false);
     for l in blocks.iter().filter(|l| l.role() == Some("shadow")) {
@@ -566,7 +740,10 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         && speck_json["pass"] == json!(true)
         && de_pass
         && white_json["pass"] == json!(true)
-        && failing_wet.is_empty();
+        && failing_wet.is_empty()
+        && ssim_pass
+        && blotch_pass
+        && regions_pass;
     let report = json!({
         "size_px": [w, h],
         "px_per_mm": r6(s.px_per_mm),
@@ -579,6 +756,9 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         "shadow_share": shadow_json,
         "delta_e": de_json,
         "white_loss": white_json,
+        "ssim": ssim_json,
+        "blotches": blotch_json,
+        "region_delta_e": region_json,
         "total": {
             "blocks": blocks.len(),
             "wood_violations": wood_violations,
@@ -588,6 +768,11 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             "floor_delta_e": r6(mean_floor),
             "white_loss": r6(loss_share),
             "worst_shadow_share": worst_shadow.as_ref().map(|(v, _)| r6(*v)),
+            "ssim": r6(ssim_preview),
+            "ssim_floor": r6(ssim_floor),
+            "blotches_per_100cm2": r6(blotch_density),
+            "worst_region_delta_e": worst_region.map(|r| r6(r.delta_e)),
+            "pass": pass,
         },
         "notes": notes,
         "pass": pass,
@@ -644,6 +829,16 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             let b = p.bbox.map(|v| v as f64);
             outline(&mut rgb, b, 1, [1.0, 0.5, 0.0]);
         }
+    }
+    if let (Some(r), false) = (regions, failing_regions.is_empty()) {
+        for ((y, x), &l) in r.labels.indexed_iter() {
+            if (x % 3 == 0 && y % 3 == 0) && failing_regions.contains(&l) {
+                put(&mut rgb, y, x, [0.95, 0.85, 0.0]);
+            }
+        }
+    }
+    for p in &blotch_list {
+        outline(&mut rgb, p.bbox.map(|v| v as f64), 1, [0.55, 0.0, 0.1]);
     }
     let to_mask = |b: [f64; 4]| b.map(|v| v / kf);
     for r in &results {
