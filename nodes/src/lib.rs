@@ -20,6 +20,7 @@ pub mod sheet;
 pub mod slice;
 pub mod sparse;
 pub mod superpixels;
+mod tone;
 pub mod trace;
 pub mod wood;
 

@@ -8,16 +8,24 @@
 //! display colour) and optionally `lab` (the cluster centre to measure against; without it
 //! the Lab of the display colour is used). Fully transparent pixels (alpha 0) are left
 //! [`UNLABELED`]. Every pixel is independent, so the result does not depend on threads.
+//!
+//! `smooth` (ours, issue 30; 0 by default, the thesis' per-pixel map): the photo is first
+//! blurred in linear light by a Gaussian of that σ (the `gaussian-blur` kind's kernel), so the
+//! map is the photo's colours at the scale a print holds. The woodblock recipes build their
+//! blocks on such a map at 1 mm (the scale `woodblock-check` compares the print at): a dark
+//! thread of fur or a JPEG speck narrower than that is no region of its own and no dark spot
+//! on the print; the detail blocks print the dark lines that matter.
 
 use ndarray::Array2;
 use rayon::prelude::*;
 
 use crate::api::*;
 use crate::color;
+use crate::kinds::gaussian_blur;
 
 pub const KIND: NodeKind = NodeKind {
     name: "color-map",
-    version: 1,
+    version: 2,
     doc: "label every pixel with its nearest palette colour in CIE-Lab (the colour map)",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photograph"),
@@ -32,7 +40,13 @@ pub const KIND: NodeKind = NodeKind {
         PortType::Labels,
         "per pixel the index of its palette colour, named by its hex code; transparent pixels unlabeled",
     )],
-    params: &[],
+    params: &[ParamSpec {
+        name: "smooth",
+        ty: ParamType::Length { min: 0.0, max: 100.0 },
+        default: Default::Length(Length::mm(0.0)),
+        unit: "mm",
+        doc: "σ of a Gaussian blur (in linear light) of the photo before its pixels take their paint; 0 = none, the thesis",
+    }],
     run,
 };
 
@@ -44,10 +58,17 @@ pub(crate) struct Paint {
     pub lab: [f64; 3],
 }
 
-fn run(inputs: &Inputs, _params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
+fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
     let image = inputs.image("image")?;
     let paints = parse_palette(inputs.data("palette")?)?;
-    let labels = color_map(image, &paints);
+    let sigma = params
+        .length("smooth")?
+        .to_px(ctx.scale_for(image.width(), image.height()));
+    let labels = if sigma > 0.0 {
+        color_map(&gaussian_blur::blur_linear(image, sigma), &paints)
+    } else {
+        color_map(image, &paints)
+    };
     Ok(Outputs::from([(
         "labels",
         Value::Labels(LabelMap {

@@ -1,7 +1,19 @@
 //! `details`: the detail woodblocks (thesis 3.2.3 "Detail Woodblocks", appendix B.1.1),
 //! printed last, once the water has dried, with a darker paint of each colour.
 //!
-//! Two kinds of detail, over the whole image:
+//! `method = "tonal"` (the default, ours, issue 30): a detail goes where the photo is darker
+//! than the paint its colour prints there by at least `contrast` (15 L*, half the darker
+//! paint's 30), its L* blurred by σ = `scale` (0.3 mm) so the shapes follow the photo and not
+//! its grain, and also (in linear light, across regions) blurred by σ = `print_scale` (1 mm,
+//! the scale the print is seen and `woodblock-check` compares at), so a thin dark thread that the eye averages away is no
+//! hard dark line on the print (the detail paint is 30 darker: a dark spot the photo, seen at
+//! that scale, does not have); the shapes are opened then closed by a disk of radius `hold` (0.35 mm, half the
+//! narrowest relief the wood holds) and pieces and holes under `min_area` (1 mm²) are dropped
+//! and filled (see [`crate::tone`]). A detail block then prints dark where the photo is dark,
+//! at a scale the print holds: eyes, rims and stripes, never salt-and-pepper on fur. The edges
+//! are not added (a Canny edge on texture is no darker tone of the photo).
+//!
+//! `method = "minima"` (the thesis, B.1.1), two kinds of detail, over the whole image:
 //! - small dark regions: the 8-bit gray photo opened then closed with a disk of `smooth`
 //!   (0.25 mm), its gray k-means map with `k` = 50 levels (see [`crate::superpixels`]) closed
 //!   with a disk of `close` (0.25 mm), both disks at least one pixel (the 3x3 cross) at any
@@ -22,11 +34,12 @@ use crate::api::*;
 use crate::kinds::dilate::{check_size, optional_mask, paint_hex};
 use crate::kinds::shading::{detail_map, smoothed_gray};
 use crate::superpixels;
+use crate::tone::{self, Side};
 
 pub const KIND: NodeKind = NodeKind {
     name: "details",
-    version: 2,
-    doc: "detail blocks per colour: small dark gray minima and the edges of the dry area",
+    version: 3,
+    doc: "detail blocks per colour: where the photo is darker than the paint (tonal), or small dark gray minima and the edges of the dry area (the thesis)",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photograph"),
         PortSpec::new(
@@ -47,6 +60,48 @@ pub const KIND: NodeKind = NodeKind {
         "one detail block per colour",
     )],
     params: &[
+        ParamSpec {
+            name: "method",
+            ty: ParamType::Choice(&["tonal", "minima"]),
+            default: Default::Choice("tonal"),
+            unit: "",
+            doc: "tonal (ours): where the photo is darker than the paint at a holdable scale; minima: the thesis' k-means minima and dry edges (B.1.1)",
+        },
+        ParamSpec {
+            name: "scale",
+            ty: ParamType::Length { min: 0.0, max: 50.0 },
+            default: Default::Length(Length::mm(0.3)),
+            unit: "mm",
+            doc: "tonal: σ of the Gaussian the photo's L* is blurred by",
+        },
+        ParamSpec {
+            name: "print_scale",
+            ty: ParamType::Length { min: 0.0, max: 50.0 },
+            default: Default::Length(Length::mm(1.0)),
+            unit: "mm",
+            doc: "tonal: the photo must also be `contrast` darker than the paint blurred by this σ (0: not checked)",
+        },
+        ParamSpec {
+            name: "contrast",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Float(15.0),
+            unit: "L*",
+            doc: "tonal: a detail goes where the photo is at least this much darker than the paint",
+        },
+        ParamSpec {
+            name: "hold",
+            ty: ParamType::Length { min: 0.0, max: 50.0 },
+            default: Default::Length(Length::mm(0.35)),
+            unit: "mm",
+            doc: "tonal: radius of the disk the shapes are opened and closed by (parts narrower than twice it go)",
+        },
+        ParamSpec {
+            name: "min_area",
+            ty: ParamType::Float { min: 0.0, max: 1e6 },
+            default: Default::Float(1.0),
+            unit: "mm²",
+            doc: "tonal: pieces smaller than this are dropped, holes smaller than this filled",
+        },
         ParamSpec {
             name: "k",
             ty: ParamType::Int { min: 2, max: 256 },
@@ -111,7 +166,21 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let max_px = params.float("max_area")? * px_per_mm * px_per_mm;
     let k = params.int("k")? as usize;
     let contrast = params.int("min_contrast")? as u8;
-    let mask = details(image, water, edges, k, smooth, close, max_px, contrast);
+    let mask = if params.choice("method")? == "tonal" {
+        let contrast = params.float("contrast")?;
+        let light = tone::lightness(image, colors, params.length("scale")?.to_px(scale));
+        let mut dark = tone::beyond_paint(&light, colors, None, Side::Darker, contrast);
+        let seen = params.length("print_scale")?.to_px(scale);
+        if seen > 0.0 {
+            let coarse = tone::seen_lightness(image, seen);
+            let also = tone::beyond_paint(&coarse, colors, None, Side::Darker, contrast);
+            dark.zip_mut_with(&also, |d, &a| *d &= a);
+        }
+        let hold = params.length("hold")?.to_px(scale);
+        tone::holdable(&dark, hold, params.float("min_area")? * px_per_mm * px_per_mm)
+    } else {
+        details(image, water, edges, k, smooth, close, max_px, contrast)
+    };
     let mut layers = Vec::new();
     for c in 0..colors.regions() {
         let m = Array2::from_shape_fn((h, w), |p| mask[p] && colors.labels[p] == c as u32);

@@ -15,7 +15,13 @@
 //! 6. optionally (not in the thesis; 0 keeps everything) edge pieces shorter than
 //!    `min_length` are dropped: 8-connected components whose bounding-box diagonal is
 //!    shorter, the specks fur or paper texture leaves, which would print as masking-fluid
-//!    dots.
+//!    dots;
+//! 7. with the `colors` input (ours, issue 30; unwired, the thesis' edges), an edge pixel is
+//!    kept only where it separates paints that would harm each other by bleeding: within
+//!    `separation` (1 mm) of it lie pixels of two colours whose paints differ by at least
+//!    `min_paint_contrast` (25 ΔE, CIE76). An edge inside one colour region (fur, rock
+//!    texture, a reflection) is no masking line: it printed as white dashes. Step 6 then
+//!    runs on what is left, so a kept edge is at least `min_length` long.
 
 use ndarray::Array2;
 
@@ -25,7 +31,7 @@ use crate::{canny, superpixels};
 
 pub const KIND: NodeKind = NodeKind {
     name: "edges",
-    version: 2,
+    version: 3,
     doc: "Canny edges (OpenCV semantics), closed with a disk, without those on the wet/dry boundary",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photograph"),
@@ -33,6 +39,11 @@ pub const KIND: NodeKind = NodeKind {
             "water",
             PortType::Mask,
             "the water map; edges along its wet/dry boundary are dropped (unwired: all kept)",
+        ),
+        PortSpec::optional(
+            "colors",
+            PortType::Labels,
+            "the colour map; edges are kept only between paints that differ (unwired: all kept)",
         ),
     ],
     outputs: &[PortSpec::new(
@@ -92,6 +103,20 @@ pub const KIND: NodeKind = NodeKind {
             unit: "mm",
             doc: "edge pieces whose extent (bounding-box diagonal) is shorter are dropped (ours; the thesis keeps all: 0)",
         },
+        ParamSpec {
+            name: "separation",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(1.0)),
+            unit: "mm",
+            doc: "with colors: an edge is kept where two differing paints lie within this of it",
+        },
+        ParamSpec {
+            name: "min_paint_contrast",
+            ty: ParamType::Float { min: 0.0, max: 400.0 },
+            default: Default::Float(25.0),
+            unit: "ΔE",
+            doc: "with colors: the least CIE76 difference of two paints an edge must separate",
+        },
     ],
     run,
 };
@@ -116,7 +141,22 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let scale = ctx.scale_for(w, h);
     let px = |name: &str| -> Result<f64, NodeError> { Ok(params.length(name)?.to_px(scale)) };
     let radius = |name: &str| -> Result<f64, NodeError> { Ok(params.length(name)?.to_radius_px(scale)) };
-    let edges = edges(
+    let colors = match inputs.get("colors") {
+        Some(_) => {
+            let c = inputs.labels("colors")?;
+            if c.labels.dim() != (h, w) {
+                return Err(NodeError::new(format!(
+                    "the colour map is {}x{} px but the photo is {w}x{h} px",
+                    c.labels.dim().1,
+                    c.labels.dim().0
+                )));
+            }
+            Some(c)
+        }
+        None => None,
+    };
+    let min_length = px("min_length")?;
+    let mut edges = edges(
         image,
         water,
         params.float("canny_low")?,
@@ -124,8 +164,15 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         radius("smooth")?,
         radius("close_radius")?,
         px("boundary_margin")?,
-        px("min_length")?,
+        if colors.is_some() { 0.0 } else { min_length },
     );
+    if let Some(c) = colors {
+        let keep = separating(c, px("separation")?, params.float("min_paint_contrast")?);
+        edges.zip_mut_with(&keep, |e, &k| *e &= k);
+        if min_length > 0.0 {
+            drop_short(&mut edges, min_length);
+        }
+    }
     Ok(Outputs::from([("edges", Value::Mask(edges))]))
 }
 
@@ -182,6 +229,32 @@ pub(crate) fn edges(
         drop_short(&mut e, min_length);
     }
     e
+}
+
+/// The pixels within `r` px of two colours of `colors` whose paints differ by at least
+/// `contrast` (CIE76).
+fn separating(colors: &LabelMap, r: f64, contrast: f64) -> Array2<bool> {
+    let (h, w) = colors.labels.dim();
+    let lab: Vec<[f64; 3]> = colors
+        .colors
+        .iter()
+        .map(|&c| crate::color::srgb8_to_lab(c))
+        .collect();
+    let near: Vec<Array2<bool>> = (0..colors.regions())
+        .map(|c| dilate_mask(&colors.labels.mapv(|l| l == c as u32), r))
+        .collect();
+    let mut keep = Array2::from_elem((h, w), false);
+    for a in 0..near.len() {
+        for b in a + 1..near.len() {
+            if crate::color::delta_e76(lab[a], lab[b]) < contrast {
+                continue;
+            }
+            for ((k, &na), &nb) in keep.iter_mut().zip(near[a].iter()).zip(near[b].iter()) {
+                *k |= na && nb;
+            }
+        }
+    }
+    keep
 }
 
 /// Clears the 8-connected components whose bounding-box diagonal is below `min_length` px.

@@ -51,6 +51,27 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     Ok(Outputs::from([("blurred", Value::Map(blur(map, sigma_px)))]))
 }
 
+/// `img` blurred by a Gaussian of `sigma` px in linear light (each sRGB channel linearised,
+/// blurred, encoded again); the alpha is kept.
+pub(crate) fn blur_linear(img: &Image, sigma: f64) -> Image {
+    let (h, w) = (img.height(), img.width());
+    let channels: Vec<Array2<f32>> = (0..3)
+        .into_par_iter()
+        .map(|k| {
+            let lin = Array2::from_shape_fn((h, w), |(y, x)| {
+                crate::color::srgb_to_linear(img.rgb[[y, x, k]] as f64) as f32
+            });
+            blur(&lin, sigma)
+        })
+        .collect();
+    Image {
+        rgb: ndarray::Array3::from_shape_fn((h, w, 3), |(y, x, k)| {
+            crate::color::linear_to_srgb(channels[k][[y, x]] as f64) as f32
+        }),
+        alpha: img.alpha.clone(),
+    }
+}
+
 /// The normalised kernel for `sigma` px, offsets `-r..=r`, `r = ceil(4 sigma)`.
 fn kernel(sigma: f64) -> Vec<f32> {
     let r = (4.0 * sigma).ceil() as isize;

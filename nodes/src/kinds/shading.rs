@@ -1,6 +1,19 @@
 //! `shading`: the shadow blocks B_m and the highlight holes B_d of the wet area (thesis 3.2.3
 //! "Shading Woodblocks", appendix B.1 and B.1.1, as written there).
 //!
+//! `method = "tonal"` (the default, ours, issue 30): shadows and highlights go where the photo
+//! has them, as a few smooth shapes a print holds (see [`crate::tone`]). The photo's L* is
+//! blurred by σ = `tone_scale` (1 mm), so the shapes follow its gradient at the scale the
+//! water spreads the paint, not its grain (fur, JPEG noise); within the wet area (eroded by
+//! `water_erode`), a shadow goes where that L* is at least `shadow_contrast` (10 L*, half the
+//! shadow paint's 20) darker than the colour's paint, a highlight where it is lighter by at
+//! least `highlight_contrast` (15 L*) and by at least half the way from the paint to the
+//! paper (the paper, not the paint, is then the nearer tone). Both are opened then closed by
+//! a disk of radius `hold` (0.35 mm), and pieces and holes under `min_area` (4 mm²) dropped
+//! and filled. The `minima` output is then the shadows' raw tone (before those steps).
+//!
+//! `method = "grown"`: appendix B.1 as written, below.
+//!
 //! Pre-smoothing (B.1.1): the 8-bit gray photo (OpenCV's RGB2GRAY) is opened then closed
 //! with a disk of `smooth` (0.25 mm). Disks are `dx² + dy² <= r²` in pixels, as everywhere in
 //! stylfab (at 4 px/mm the thesis' 0.25 mm, OpenCV's 3x3 ellipse, is the same cross). A
@@ -54,11 +67,12 @@ use crate::api::*;
 use crate::kinds::dilate::{check_size, paint_hex};
 use crate::kinds::edges::erode_mask;
 use crate::superpixels::{self, Superpixels, NONE};
+use crate::tone::{self, Side};
 
 pub const KIND: NodeKind = NodeKind {
     name: "shading",
-    version: 4,
-    doc: "shadow blocks grown from gray local minima per colour region, and highlight holes (appendix B.1)",
+    version: 5,
+    doc: "shadow blocks and highlight holes: where the photo is darker or lighter than the paint (tonal), or grown from gray local minima (appendix B.1)",
     inputs: &[
         PortSpec::new("image", PortType::Image, "the photograph"),
         PortSpec::new("colors", PortType::Labels, "the colour map (palette index per pixel)"),
@@ -75,6 +89,48 @@ pub const KIND: NodeKind = NodeKind {
         ),
     ],
     params: &[
+        ParamSpec {
+            name: "method",
+            ty: ParamType::Choice(&["tonal", "grown"]),
+            default: Default::Choice("tonal"),
+            unit: "",
+            doc: "tonal (ours): where the photo is darker or lighter than the paint, as holdable shapes; grown: appendix B.1's minima grown per colour region and B.1.1's maxima",
+        },
+        ParamSpec {
+            name: "tone_scale",
+            ty: ParamType::Length { min: 0.0, max: 50.0 },
+            default: Default::Length(Length::mm(1.0)),
+            unit: "mm",
+            doc: "tonal: σ of the Gaussian the photo's L* is blurred by",
+        },
+        ParamSpec {
+            name: "shadow_contrast",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Float(10.0),
+            unit: "L*",
+            doc: "tonal: a shadow goes where the photo is at least this much darker than the paint",
+        },
+        ParamSpec {
+            name: "highlight_contrast",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Float(15.0),
+            unit: "L*",
+            doc: "tonal: a highlight goes where the photo is at least this much lighter than the paint (and nearer the paper)",
+        },
+        ParamSpec {
+            name: "hold",
+            ty: ParamType::Length { min: 0.0, max: 50.0 },
+            default: Default::Length(Length::mm(0.35)),
+            unit: "mm",
+            doc: "tonal: radius of the disk the shapes are opened and closed by",
+        },
+        ParamSpec {
+            name: "min_area",
+            ty: ParamType::Float { min: 0.0, max: 1.0e6 },
+            default: Default::Float(4.0),
+            unit: "mm²",
+            doc: "tonal: shadow and highlight pieces smaller than this are dropped, holes smaller filled",
+        },
         ParamSpec {
             name: "k_shadow",
             ty: ParamType::Int { min: 2, max: 256 },
@@ -234,7 +290,19 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         water_erode: radius("water_erode")?,
         whole_image: params.choice("minima")? == "whole-image",
     };
-    let (shadows, minima, highlights) = shading(image, colors, water, &s);
+    let (shadows, minima, highlights) = if params.choice("method")? == "tonal" {
+        let t = Tonal {
+            sigma: params.length("tone_scale")?.to_px(scale),
+            shadow: params.float("shadow_contrast")?,
+            highlight: params.float("highlight_contrast")?,
+            hold: params.length("hold")?.to_px(scale),
+            min_px: params.float("min_area")? * scale.px_per_mm * scale.px_per_mm,
+            water_erode: s.water_erode,
+        };
+        tonal(image, colors, water, &t)
+    } else {
+        shading(image, colors, water, &s)
+    };
     let summary = shadow_shares(colors, water, &shadows);
     let layers = shadows
         .into_iter()
@@ -292,6 +360,35 @@ fn shadow_shares(
 }
 
 type Shading = (Vec<(usize, Array2<bool>)>, Array2<bool>, Array2<bool>);
+
+struct Tonal {
+    sigma: f64,
+    shadow: f64,
+    highlight: f64,
+    hold: f64,
+    min_px: f64,
+    water_erode: f64,
+}
+
+/// The tonal placement: shadows and highlights where the blurred photo is beyond the paint.
+fn tonal(image: &Image, colors: &LabelMap, water: &Array2<bool>, t: &Tonal) -> Shading {
+    let light = tone::lightness(image, colors, t.sigma);
+    let wet = erode_mask(water, t.water_erode);
+    let raw = tone::beyond_paint(&light, colors, Some(&wet), Side::Darker, t.shadow);
+    let shadow = tone::holdable(&raw, t.hold, t.min_px);
+    let (h, w) = colors.labels.dim();
+    let mut per_colour = Vec::new();
+    for c in 0..colors.regions() {
+        let m = Array2::from_shape_fn((h, w), |p| shadow[p] && colors.labels[p] == c as u32);
+        if m.iter().any(|&b| b) {
+            per_colour.push((c, m));
+        }
+    }
+    let bright = tone::where_tone(&light, colors, Some(water), |l, paint| {
+        l - paint >= t.highlight.max((100.0 - paint) / 2.0)
+    });
+    (per_colour, raw, tone::holdable(&bright, t.hold, t.min_px))
+}
 
 fn shading(image: &Image, colors: &LabelMap, water: &Array2<bool>, s: &Settings) -> Shading {
     let (h, w) = colors.labels.dim();
