@@ -177,7 +177,21 @@ pub fn delta_e76_squared(a: [f64; 3], b: [f64; 3]) -> f64 {
     dl * dl + da * da + db * db
 }
 
-/// The CIE76 colour difference ΔE*ab.
+/// The squared CIE94 colour difference ΔE*94 of `a` (the reference, whose chroma sets the
+/// weights) and `b`, with the graphic-arts weights.
+pub fn delta_e94_squared(a: [f64; 3], b: [f64; 3]) -> f64 {
+    // CIE94, graphic-arts weights (kL = 1, K1 = 0.045, K2 = 0.015), `a` the reference
+    let dl = a[0] - b[0];
+    let c1 = (a[1] * a[1] + a[2] * a[2]).sqrt();
+    let c2 = (b[1] * b[1] + b[2] * b[2]).sqrt();
+    let dc = c1 - c2;
+    let (da, db) = (a[1] - b[1], a[2] - b[2]);
+    let dh2 = (da * da + db * db - dc * dc).max(0.0);
+    let (sc, sh) = (1.0 + 0.045 * c1, 1.0 + 0.015 * c1);
+    dl * dl + (dc / sc) * (dc / sc) + dh2 / (sh * sh)
+}
+
+/// CIE76 ΔE*ab, the Euclidean distance in Lab.
 pub fn delta_e76(a: [f64; 3], b: [f64; 3]) -> f64 {
     delta_e76_squared(a, b).sqrt()
 }

@@ -14,7 +14,10 @@
 //! map is the photo's colours at the scale a print holds. The woodblock recipes build their
 //! blocks on such a map at 1 mm (the scale `woodblock-check` compares the print at): a dark
 //! thread of fur or a JPEG speck narrower than that is no region of its own and no dark spot
-//! on the print; the detail blocks print the dark lines that matter.
+//! on the print; the detail blocks print the dark lines that matter. `metric = "cie94"` (ours;
+//! the thesis: `cie76`) takes the nearest paint by CIE94: with CIE76 a neutral mid-dark gray
+//! went to a near-black paint rather than a strongly coloured one of its own lightness (a
+//! chroma gap counted as much as a lightness gap), a dark spot on the print.
 
 use ndarray::Array2;
 use rayon::prelude::*;
@@ -40,13 +43,22 @@ pub const KIND: NodeKind = NodeKind {
         PortType::Labels,
         "per pixel the index of its palette colour, named by its hex code; transparent pixels unlabeled",
     )],
-    params: &[ParamSpec {
-        name: "smooth",
-        ty: ParamType::Length { min: 0.0, max: 100.0 },
-        default: Default::Length(Length::mm(0.0)),
-        unit: "mm",
-        doc: "σ of a Gaussian blur (in linear light) of the photo before its pixels take their paint; 0 = none, the thesis",
-    }],
+    params: &[
+        ParamSpec {
+            name: "smooth",
+            ty: ParamType::Length { min: 0.0, max: 100.0 },
+            default: Default::Length(Length::mm(0.0)),
+            unit: "mm",
+            doc: "σ of a Gaussian blur (in linear light) of the photo before its pixels take their paint; 0 = none, the thesis",
+        },
+        ParamSpec {
+            name: "metric",
+            ty: ParamType::Choice(&["cie76", "cie94"]),
+            default: Default::Choice("cie76"),
+            unit: "",
+            doc: "the colour difference a pixel takes its nearest paint by: cie76 (the thesis) or cie94 (graphic arts; the pixel's chroma weighs chroma differences down)",
+        },
+    ],
     run,
 };
 
@@ -64,10 +76,15 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let sigma = params
         .length("smooth")?
         .to_px(ctx.scale_for(image.width(), image.height()));
-    let labels = if sigma > 0.0 {
-        color_map(&gaussian_blur::blur_linear(image, sigma), &paints)
+    let metric = if params.choice("metric")? == "cie94" {
+        color::delta_e94_squared
     } else {
-        color_map(image, &paints)
+        color::delta_e76_squared
+    };
+    let labels = if sigma > 0.0 {
+        color_map_by(&gaussian_blur::blur_linear(image, sigma), &paints, metric)
+    } else {
+        color_map_by(image, &paints, metric)
     };
     Ok(Outputs::from([(
         "labels",
@@ -137,6 +154,11 @@ fn numbers<const N: usize>(v: &serde_json::Value) -> Option<[f64; N]> {
 
 /// Per pixel the index of the nearest paint in Lab; [`UNLABELED`] where fully transparent.
 pub(crate) fn color_map(image: &Image, paints: &[Paint]) -> Array2<u32> {
+    color_map_by(image, paints, color::delta_e76_squared)
+}
+
+/// [`color_map`] with the squared colour difference `metric(pixel, paint)`.
+fn color_map_by(image: &Image, paints: &[Paint], metric: fn([f64; 3], [f64; 3]) -> f64) -> Array2<u32> {
     let (h, w, _) = image.rgb.dim();
     let labs: Vec<[f64; 3]> = paints.iter().map(|p| p.lab).collect();
     let mut labels = vec![0u32; h * w];
@@ -152,7 +174,7 @@ pub(crate) fn color_map(image: &Image, paints: &[Paint]) -> Array2<u32> {
                 let mut best = 0;
                 let mut best_d = f64::INFINITY;
                 for (i, &c) in labs.iter().enumerate() {
-                    let d = color::delta_e76_squared(lab, c);
+                    let d = metric(lab, c);
                     if d < best_d {
                         best = i;
                         best_d = d;

@@ -5,7 +5,8 @@
 //! than the paint its colour prints there by at least `contrast` (15 L*, half the darker
 //! paint's 30), its L* blurred by σ = `scale` (0.3 mm) so the shapes follow the photo and not
 //! its grain, and also (in linear light, across regions) blurred by σ = `print_scale` (1 mm,
-//! the scale the print is seen and `woodblock-check` compares at), so a thin dark thread that the eye averages away is no
+//! the scale the print is seen and `woodblock-check` compares at) it is at least
+//! `print_contrast` (20 L*) darker, so a thin dark thread that the eye averages away is no
 //! hard dark line on the print (the detail paint is 30 darker: a dark spot the photo, seen at
 //! that scale, does not have); the shapes are opened then closed by a disk of radius `hold` (0.35 mm, half the
 //! narrowest relief the wood holds) and pieces and holes under `min_area` (1 mm²) are dropped
@@ -79,7 +80,14 @@ pub const KIND: NodeKind = NodeKind {
             ty: ParamType::Length { min: 0.0, max: 50.0 },
             default: Default::Length(Length::mm(1.0)),
             unit: "mm",
-            doc: "tonal: the photo must also be `contrast` darker than the paint blurred by this σ (0: not checked)",
+            doc: "tonal: the photo must also be `print_contrast` darker than the paint blurred by this σ (0: not checked)",
+        },
+        ParamSpec {
+            name: "print_contrast",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Float(20.0),
+            unit: "L*",
+            doc: "tonal: how much darker than the paint the photo must be at `print_scale` (the detail paint is 30 darker: at 20 it is at most some 10 darker than the photo seen there)",
         },
         ParamSpec {
             name: "contrast",
@@ -173,7 +181,13 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         let seen = params.length("print_scale")?.to_px(scale);
         if seen > 0.0 {
             let coarse = tone::seen_lightness(image, seen);
-            let also = tone::beyond_paint(&coarse, colors, None, Side::Darker, contrast);
+            let also = tone::beyond_paint(
+                &coarse,
+                colors,
+                None,
+                Side::Darker,
+                params.float("print_contrast")?,
+            );
             dark.zip_mut_with(&also, |d, &a| *d &= a);
         }
         let hold = params.length("hold")?.to_px(scale);

@@ -16,6 +16,14 @@
 //!    `max_iterations` assignment steps (100), after which the palette is reported with
 //!    `"converged": false`. A centre left with no bin keeps its place.
 //!
+//! With the `regions` input (ours, issue 30; unwired, the thesis' k colours), the palette is
+//! extended by the regions the user named: a region of the semantic map whose mean colour
+//! (the mean CIE Lab of its pixels) is farther than `region_delta_e` (10, CIE76) from every
+//! paint, those already added included, in label order, gets that mean as a paint of its
+//! own (`"region"` names it; its `share` is the region's share of the pixels). At k = 5 the
+//! cat's green eyes and pink nose, or the blackbird's orange shoulder, are a few hundred
+//! pixels the histogram k-means folds into a brown; a printmaker mixes a paint for them.
+//!
 //! The paper adds a fixed black centre that swallows the dark bins; the thesis removed it so
 //! dark paints and shadows are kept, and so does this node. The palette is ordered brightest
 //! to darkest by L* (the printing order; ties by larger a*, then larger b*). Each colour's
@@ -32,9 +40,16 @@ use crate::color;
 
 pub const KIND: NodeKind = NodeKind {
     name: "palette",
-    version: 1,
+    version: 2,
     doc: "the k paint colours of a photo: Chang et al. 2015 histogram k-means in CIE-Lab, with no fixed black centre",
-    inputs: &[PortSpec::new("image", PortType::Image, "the photograph")],
+    inputs: &[
+        PortSpec::new("image", PortType::Image, "the photograph"),
+        PortSpec::optional(
+            "regions",
+            PortType::Labels,
+            "the semantic map of the user's named regions; a region far from every paint gets one of its own (unwired: the k colours only, the thesis)",
+        ),
+    ],
     outputs: &[
         PortSpec::new(
             "palette",
@@ -75,6 +90,13 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Int(100),
             unit: "",
             doc: "the most k-means assignment steps before giving up on convergence",
+        },
+        ParamSpec {
+            name: "region_delta_e",
+            ty: ParamType::Float { min: 0.0, max: 1000.0 },
+            default: Default::Float(10.0),
+            unit: "ΔE",
+            doc: "with regions: a named region whose mean colour is farther than this (CIE76) from every paint gets its mean as a paint of its own",
         },
         ParamSpec {
             name: "swatch_size",
@@ -148,6 +170,42 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     for (bin, &c) in hist.iter().zip(&clusters.assignment) {
         shares[c] += bin.count;
     }
+    let mut clusters = clusters;
+    let mut region_of: Vec<Option<String>> = vec![None; k];
+    if inputs.get("regions").is_some() {
+        let regions = inputs.labels("regions")?;
+        if regions.labels.dim() != (image.height(), image.width()) {
+            return Err(NodeError::new(format!(
+                "input \"regions\" is {}x{} px, the photo {}x{} px: they must be the same size",
+                regions.labels.dim().1,
+                regions.labels.dim().0,
+                image.width(),
+                image.height()
+            )));
+        }
+        let far = params.float("region_delta_e")?;
+        for (l, lab, n) in region_means(image, &regions.labels) {
+            let nearest = clusters
+                .centres
+                .iter()
+                .map(|&c| color::delta_e76(c, lab))
+                .fold(f64::INFINITY, f64::min);
+            if nearest > far {
+                clusters.centres.push(lab);
+                shares.push(n);
+                region_of.push(Some(
+                    regions
+                        .names
+                        .get(l as usize)
+                        .cloned()
+                        .unwrap_or_else(|| format!("region {l}")),
+                ));
+            }
+        }
+    }
+    let k = clusters.centres.len();
+    ctx.limits
+        .check_raster("the swatches image", side * k as u64, side, 12)?;
     let mut order: Vec<usize> = (0..k).collect();
     order.sort_by(|&i, &j| {
         let (a, b) = (clusters.centres[i], clusters.centres[j]);
@@ -163,12 +221,16 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         let lab = clusters.centres[i];
         let rgb = color::lab_to_srgb8(lab);
         swatch_rgb.push(rgb);
-        colors.push(json!({
+        let mut entry = json!({
             "hex": color::to_hex(rgb),
             "rgb": rgb,
             "lab": lab.map(|v| round_to(v, 1e4)),
             "share": round_to(shares[i] as f64 / total as f64, 1e6),
-        }));
+        });
+        if let Some(name) = &region_of[i] {
+            entry["region"] = json!(name);
+        }
+        colors.push(entry);
     }
     let palette = json!({
         "colors": colors,
@@ -179,6 +241,26 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         ("palette", Value::Data(palette)),
         ("swatches", Value::Image(swatches(&swatch_rgb, swatch_size))),
     ]))
+}
+
+/// Per label of `labels` with opaque pixels (in label order), the mean CIE Lab of those
+/// pixels and their count; sums in raster order.
+fn region_means(image: &Image, labels: &ndarray::Array2<u32>) -> Vec<(u32, [f64; 3], u64)> {
+    let mut acc: std::collections::BTreeMap<u32, ([f64; 3], u64)> = std::collections::BTreeMap::new();
+    for ((y, x), &l) in labels.indexed_iter() {
+        if l == UNLABELED || image.alpha.as_ref().is_some_and(|a| a[[y, x]] <= 0.0) {
+            continue;
+        }
+        let lab = color::srgb_to_lab([0, 1, 2].map(|c| image.rgb[[y, x, c]] as f64));
+        let e = acc.entry(l).or_insert(([0.0; 3], 0));
+        for k in 0..3 {
+            e.0[k] += lab[k];
+        }
+        e.1 += 1;
+    }
+    acc.into_iter()
+        .map(|(l, (s, n))| (l, s.map(|v| v / n as f64), n))
+        .collect()
 }
 
 /// `v` rounded to a multiple of `1 / scale` (JSON stays readable and stable).

@@ -20,6 +20,11 @@
 //! (no gap), the threshold is the lowest mean: every free region is wet. With no free region
 //! the threshold decides nothing and is reported as `null`.
 //!
+//! `min_wet_area` (ours, issue 30; 0 = the thesis, every region by its smoothness): a region
+//! not forced wet whose area on the print is under it (200 mm², a patch some 14 mm across)
+//! is dry: a wash that small is mostly edge, and its neighbours' bleed takes its colour (the
+//! blackbird's orange shoulder printed wet turned brown-black). The summary says `"small"`.
+//!
 //! `unprinted` regions stay paper: they are dry (under the masking fluid) and the `unprinted`
 //! output marks them, for `blocks` to print no paint there (the thesis' flower and bird prints
 //! leave the background unprinted, figures 3.16-3.17).
@@ -39,7 +44,7 @@ use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "water-map",
-    version: 4,
+    version: 5,
     doc: "mark whole semantic regions wet where their mean smoothness reaches a threshold (auto: the widest gap between the regions' means)",
     inputs: &[
         PortSpec::new(
@@ -105,6 +110,13 @@ pub const KIND: NodeKind = NodeKind {
             doc: "regions forced dry whatever their smoothness",
         },
         ParamSpec {
+            name: "min_wet_area",
+            ty: ParamType::Float { min: 0.0, max: 1.0e7 },
+            default: Default::Float(200.0),
+            unit: "mm²",
+            doc: "a region smaller than this on the print is dry unless forced wet (ours; 0 = by smoothness only, the thesis)",
+        },
+        ParamSpec {
             name: "unprinted",
             ty: ParamType::Names,
             default: Default::Empty,
@@ -124,7 +136,7 @@ fn region_index(labels: &LabelMap, name: &str) -> Result<usize, NodeError> {
     })
 }
 
-fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, NodeError> {
+fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeError> {
     let smooth = inputs.map("smoothness")?;
     let regions = inputs.labels("regions")?;
     if smooth.dim() != regions.labels.dim() {
@@ -165,6 +177,16 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         if (l as usize) < n {
             sum[l as usize] += s as f64;
             count[l as usize] += 1;
+        }
+    }
+    let (rh, rw) = regions.labels.dim();
+    let px_mm = ctx.scale_for(rw, rh).px_per_mm;
+    let min_wet_px = params.float("min_wet_area")? * px_mm * px_mm;
+    let mut small = vec![false; n];
+    for i in 0..n {
+        if forced[i].is_none() && count[i] > 0 && (count[i] as f64) < min_wet_px {
+            small[i] = true;
+            forced[i] = Some(false);
         }
     }
     let mean: Vec<f64> = (0..n)
@@ -224,7 +246,8 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                 "mean_smoothness": round(mean[i]),
                 "share": round(count[i] as f64 / total),
                 "wet": wet[i],
-                "forced": forced[i].is_some(),
+                "forced": forced[i].is_some() && !small[i],
+                "small": small[i],
                 "unprinted": unprinted[i],
             })
         })

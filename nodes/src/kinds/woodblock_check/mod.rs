@@ -23,7 +23,8 @@
 //!   the shadow blocks (role `shadow`, all together) also print, at most `max_shadow_share`
 //!   (30%), unless the photo is that dark there: the block also passes when the share is at
 //!   most the share of its pixels where the blurred photo is `dark_margin` (10) L* darker than
-//!   the colour map.
+//!   the colour map (than the block's lightest paint where the block reaches, by its overlap,
+//!   over a colour not its own: a shadow of the neighbour's there is no shadow on this one's).
 //!
 //! **Colour.** The photo is blurred in linear sRGB by a Gaussian of σ = `blur_sigma` (1 mm on
 //! the print; kernel as the `gaussian-blur` kind, mirrored borders) and converted to CIE Lab
@@ -670,6 +671,24 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let mut failing_wet = Vec::new();
     let mut worst_shadow: Option<(f64, String)> = None;
     for (i, l) in blocks.iter().enumerate().filter(|(_, l)| l.role() == Some("wet")) {
+        // the block's own colours: a pixel of one of them is dark against that colour's
+        // paint; one the block reaches by overlap (dilate), against the block's lightest
+        let own: Vec<usize> = l
+            .meta
+            .get("paints")
+            .and_then(|p| p.as_array())
+            .map(|ps| {
+                ps.iter()
+                    .filter_map(|p| p.get("color").and_then(|c| c.as_u64()))
+                    .map(|c| c as usize)
+                    .filter(|&c| c < region_lab.len())
+                    .collect()
+            })
+            .unwrap_or_default();
+        let lightest = own
+            .iter()
+            .map(|&c| region_lab[c][0])
+            .fold(f64::NEG_INFINITY, f64::max);
         let (mut n, mut under, mut darkn, mut sx, mut sy) = (0usize, 0usize, 0usize, 0.0, 0.0);
         for ((y, x), &m) in l.mask.indexed_iter() {
             if m {
@@ -679,7 +698,13 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
                     sx += x as f64 + 0.5;
                     sy += y as f64 + 0.5;
                 }
-                darkn += photo_dark[[y, x]] as usize;
+                let label = cmap.labels[[y, x]];
+                let dark = if own.is_empty() || own.contains(&(label as usize)) {
+                    photo_dark[[y, x]]
+                } else {
+                    (target[[y, x, 0]] as f64) < lightest - margin
+                };
+                darkn += dark as usize;
             }
         }
         let share = if n == 0 { 0.0 } else { under as f64 / n as f64 };
