@@ -110,7 +110,7 @@ enum Command {
     },
     /// Run a recipe once per combination of parameter values, against one store
     Sweep {
-        /// The recipe file (its [sweep] table adds axes)
+        /// The recipe file (its [sweep] table adds axes, and may name what to show and measure)
         recipe: PathBuf,
         /// node.param=v1,v2,... : an axis (repeatable); a single value is a plain override
         #[arg(long = "set", value_name = "K=V[,V...]")]
@@ -124,9 +124,13 @@ enum Command {
         /// Run only the variants whose index % N == I-1
         #[arg(long, value_name = "I/N")]
         shard: Option<sweep::Shard>,
-        /// The output in the contact sheet: node or node.port (default: the last raster)
+        /// The output in the contact sheet: node or node.port (default: [sweep] show, else the last raster)
         #[arg(long, value_name = "NODE[.PORT]")]
         show: Option<String>,
+        /// A Data output whose numbers and booleans become sweep.csv columns, optionally a
+        /// field inside it after ':' (repeatable; replaces [sweep] measure)
+        #[arg(long, value_name = "NODE[.PORT][:PATH]")]
+        measure: Vec<sweep::Measure>,
         #[arg(long, short = 'j', value_name = "N")]
         jobs: Option<usize>,
     },
@@ -221,6 +225,11 @@ fn main() -> ExitCode {
                     d.0.len(),
                     if d.0.len() == 1 { "" } else { "s" }
                 );
+                return ExitCode::from(EXIT_INVALID);
+            }
+            if let Some(s) = e.downcast_ref::<sweep::SweepError>() {
+                // what a sweep is told to show or measure is part of the recipe
+                eprintln!("error: {s}");
                 return ExitCode::from(EXIT_INVALID);
             }
             eprintln!("error: {e:#}");
@@ -366,6 +375,7 @@ fn real_main(cli: Cli) -> Result<u8> {
             out,
             shard,
             show,
+            measure,
             jobs,
         } => {
             let store = open_store(&cache)?;
@@ -378,12 +388,15 @@ fn real_main(cli: Cli) -> Result<u8> {
                     value: a.values[0].clone(),
                 })
                 .collect();
-            let axes = sweep::merge_axes(sweep::recipe_axes(&recipe).map_err(anyhow::Error::msg)?, cli_axes);
+            let mut table = sweep::recipe_sweep(&recipe)?;
+            let axes = sweep::merge_axes(std::mem::take(&mut table.axes), cli_axes);
             let opts = sweep::Options {
                 zip,
                 shard,
                 jobs,
                 show,
+                measure,
+                table,
             };
             let result = sweep::run(&recipe, &base, &axes, &opts, &store, &out)?;
             for v in &result.variants {
@@ -399,6 +412,9 @@ fn real_main(cli: Cli) -> Result<u8> {
                 );
                 if let Some(e) = &v.error {
                     eprintln!("error: variant {}: {e}", v.index);
+                }
+                for w in &v.warnings {
+                    eprintln!("warning: variant {}: {w}", v.index);
                 }
             }
             eprintln!(

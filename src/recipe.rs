@@ -73,6 +73,9 @@ pub struct Recipe {
     /// The `[limits]` entries, merged over the chain (validated by `graph`).
     pub limits: Entries,
     pub limits_loc: Option<Loc>,
+    /// The `[sweep]` entries (axes, `show`, `measure`), merged over the chain key by key
+    /// (the nearest file wins); read by `sweep`, ignored by a plain run.
+    pub sweep: Entries,
     pub nodes: BTreeMap<String, RawNode>,
     /// The text of every recipe file, for hashing and provenance.
     pub texts: Vec<(PathBuf, String)>,
@@ -175,7 +178,7 @@ fn parse_file(path: &Path, text: &str, diags: &mut Vec<Diagnostic>) -> Option<(S
     Some((sm, entries))
 }
 
-/// `sweep` is read by `sweep::recipe_axes`; a plain run ignores it.
+/// `sweep` is read by `sweep::recipe_sweep`; a plain run ignores it.
 const TOP_LEVEL: [&str; 5] = ["extends", "limits", "nodes", "print", "sweep"];
 
 /// Loads a recipe file with its `extends` chain and applies `--set` overrides.
@@ -322,6 +325,20 @@ fn merge_file(recipe: &mut Recipe, top: BTreeMap<String, (Loc, Item)>, diags: &m
                 Some(loc.clone()),
                 None,
                 format!("limits must be a table, not {}", other.type_name()),
+            )),
+        }
+    }
+    if let Some((loc, item)) = top.get("sweep") {
+        match &item.value {
+            Raw::Table(t) => {
+                for (k, v) in t {
+                    recipe.sweep.insert(k.clone(), (v.loc.clone(), v.clone()));
+                }
+            }
+            other => diags.push(Diagnostic::new(
+                Some(loc.clone()),
+                None,
+                format!("sweep must be a table, not {}", other.type_name()),
             )),
         }
     }

@@ -12,13 +12,14 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
-use stylfab_nodes::api::PortType;
+use stylfab_nodes::api::{PortSpec, PortType, Value};
 use stylfab_nodes::codec;
 
+use crate::diag::Loc;
 use crate::exec::{self, Status};
 use crate::filehash::FileHasher;
 use crate::graph::{self, Graph};
-use crate::recipe::Override;
+use crate::recipe::{Item, Override, Raw};
 use crate::store::{write_atomic, Fetch, Store};
 
 /// One swept parameter and its values, each written as TOML (as `--set` takes it).
@@ -99,45 +100,192 @@ pub fn split_list(s: &str) -> Result<Vec<String>, String> {
     Ok(out)
 }
 
-/// The axes of the `[sweep]` tables of a recipe and the files it extends.
-pub fn recipe_axes(recipe: &Path) -> Result<Vec<Axis>, String> {
-    let mut diags = Vec::new();
-    let raw = crate::recipe::load(recipe, &[], &mut diags);
-    let mut axes: BTreeMap<String, Axis> = BTreeMap::new();
-    // nearest file first in `texts`: merge from the farthest
-    for (path, text) in raw.texts.iter().rev() {
-        let Ok(table) = text.parse::<toml::Table>() else {
-            continue; // malformed TOML is reported by validation
-        };
-        let Some(sweep) = table.get("sweep") else { continue };
-        let toml::Value::Table(sweep) = sweep else {
-            return Err(format!("{}: sweep must be a table", path.display()));
-        };
-        for (name, values) in sweep {
-            let (node, key) = name
-                .split_once('.')
-                .filter(|(n, k)| !n.is_empty() && !k.is_empty())
-                .ok_or_else(|| format!("{}: sweep key {name:?} is not node.param", path.display()))?;
-            let toml::Value::Array(values) = values else {
-                return Err(format!(
-                    "{}: sweep.{name:?} must be an array of values",
-                    path.display()
-                ));
-            };
-            if values.is_empty() {
-                return Err(format!("{}: sweep.{name:?} has no values", path.display()));
-            }
-            axes.insert(
-                name.clone(),
-                Axis {
-                    node: node.to_string(),
-                    key: key.to_string(),
-                    values: values.iter().map(|v| v.to_string()).collect(),
-                },
-            );
+/// A problem with what a sweep is told to show or measure, or with a `[sweep]` entry: named
+/// by where it was written (`file:line:col: [sweep] key`) or by its command-line option.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{origin}: {message}")]
+pub struct SweepError {
+    pub origin: String,
+    pub message: String,
+}
+
+impl SweepError {
+    /// A problem with the `[sweep]` entry `key` written at `loc`.
+    fn at(loc: &Loc, key: &str, message: impl Into<String>) -> SweepError {
+        SweepError {
+            origin: format!("{loc}: [sweep] {key}"),
+            message: message.into(),
         }
     }
-    Ok(axes.into_values().collect())
+
+    /// A problem with the command-line option `option` (`--show`, `--measure`).
+    fn option(option: &str, message: impl Into<String>) -> SweepError {
+        SweepError {
+            origin: option.to_string(),
+            message: message.into(),
+        }
+    }
+}
+
+/// A Data output whose scalar fields a sweep tabulates: `node[.port][:path]`, where `path`
+/// (keys joined by dots) picks a field inside the JSON, as `check.report:total`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Measure {
+    pub node: String,
+    /// The output; unset: the node's first Data output.
+    pub port: Option<String>,
+    /// The keys leading to the part measured; empty: the whole output.
+    pub path: Vec<String>,
+}
+
+impl std::str::FromStr for Measure {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        let bad = |why: &str| format!("{s:?} is not node[.port][:path] ({why})");
+        let (reference, path) = match s.split_once(':') {
+            Some((r, p)) => (r, Some(p)),
+            None => (s, None),
+        };
+        let (node, port) = match reference.split_once('.') {
+            Some((n, p)) => (n, Some(p)),
+            None => (reference, None),
+        };
+        if node.is_empty() || port.is_some_and(|p| p.is_empty() || p.contains('.')) {
+            return Err(bad("a node name, then at most one output after a dot"));
+        }
+        let path: Vec<String> = match path {
+            None => Vec::new(),
+            Some(p) => p.split('.').map(str::to_string).collect(),
+        };
+        if path.iter().any(|k| k.is_empty() || k.contains(':')) {
+            return Err(bad("the path after ':' is keys joined by dots"));
+        }
+        Ok(Measure {
+            node: node.to_string(),
+            port: port.map(str::to_string),
+            path,
+        })
+    }
+}
+
+impl std::fmt::Display for Measure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.node)?;
+        if let Some(p) = &self.port {
+            write!(f, ".{p}")?;
+        }
+        if !self.path.is_empty() {
+            write!(f, ":{}", self.path.join("."))?;
+        }
+        Ok(())
+    }
+}
+
+/// What the `[sweep]` tables of a recipe and the files it extends say (key by key, the
+/// nearest file wins): the axes, the picture the contact sheet shows and the Data outputs
+/// measured, each of the last two with where it was written.
+#[derive(Clone, Debug, Default)]
+pub struct SweepTable {
+    pub axes: Vec<Axis>,
+    /// `show = "node[.port]"`.
+    pub show: Option<(String, Loc)>,
+    /// `measure = "node.port[:path]"` or a list of them (an empty list measures nothing).
+    pub measure: Vec<(Measure, Loc)>,
+}
+
+/// The `[sweep]` keys that are not axes.
+const SWEEP_KEYS: [&str; 2] = ["measure", "show"];
+
+/// The `[sweep]` table of a recipe and the files it extends. A recipe that does not load is
+/// left to the variants to report.
+pub fn recipe_sweep(recipe: &Path) -> Result<SweepTable, SweepError> {
+    let mut diags = Vec::new();
+    let raw = crate::recipe::load(recipe, &[], &mut diags);
+    let mut table = SweepTable::default();
+    for (name, (loc, item)) in &raw.sweep {
+        match name.as_str() {
+            "show" => match &item.value {
+                Raw::Str(s) => table.show = Some((s.clone(), loc.clone())),
+                other => {
+                    return Err(SweepError::at(
+                        loc,
+                        "show",
+                        format!("must be \"node\" or \"node.port\", not {}", other.type_name()),
+                    ))
+                }
+            },
+            "measure" => {
+                let one = |item: &Item| -> Result<(Measure, Loc), SweepError> {
+                    match &item.value {
+                        Raw::Str(s) => Ok((
+                            s.parse().map_err(|e| SweepError::at(&item.loc, "measure", e))?,
+                            item.loc.clone(),
+                        )),
+                        other => Err(SweepError::at(
+                            &item.loc,
+                            "measure",
+                            format!(
+                                "must be \"node.port[:path]\" or a list of them, not {}",
+                                other.type_name()
+                            ),
+                        )),
+                    }
+                };
+                table.measure = match &item.value {
+                    Raw::Array(items) => items.iter().map(one).collect::<Result<_, _>>()?,
+                    _ => vec![one(item)?],
+                };
+            }
+            _ => {
+                let Some((node, key)) = name
+                    .split_once('.')
+                    .filter(|(n, k)| !n.is_empty() && !k.is_empty())
+                else {
+                    let hint = crate::diag::did_you_mean(name, SWEEP_KEYS);
+                    return Err(SweepError::at(
+                        loc,
+                        &format!("{name:?}"),
+                        format!("neither show, measure nor an axis \"node.param\" = [values]{hint}"),
+                    ));
+                };
+                let Raw::Array(values) = &item.value else {
+                    return Err(SweepError::at(
+                        loc,
+                        &format!("{name:?}"),
+                        "must be an array of values",
+                    ));
+                };
+                if values.is_empty() {
+                    return Err(SweepError::at(loc, &format!("{name:?}"), "has no values"));
+                }
+                table.axes.push(Axis {
+                    node: node.to_string(),
+                    key: key.to_string(),
+                    values: values.iter().map(toml_text).collect(),
+                });
+            }
+        }
+    }
+    Ok(table)
+}
+
+/// A recipe value written back as TOML (as `--set` takes it).
+fn toml_text(item: &Item) -> String {
+    match &item.value {
+        Raw::Str(s) => toml::Value::String(s.clone()).to_string(),
+        Raw::Int(i) => i.to_string(),
+        Raw::Float(x) => toml::Value::Float(*x).to_string(),
+        Raw::Bool(b) => b.to_string(),
+        Raw::Datetime(d) => d.clone(),
+        Raw::Array(items) => format!("[{}]", items.iter().map(toml_text).collect::<Vec<_>>().join(", ")),
+        Raw::Table(t) => format!(
+            "{{ {} }}",
+            t.iter()
+                .map(|(k, v)| format!("{} = {}", toml::Value::String(k.clone()), toml_text(v)))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+    }
 }
 
 /// `[sweep]` axes, then `--set` axes (replacing a `[sweep]` axis of the same name).
@@ -229,8 +377,12 @@ pub struct Options {
     pub zip: bool,
     pub shard: Option<Shard>,
     pub jobs: Option<usize>,
-    /// `node[.port]` shown in the contact sheet.
+    /// `--show`: `node[.port]` shown in the contact sheet, over the recipe's `[sweep] show`.
     pub show: Option<String>,
+    /// `--measure`: the Data outputs tabulated, in place of the recipe's `[sweep] measure`.
+    pub measure: Vec<Measure>,
+    /// The recipe's `[sweep]` show and measure.
+    pub table: SweepTable,
 }
 
 /// What happened to one variant.
@@ -255,6 +407,11 @@ pub struct VariantRun {
     /// The contact sheet cell's picture, relative to the sweep folder.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub image: Option<String>,
+    /// The measured fields: column name -> number or boolean (none for an output not made).
+    pub measures: BTreeMap<String, serde_json::Value>,
+    /// Measured outputs whose fields could not be read.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// The outcome of a sweep.
@@ -268,6 +425,11 @@ pub struct SweepResult {
     pub shard: Option<String>,
     /// `node.port` in the contact sheet.
     pub show: Option<String>,
+    /// The outputs measured, `node.port[:path]`.
+    pub measure: Vec<String>,
+    /// The measured columns in `sweep.csv` order: per measured output (in the order
+    /// given) its fields, sorted by name.
+    pub columns: Vec<String>,
     pub total_ms: f64,
     pub variants: Vec<VariantRun>,
 }
@@ -288,6 +450,8 @@ impl VariantRun {
             ran_nodes: Vec::new(),
             outputs: BTreeMap::new(),
             image: None,
+            measures: BTreeMap::new(),
+            warnings: Vec::new(),
         }
     }
 }
@@ -312,44 +476,201 @@ fn is_raster(t: PortType) -> bool {
     )
 }
 
-/// The node and port a contact sheet shows: `show` (`node` or `node.port`, raster), or the
-/// last node in order with a raster output, its first such output.
-pub fn pick_show(graph: &Graph, show: Option<&str>) -> Result<Option<(String, String)>, String> {
-    let Some(show) = show else {
-        return Ok(graph.nodes.iter().rev().find_map(|n| {
-            let spec = n.kind.outputs.iter().find(|s| is_raster(s.ty))?;
-            Some((n.name.clone(), spec.name.to_string()))
-        }));
+/// The node and port a contact sheet shows: `--show`, else the recipe's `[sweep] show`
+/// (`node` or `node.port`, raster), else the last node in order with a raster output, its
+/// first such output.
+pub fn pick_show(
+    graph: &Graph,
+    cli: Option<&str>,
+    recipe: Option<&(String, Loc)>,
+) -> Result<Option<(String, String)>, SweepError> {
+    let (show, origin) = match (cli, recipe) {
+        (Some(s), _) => (s, SweepError::option("--show", "")),
+        (None, Some((s, loc))) => (s.as_str(), SweepError::at(loc, "show", "")),
+        (None, None) => {
+            return Ok(graph.nodes.iter().rev().find_map(|n| {
+                let spec = n.kind.outputs.iter().find(|s| is_raster(s.ty))?;
+                Some((n.name.clone(), spec.name.to_string()))
+            }))
+        }
+    };
+    let fail = |message: String| SweepError {
+        message,
+        ..origin.clone()
     };
     let (name, port) = match show.split_once('.') {
         Some((n, p)) => (n, Some(p)),
         None => (show, None),
     };
-    let node = graph
-        .index(name)
-        .map(|i| &graph.nodes[i])
-        .ok_or_else(|| format!("--show: no node named {name:?}"))?;
+    let node = find_node(graph, name).map_err(fail)?;
     let spec = match port {
-        Some(p) => node
-            .kind
-            .outputs
-            .iter()
-            .find(|s| s.name == p)
-            .ok_or_else(|| format!("--show: node {name:?} has no output {p:?}"))?,
+        Some(p) => find_output(node, p).map_err(fail)?,
         None => node
             .kind
             .outputs
             .iter()
             .find(|s| is_raster(s.ty))
-            .ok_or_else(|| format!("--show: node {name:?} has no image, map, mask or label output"))?,
+            .ok_or_else(|| fail(format!("node {name:?} has no image, map, mask or label output")))?,
     };
     if !is_raster(spec.ty) {
-        return Err(format!(
-            "--show: {name}.{} is {}, not an image, map, mask or label map",
+        return Err(fail(format!(
+            "{name}.{} is {}, not an image, map, mask or label map",
             spec.name, spec.ty
-        ));
+        )));
     }
     Ok(Some((node.name.clone(), spec.name.to_string())))
+}
+
+fn find_node<'g>(graph: &'g Graph, name: &str) -> Result<&'g graph::Node, String> {
+    graph.index(name).map(|i| &graph.nodes[i]).ok_or_else(|| {
+        let hint = crate::diag::did_you_mean(name, graph.nodes.iter().map(|n| n.name.as_str()));
+        format!("no node named {name:?}{hint}")
+    })
+}
+
+fn find_output<'n>(node: &'n graph::Node, port: &str) -> Result<&'n PortSpec, String> {
+    node.kind.outputs.iter().find(|s| s.name == port).ok_or_else(|| {
+        let names: Vec<&str> = node.kind.outputs.iter().map(|s| s.name).collect();
+        format!(
+            "node {:?} has no output {port:?}; its outputs are {}",
+            node.name,
+            names.join(", ")
+        )
+    })
+}
+
+/// A measured output found in the graph.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Measured {
+    pub node: String,
+    pub port: String,
+    pub path: Vec<String>,
+}
+
+impl std::fmt::Display for Measured {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}.{}", self.node, self.port)?;
+        if !self.path.is_empty() {
+            write!(f, ":{}", self.path.join("."))?;
+        }
+        Ok(())
+    }
+}
+
+impl Measured {
+    /// The name its columns start with: `node.port`, then the path's keys.
+    pub fn prefix(&self) -> String {
+        let mut p = format!("{}.{}", self.node, self.port);
+        for k in &self.path {
+            p.push('.');
+            p.push_str(k);
+        }
+        p
+    }
+}
+
+/// The outputs measured: `--measure` (if given, in place of the recipe's), else the
+/// recipe's `[sweep] measure`; each a Data output of a node in the graph.
+pub fn pick_measures(
+    graph: &Graph,
+    cli: &[Measure],
+    recipe: &[(Measure, Loc)],
+) -> Result<Vec<Measured>, SweepError> {
+    let written: Vec<(&Measure, SweepError)> = if cli.is_empty() {
+        recipe
+            .iter()
+            .map(|(m, loc)| (m, SweepError::at(loc, "measure", "")))
+            .collect()
+    } else {
+        cli.iter()
+            .map(|m| (m, SweepError::option("--measure", "")))
+            .collect()
+    };
+    let mut out = Vec::new();
+    for (m, origin) in written {
+        let fail = |message: String| SweepError {
+            message,
+            ..origin.clone()
+        };
+        let node = find_node(graph, &m.node).map_err(fail)?;
+        let spec = match &m.port {
+            Some(p) => find_output(node, p).map_err(fail)?,
+            None => node
+                .kind
+                .outputs
+                .iter()
+                .find(|s| s.ty == PortType::Data)
+                .ok_or_else(|| fail(format!("node {:?} has no data output", m.node)))?,
+        };
+        if spec.ty != PortType::Data {
+            return Err(fail(format!(
+                "{}.{} is {}, not data: only a data output has fields to measure",
+                m.node, spec.name, spec.ty
+            )));
+        }
+        out.push(Measured {
+            node: node.name.clone(),
+            port: spec.name.to_string(),
+            path: m.path.clone(),
+        });
+    }
+    Ok(out)
+}
+
+/// The numeric and boolean leaves of `value` under the name `prefix`, nested objects'
+/// keys joined by dots, sorted by name; strings, nulls and arrays are left out.
+pub fn flatten(prefix: &str, value: &serde_json::Value) -> BTreeMap<String, serde_json::Value> {
+    fn walk(name: String, v: &serde_json::Value, out: &mut BTreeMap<String, serde_json::Value>) {
+        match v {
+            serde_json::Value::Number(_) | serde_json::Value::Bool(_) => {
+                out.insert(name, v.clone());
+            }
+            serde_json::Value::Object(o) => {
+                for (k, x) in o {
+                    walk(format!("{name}.{k}"), x, out);
+                }
+            }
+            serde_json::Value::Null | serde_json::Value::String(_) | serde_json::Value::Array(_) => {}
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(prefix.to_string(), value, &mut out);
+    out
+}
+
+/// A measured output's fields in one variant (nothing when the output was not made), or
+/// why they could not be read.
+fn measure_variant(
+    store: &Store,
+    outputs: &BTreeMap<String, BTreeMap<String, String>>,
+    m: &Measured,
+) -> Result<BTreeMap<String, serde_json::Value>, String> {
+    let Some(hash) = outputs.get(&m.node).and_then(|o| o.get(&m.port)) else {
+        return Ok(BTreeMap::new());
+    };
+    let name = format!("{}.{}", m.node, m.port);
+    let bytes = match store.get_object(hash) {
+        Ok(Fetch::Found(bytes)) => bytes,
+        _ => return Err(format!("{name}: its stored value cannot be read")),
+    };
+    let json = match codec::decode(&bytes) {
+        Ok(Value::Data(json)) => json,
+        _ => return Err(format!("{name}: its stored value is not data")),
+    };
+    let mut at = &json;
+    for (i, key) in m.path.iter().enumerate() {
+        at = at.get(key).ok_or_else(|| {
+            let whole = std::iter::once(name.clone())
+                .chain(m.path[..i].iter().cloned())
+                .collect::<Vec<_>>()
+                .join(".");
+            format!(
+                "measure {name}:{}: {whole} has no field {key:?}",
+                m.path.join(".")
+            )
+        })?;
+    }
+    Ok(flatten(&m.prefix(), at))
 }
 
 /// A stored raster output as 8-bit RGB, as `--out` would write it.
@@ -387,6 +708,9 @@ pub fn run(
         ..Default::default()
     };
     let mut show: Option<Option<(String, String)>> = None;
+    let mut measured: Option<Vec<Measured>> = None;
+    // per measured output, the columns it gave in any variant
+    let mut columns: Vec<std::collections::BTreeSet<String>> = Vec::new();
     let mut runs = Vec::new();
     let mut images: Vec<Option<image::RgbImage>> = Vec::new();
     for (index, overrides) in all.iter().enumerate() {
@@ -411,7 +735,12 @@ pub fn run(
             }
         };
         if show.is_none() {
-            show = Some(pick_show(&graph, opts.show.as_deref()).map_err(anyhow::Error::msg)?);
+            show = Some(pick_show(&graph, opts.show.as_deref(), opts.table.show.as_ref())?);
+        }
+        if measured.is_none() {
+            let m = pick_measures(&graph, &opts.measure, &opts.table.measure)?;
+            columns = vec![Default::default(); m.len()];
+            measured = Some(m);
         }
         let result = exec::run(&graph, store, &exec_opts, None)?;
         v.ms = result.total_ms;
@@ -433,6 +762,15 @@ pub fn run(
             }
             v.outputs.insert(n.name.clone(), n.outputs.clone());
         }
+        for (m, cols) in measured.iter().flatten().zip(&mut columns) {
+            match measure_variant(store, &v.outputs, m) {
+                Ok(fields) => {
+                    cols.extend(fields.keys().cloned());
+                    v.measures.extend(fields);
+                }
+                Err(e) => v.warnings.push(e),
+            }
+        }
         let picture = show
             .as_ref()
             .and_then(|s| s.as_ref())
@@ -450,6 +788,16 @@ pub fn run(
         total_variants: all.len(),
         shard: opts.shard.map(|s| format!("{}/{}", s.index, s.count)),
         show: show.flatten().map(|(n, p)| format!("{n}.{p}")),
+        measure: measured.iter().flatten().map(Measured::to_string).collect(),
+        columns: {
+            let mut all: Vec<String> = Vec::new();
+            for c in columns.into_iter().flatten() {
+                if !all.contains(&c) {
+                    all.push(c);
+                }
+            }
+            all
+        },
         total_ms: start.elapsed().as_secs_f64() * 1000.0,
         variants: runs,
     };
@@ -466,7 +814,8 @@ fn csv_field(s: &str) -> String {
 }
 
 /// `sweep.csv`: one row per variant; columns index, the axes, status, ms, ran, cached,
-/// failed, skipped, error, then one `node.port` column per output with its content hash.
+/// failed, skipped, error, the measured fields ([`SweepResult::columns`], empty where the
+/// output was not made), then one `node.port` column per output with its content hash.
 pub fn csv(result: &SweepResult) -> String {
     let mut ports: Vec<String> = Vec::new();
     for v in &result.variants {
@@ -486,6 +835,7 @@ pub fn csv(result: &SweepResult) -> String {
             .iter()
             .map(|s| s.to_string()),
     );
+    header.extend(result.columns.iter().cloned());
     header.extend(ports.iter().cloned());
     let mut text = header.iter().map(|h| csv_field(h)).collect::<Vec<_>>().join(",");
     text.push('\n');
@@ -506,6 +856,9 @@ pub fn csv(result: &SweepResult) -> String {
             row.push(n.to_string());
         }
         row.push(v.error.clone().unwrap_or_default());
+        for col in &result.columns {
+            row.push(v.measures.get(col).map(scalar_text).unwrap_or_default());
+        }
         for col in &ports {
             let (node, port) = col.split_once('.').unwrap_or((col, ""));
             row.push(
@@ -520,6 +873,11 @@ pub fn csv(result: &SweepResult) -> String {
         text.push('\n');
     }
     text
+}
+
+/// A measured number or boolean as a table cell: JSON's own spelling.
+fn scalar_text(v: &serde_json::Value) -> String {
+    v.to_string()
 }
 
 fn escape(s: &str) -> String {
@@ -717,7 +1075,7 @@ fn contact_html(result: &SweepResult) -> String {
         }
         let _ = writeln!(
             h,
-            "<figcaption class=\"{}\">{} &mdash; {}, {} ran, {} cached, {:.0} ms{}</figcaption></figure>",
+            "<figcaption class=\"{}\">{} &mdash; {}, {} ran, {} cached, {:.0} ms{}{}</figcaption></figure>",
             v.status,
             escape(&label(v)),
             v.status,
@@ -727,7 +1085,16 @@ fn contact_html(result: &SweepResult) -> String {
             v.error
                 .as_ref()
                 .map(|e| format!("<br>{}", escape(e)))
-                .unwrap_or_default()
+                .unwrap_or_default(),
+            result
+                .columns
+                .iter()
+                .filter_map(|c| Some(format!(
+                    "<br>{}={}",
+                    escape(c),
+                    escape(&scalar_text(v.measures.get(c)?))
+                )))
+                .collect::<String>()
         );
     }
     h.push_str("</div>\n</body></html>\n");
@@ -833,6 +1200,101 @@ mod tests {
         assert_eq!(lines[1], "a.b=0.5");
         assert_eq!(lines[2].chars().count(), 10);
         assert!(lines[2].ends_with('-'));
+    }
+
+    #[test]
+    fn measures_parse_and_print_back() {
+        let m: Measure = "check.report:total".parse().unwrap();
+        assert_eq!(
+            m,
+            Measure {
+                node: "check".into(),
+                port: Some("report".into()),
+                path: vec!["total".into()],
+            }
+        );
+        for s in ["check", "check.report", "check.report:total.sub", "a-b.c_d:x y"] {
+            assert_eq!(s.parse::<Measure>().unwrap().to_string(), s);
+        }
+        for bad in [
+            "",
+            ".report",
+            "check.",
+            "a.b.c",
+            "check.report:",
+            "check.report:total..x",
+            "a:b:c",
+        ] {
+            assert!(bad.parse::<Measure>().is_err(), "{bad:?}");
+        }
+    }
+
+    #[test]
+    fn flattening_keeps_numbers_and_booleans_under_dotted_names() {
+        let report = serde_json::json!({
+            "total": {"ssim": 0.91, "blotches": 3, "pass": false, "worst": null, "nested": {"de": 2.5}},
+            "notes": ["a", "b"],
+            "kind": "text",
+            "blocks": [{"pieces": 1}],
+            "pass": true,
+        });
+        let flat = flatten("check.report", &report);
+        let names: Vec<&str> = flat.keys().map(String::as_str).collect();
+        assert_eq!(
+            names,
+            vec![
+                "check.report.pass",
+                "check.report.total.blotches",
+                "check.report.total.nested.de",
+                "check.report.total.pass",
+                "check.report.total.ssim",
+            ]
+        );
+        assert_eq!(scalar_text(&flat["check.report.total.ssim"]), "0.91");
+        assert_eq!(scalar_text(&flat["check.report.total.blotches"]), "3");
+        assert_eq!(scalar_text(&flat["check.report.total.pass"]), "false");
+        let m = Measured {
+            node: "check".into(),
+            port: "report".into(),
+            path: vec!["total".into()],
+        };
+        assert_eq!(m.prefix(), "check.report.total");
+        assert_eq!(flatten(&m.prefix(), &report["total"]).len(), 4);
+        // a path to a number is one column
+        assert_eq!(
+            flatten("a.b.x", &serde_json::json!(7)).keys().collect::<Vec<_>>(),
+            ["a.b.x"]
+        );
+    }
+
+    #[test]
+    fn measured_columns_sit_after_the_error_and_are_empty_where_missing() {
+        let mut ok = VariantRun::new(0, vec![("p.k".into(), "3".into())]);
+        ok.measures = flatten(
+            "p.palette",
+            &serde_json::json!({"iterations": 4, "converged": true}),
+        );
+        let mut failed = VariantRun::new(1, vec![("p.k".into(), "4".into())]);
+        failed.status = "failed";
+        let result = SweepResult {
+            recipe: "r.toml".into(),
+            axes: vec!["p.k".into()],
+            total_variants: 2,
+            shard: None,
+            show: None,
+            measure: vec!["p.palette".into()],
+            columns: vec!["p.palette.iterations".into(), "p.palette.converged".into()],
+            total_ms: 0.0,
+            variants: vec![ok, failed],
+        };
+        let text = csv(&result);
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(
+            lines[0],
+            "index,p.k,status,ms,ran,cached,failed,skipped,error,p.palette.iterations,p.palette.converged"
+        );
+        assert_eq!(lines[1], "0,3,ok,0.0,0,0,0,0,,4,true");
+        assert_eq!(lines[2], "1,4,failed,0.0,0,0,0,0,,,");
     }
 
     #[test]
