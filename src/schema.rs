@@ -19,6 +19,8 @@ const LENGTH_PATTERN: &str = r"^\s*[-+]?([0-9]+\.?[0-9]*|\.[0-9]+)([eE][-+]?[0-9
 const COLOR_PATTERN: &str = "^#?[0-9a-fA-F]{6}$";
 /// An input reference: "node" or "node.output".
 const REFERENCE_PATTERN: &str = "^[A-Za-z0-9_-]+(\\.[A-Za-z0-9_-]+)?$";
+/// A measured output: a reference, then optionally ':' and keys joined by dots.
+const MEASURE_PATTERN: &str = "^[A-Za-z0-9_-]+(\\.[A-Za-z0-9_-]+)?(:[^.:]+(\\.[^.:]+)*)?$";
 
 fn default_json(d: &ParamDefault) -> Option<Value> {
     Some(match d {
@@ -211,9 +213,19 @@ pub fn schema(kinds: &[NodeKind]) -> Value {
             "extends": {"type": "string", "minLength": 1, "description": "a recipe this one inherits, relative to this file; nodes here override its entries"},
             "sweep": {
                 "type": "object",
-                "description": "variants for `stylfab sweep`: \"node.param\" = [values]; run and check ignore it",
-                "propertyNames": {"pattern": "^[A-Za-z0-9_-]+\\.[A-Za-z0-9_-]+$"},
-                "additionalProperties": {"type": "array", "minItems": 1}
+                "description": "for `stylfab sweep`: axes \"node.param\" = [values], the picture its contact sheet shows and the data outputs it measures; run and check ignore it",
+                "properties": {
+                    "show": {"type": "string", "pattern": REFERENCE_PATTERN, "description": "the output the contact sheet shows: \"node\" or \"node.port\", an image, map, mask or label map (--show overrides it)"},
+                    "measure": {
+                        "description": "data outputs whose numbers and booleans become sweep.csv columns: \"node.port\", or \"node.port:path\" for a field inside (keys joined by dots); one or a list",
+                        "anyOf": [
+                            {"type": "string", "pattern": MEASURE_PATTERN},
+                            {"type": "array", "items": {"type": "string", "pattern": MEASURE_PATTERN}}
+                        ]
+                    }
+                },
+                "patternProperties": {"^[A-Za-z0-9_-]+\\.[A-Za-z0-9_-]+$": {"type": "array", "minItems": 1}},
+                "additionalProperties": false
             },
             "print": {
                 "type": "object",

@@ -122,6 +122,14 @@ fn typical_mistakes_are_caught() {
             ),
         ),
         (
+            "a misspelled [sweep] key",
+            "[sweep]\nmesure = \"check.report\"\n".to_string(),
+        ),
+        (
+            "a [sweep] measure that is no reference",
+            "[sweep]\nmeasure = 3\n".to_string(),
+        ),
+        (
             "a bad node name",
             "[nodes.\"a b\"]\nkind = \"load-image\"\npath = \"a.png\"\n".to_string(),
         ),
@@ -138,6 +146,7 @@ fn typical_mistakes_are_caught() {
             node("kind = \"load-image\"\npath = \"a.png\"")
         ),
         "extends = \"demo.toml\"\n[nodes.dark]\nmap = \"gray\"\n".to_string(),
+        "extends = \"demo.toml\"\n[sweep]\nshow = \"dark\"\nmeasure = [\"check.report:total\", \"p.palette\"]\n\"dark.level\" = [0.4, 0.5]\n".to_string(),
     ];
     for text in &fine {
         let errs = errors(&v, text);
