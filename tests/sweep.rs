@@ -269,3 +269,292 @@ fn demo_and_watercolor_recipes_give_the_same_bytes_on_one_and_two_threads() {
         assert_eq!(one.len(), two.len());
     }
 }
+
+/// A recipe of the demo photo, its palette (`paint`, a Data output and the swatches image)
+/// and its gray tones (`tone`, the last raster in order, so the default picture's node), with
+/// `sweep` as its `[sweep]` table.
+fn palette_recipe(dir: &Path, name: &str, sweep: &str) -> PathBuf {
+    let photo = repo().join("recipes/assets/skimage_chelsea_cat.png");
+    let text = format!(
+        "[limits]\nmax_node_memory_mb = 10\n\n[nodes.photo]\nkind = \"load-image\"\npath = {:?}\n\n\
+         [nodes.paint]\nkind = \"palette\"\nimage = \"photo\"\nk = 3\n\n\
+         [nodes.tone]\nkind = \"grayscale\"\nimage = \"photo\"\n\n{sweep}",
+        photo.to_str().unwrap()
+    );
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// A recipe extending `base` with `rest` after it.
+fn child_recipe(dir: &Path, name: &str, base: &Path, rest: &str) -> PathBuf {
+    let path = dir.join(name);
+    std::fs::write(&path, format!("extends = {:?}\n\n{rest}", base.to_str().unwrap())).unwrap();
+    path
+}
+
+const PALETTE_SWEEP: &str = "[sweep]\nshow = \"paint.swatches\"\nmeasure = \"paint.palette\"\n";
+
+/// The rows of `sweep.csv` as column -> cell maps.
+fn csv_rows(out: &Path) -> (Vec<String>, Vec<BTreeMap<String, String>>) {
+    let text = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let mut lines = text.lines();
+    let header = csv_cells(lines.next().unwrap());
+    let rows = lines
+        .map(|l| header.iter().cloned().zip(csv_cells(l)).collect())
+        .collect();
+    (header, rows)
+}
+
+/// The cells of one CSV line, quoted cells unquoted (no cell of these sweeps spans lines).
+fn csv_cells(line: &str) -> Vec<String> {
+    let (mut cells, mut cell, mut quoted) = (Vec::new(), String::new(), false);
+    let mut chars = line.chars().peekable();
+    while let Some(c) = chars.next() {
+        match (c, quoted) {
+            ('"', true) if chars.peek() == Some(&'"') => {
+                chars.next();
+                cell.push('"');
+            }
+            ('"', _) => quoted = !quoted,
+            (',', false) => cells.push(std::mem::take(&mut cell)),
+            _ => cell.push(c),
+        }
+    }
+    cells.push(cell);
+    cells
+}
+
+#[test]
+fn a_sweep_table_shows_its_picture_and_tabulates_a_data_outputs_fields() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
+    let recipe = palette_recipe(tmp.path(), "palette.toml", PALETTE_SWEEP);
+    let r = recipe.to_str().unwrap();
+    // k = 2 and 3 run; swatches of 1024 px break the memory limit; k = 99 is out of range
+    let (code, err, json) = sweep(
+        &cache,
+        &out,
+        &[
+            r,
+            "--zip",
+            "--set",
+            "paint.k=2,3,3,99",
+            "--set",
+            "paint.swatch_size=32,32,1024,32",
+        ],
+    );
+    assert_eq!(code, 2, "{err}");
+    let status: Vec<&str> = json["variants"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v["status"].as_str().unwrap())
+        .collect();
+    assert_eq!(status, vec!["ok", "ok", "failed", "invalid"]);
+    // the picture is the swatches (k squares of 32 px), not the last raster (tone, 451x300)
+    assert_eq!(json["show"], "paint.swatches");
+    for (i, k) in [(0, 2), (1, 3)] {
+        let cell = image::open(out.join(format!("contact/{i}.png"))).unwrap();
+        assert_eq!((cell.width(), cell.height()), (32 * k, 32), "variant {i}");
+    }
+    // the palette's numbers and booleans (iterations, converged) become columns, sorted,
+    // after the error and before the output hashes; its colours (an array) do not
+    assert_eq!(json["measure"], serde_json::json!(["paint.palette"]));
+    let columns = serde_json::json!(["paint.palette.converged", "paint.palette.iterations"]);
+    assert_eq!(json["columns"], columns);
+    let (header, rows) = csv_rows(&out);
+    let at = |name: &str| header.iter().position(|h| h == name).unwrap();
+    assert_eq!(at("paint.palette.converged"), at("error") + 1);
+    assert_eq!(at("paint.palette.iterations"), at("error") + 2);
+    assert!(at("paint.palette") > at("paint.palette.iterations"), "{header:?}");
+    assert!(!header.iter().any(|h| h.starts_with("paint.palette.colors")));
+    // the values are the palette's own, as `stylfab run --out` writes it
+    for (i, k) in [(0, "2"), (1, "3")] {
+        let dir = tmp.path().join(format!("run-{i}"));
+        let o = stylfab(
+            &cache,
+            &[
+                "run",
+                r,
+                "--set",
+                &format!("paint.k={k}"),
+                "--set",
+                "paint.swatch_size=32",
+                "--out",
+                dir.to_str().unwrap(),
+            ],
+        );
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let palette: Value = serde_json::from_slice(&std::fs::read(dir.join("paint.json")).unwrap()).unwrap();
+        assert!(palette["iterations"].as_u64().is_some_and(|n| n > 0), "{palette}");
+        assert_eq!(
+            rows[i]["paint.palette.iterations"],
+            palette["iterations"].to_string()
+        );
+        assert_eq!(
+            rows[i]["paint.palette.converged"],
+            palette["converged"].to_string()
+        );
+        assert_eq!(
+            json["variants"][i]["measures"]["paint.palette.iterations"],
+            palette["iterations"]
+        );
+    }
+    // a variant that failed or was invalid has empty cells
+    for i in [2, 3] {
+        assert_eq!(rows[i]["paint.palette.iterations"], "", "variant {i}");
+        assert_eq!(rows[i]["paint.palette.converged"], "", "variant {i}");
+        assert_eq!(json["variants"][i]["measures"], serde_json::json!({}));
+    }
+    let html = std::fs::read_to_string(out.join("contact.html")).unwrap();
+    assert!(
+        html.contains("paint.palette.iterations="),
+        "the captions carry the figures"
+    );
+}
+
+#[test]
+fn a_recipe_inherits_its_bases_sweep_table_and_the_child_or_the_command_line_overrides_it() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
+    let base = palette_recipe(tmp.path(), "base.toml", PALETTE_SWEEP);
+    let run = |recipe: &Path, extra: &[&str]| {
+        let mut args = vec![recipe.to_str().unwrap()];
+        args.extend_from_slice(extra);
+        let (code, err, json) = sweep(&cache, &out, &args);
+        assert_eq!(code, 0, "{err}");
+        (json["show"].clone(), json["columns"].clone())
+    };
+    let both = serde_json::json!(["paint.palette.converged", "paint.palette.iterations"]);
+    // without a table: the last raster, nothing measured
+    let bare = palette_recipe(tmp.path(), "bare.toml", "");
+    assert_eq!(run(&bare, &[]), (Value::from("tone.gray"), serde_json::json!([])));
+    // a child without a table of its own inherits show and measure
+    let child = child_recipe(tmp.path(), "child.toml", &base, "[nodes.paint]\nk = 2\n");
+    assert_eq!(run(&child, &[]), (Value::from("paint.swatches"), both.clone()));
+    // a child's entry replaces its base's, key by key; a path picks one field
+    let picky = child_recipe(
+        tmp.path(),
+        "picky.toml",
+        &base,
+        "[sweep]\nmeasure = [\"paint.palette:converged\"]\n",
+    );
+    assert_eq!(
+        run(&picky, &[]),
+        (
+            Value::from("paint.swatches"),
+            serde_json::json!(["paint.palette.converged"])
+        )
+    );
+    let quiet = child_recipe(
+        tmp.path(),
+        "quiet.toml",
+        &base,
+        "[sweep]\nmeasure = []\nshow = \"tone\"\n",
+    );
+    assert_eq!(
+        run(&quiet, &[]),
+        (Value::from("tone.gray"), serde_json::json!([]))
+    );
+    // --show and --measure override the recipe's
+    assert_eq!(
+        run(&picky, &["--show", "photo", "--measure", "paint"]),
+        (Value::from("photo.image"), both)
+    );
+}
+
+#[test]
+fn a_bad_sweep_reference_names_the_file_and_the_key() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (cache, out) = (tmp.path().join("cache"), tmp.path().join("out"));
+    let cases: [(&str, &[&str]); 7] = [
+        (
+            "show = \"paint.palette\"",
+            &["[sweep] show", "paint.palette is data, not an image"],
+        ),
+        (
+            "show = \"pant\"",
+            &["[sweep] show", "no node named \"pant\" (did you mean \"paint\"?)"],
+        ),
+        (
+            "measure = \"paint.swatches\"",
+            &["[sweep] measure", "paint.swatches is image, not data"],
+        ),
+        (
+            "measure = [\"paint.palette\", \"tone.nope\"]",
+            &[
+                "[sweep] measure",
+                "node \"tone\" has no output \"nope\"; its outputs are gray",
+            ],
+        ),
+        ("measure = 3", &["[sweep] measure", "not an integer"]),
+        (
+            "measure = \"paint.palette:\"",
+            &["[sweep] measure", "keys joined by dots"],
+        ),
+        (
+            "mesure = \"paint.palette\"",
+            &["[sweep] \"mesure\"", "(did you mean \"measure\"?)"],
+        ),
+    ];
+    for (i, (entry, wanted)) in cases.iter().enumerate() {
+        let name = format!("bad-{i}.toml");
+        let recipe = palette_recipe(tmp.path(), &name, &format!("[sweep]\n{entry}\n"));
+        let line = 1 + std::fs::read_to_string(&recipe)
+            .unwrap()
+            .lines()
+            .position(|l| l == *entry)
+            .unwrap();
+        let (code, err, _) = sweep(&cache, &out, &[recipe.to_str().unwrap()]);
+        assert_eq!(code, 2, "{entry}: {err}");
+        assert!(err.contains(&format!("{name}:{line}:")), "{entry}: {err}");
+        for w in *wanted {
+            assert!(err.contains(w), "{entry}: {w:?} is not in {err}");
+        }
+        assert!(!out.join("sweep.csv").exists(), "{entry}: nothing ran");
+    }
+    // an inherited mistake names the file it is written in; an option names itself
+    let base = palette_recipe(tmp.path(), "bad-base.toml", "[sweep]\nshow = \"pant\"\n");
+    let child = child_recipe(tmp.path(), "child.toml", &base, "");
+    let (code, err, _) = sweep(&cache, &out, &[child.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("bad-base.toml:18:") && err.contains("[sweep] show"),
+        "{err}"
+    );
+    let (code, err, _) = sweep(
+        &cache,
+        &out,
+        &[child.to_str().unwrap(), "--show", "tone", "--measure", "tone"],
+    );
+    assert_eq!(code, 2);
+    assert!(
+        err.contains("--measure: node \"tone\" has no data output"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_recipes_sweep_tables_name_outputs_their_graphs_have() {
+    use stylfab::{filehash::FileHasher, graph, sweep};
+    let hasher = FileHasher::new(None);
+    let mut woodblocks = 0;
+    for recipe in common::files_with_extension(&repo().join("recipes"), "toml") {
+        let table = sweep::recipe_sweep(&recipe).unwrap();
+        if table.show.is_none() && table.measure.is_empty() {
+            continue;
+        }
+        let g = graph::load(&recipe, &[], &hasher).unwrap_or_else(|d| panic!("{}: {d}", recipe.display()));
+        let show = sweep::pick_show(&g, None, table.show.as_ref()).unwrap();
+        let measured = sweep::pick_measures(&g, &[], &table.measure).unwrap();
+        let name = recipe.file_name().unwrap().to_str().unwrap();
+        if name.starts_with("woodblocks-") {
+            woodblocks += 1;
+            assert_eq!(show, Some(("preview".into(), "unlabelled".into())), "{name}");
+            let m: Vec<String> = measured.iter().map(ToString::to_string).collect();
+            assert_eq!(m, vec!["check.report:total"], "{name}");
+        }
+    }
+    assert_eq!(woodblocks, 6, "every woodblock recipe has the table, inherited");
+}
