@@ -533,6 +533,15 @@ fn a_bad_sweep_reference_names_the_file_and_the_key() {
         err.contains("--measure: node \"tone\" has no data output"),
         "{err}"
     );
+    // a [sweep] that is no table is a recipe error for every command
+    let flat = child_recipe(tmp.path(), "flat.toml", &base, "sweep = 3\n");
+    let o = stylfab(&cache, &["check", flat.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("flat.toml:3:1: sweep must be a table, not an integer"),
+        "{err}"
+    );
 }
 
 #[test]
