@@ -92,14 +92,25 @@ fn every_recipe_validates() {
 }
 
 /// The fabrication checks of repository recipes that still fail at the recipe's settings,
-/// as (recipe file, node). Issues 15 and 16 (woodblocks from any photo; tactile sheets on
+/// as (recipe file, node). A `woodblock-check` passes only when its preview's SSIM is at
+/// least its flat colour map's (the floor), so a woodblock recipe that falls below its floor
+/// fails here. Issues 15 and 16 (woodblocks from any photo; tactile sheets on
 /// real meshes) are open until this list is empty; a check that starts to pass must leave the list, so the
 /// list stays what is true.
 const KNOWN_FAILING: &[(&str, &str)] = &[
     // issue 15 ("Woodblocks from any photo"): every block set cuts cleanly (its laser-export
     // passes) and the measured print passes, but for the ablation of figure 3.10a, whose
     // shrunk wet blocks leave pale bands between the colours (white loss 3%, ΔE ratio 1.87)
+    // (issue 30: its SSIM, 0.51, is also under its colour map's 0.69)
     ("ablation-gap.toml", "check"),
+    // issue 30 ("Woodblock prints that look like their photo"): the astronaut's preview has
+    // 21.8 dark blotches per 100 cm² (the limit is 15; the other photos 0.4-10.1), the
+    // portrait's near-black paint under a mid-dark photo; the ablations built on the
+    // portrait inherit it (and masking no edges lets the flag's red bleed: region ΔE 10.5)
+    ("woodblocks-portrait.toml", "check"),
+    ("ablation-edges-not-masked.toml", "check"),
+    ("ablation-no-semantic.toml", "check"),
+    ("ablation-no-shading.toml", "check"),
     // the thesis as published (issue 15 item 6): its blocks are the analysed ones
     // (cuttable = false), which the thesis thickened by hand, so neither the measured print
     // nor the cut files pass the wood rule

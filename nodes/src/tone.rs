@@ -62,28 +62,15 @@ pub fn seen_lightness(image: &Image, sigma: f64) -> Array2<f32> {
     lab.index_axis(ndarray::Axis(2), 0).to_owned()
 }
 
-/// Which side of the paint a tone is on.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Side {
-    /// The photo is darker than the paint (a shadow, a dark detail).
-    Darker,
-    /// The photo is lighter than the paint (a highlight).
-    Lighter,
-}
-
-/// The pixels of colour `c` (and of `within`, when given) whose `light` is at least
-/// `contrast` beyond the paint's L*, on `side`.
-pub fn beyond_paint(
+/// The pixels (of `within`, when given) whose `light` is at least `contrast` below the L*
+/// of the paint the colour map has there.
+pub fn darker_than_paint(
     light: &Array2<f32>,
     colors: &LabelMap,
     within: Option<&Array2<bool>>,
-    side: Side,
     contrast: f64,
 ) -> Array2<bool> {
-    where_tone(light, colors, within, |l, paint| match side {
-        Side::Darker => l - paint <= -contrast,
-        Side::Lighter => l - paint >= contrast,
-    })
+    where_tone(light, colors, within, |l, paint| l - paint <= -contrast)
 }
 
 /// The pixels (of `within`, when given) where `take(light, paint L*)` holds for the colour
@@ -149,10 +136,10 @@ mod tests {
     fn only_a_tone_beyond_the_contrast_is_taken() {
         let colors = flat_colors(10, 20, [119, 119, 119]); // L* 50
         let light = Array2::from_shape_fn((10, 20), |(_, x)| 30.0 + 2.0 * x as f32);
-        let dark = beyond_paint(&light, &colors, None, Side::Darker, 10.0);
+        let dark = darker_than_paint(&light, &colors, None, 10.0);
         // L* <= 40: x <= 5
         assert!(dark[[3, 5]] && !dark[[3, 6]]);
-        let lighter = beyond_paint(&light, &colors, None, Side::Lighter, 10.0);
+        let lighter = where_tone(&light, &colors, None, |l, paint| l - paint >= 10.0);
         assert!(lighter[[3, 16]] && !lighter[[3, 14]]);
     }
 

@@ -15,9 +15,15 @@
 //! blocks on such a map at 1 mm (the scale `woodblock-check` compares the print at): a dark
 //! thread of fur or a JPEG speck narrower than that is no region of its own and no dark spot
 //! on the print; the detail blocks print the dark lines that matter. `metric = "cie94"` (ours;
-//! the thesis: `cie76`) takes the nearest paint by CIE94: with CIE76 a neutral mid-dark gray
-//! went to a near-black paint rather than a strongly coloured one of its own lightness (a
-//! chroma gap counted as much as a lightness gap), a dark spot on the print.
+//! the thesis: `cie76`) takes the nearest paint by CIE94: with CIE76 a dull dark colour went
+//! to a near-black paint rather than a vivid one of its own lightness (a chroma gap counted
+//! as much as a lightness gap), a dark spot on the print.
+//!
+//! `sharp_within` (L*, 0 by default: every pixel takes the paint of the smoothed photo):
+//! with `smooth`, a pixel takes the paint nearest its own colour, as without smoothing,
+//! unless that paint is more than `sharp_within` darker than the smoothed photo there, when
+//! it takes the smoothed photo's paint. The map keeps the photo's crisp shapes (whiskers,
+//! petals, the rims) and loses only the dark threads and specks the eye averages away.
 
 use ndarray::Array2;
 use rayon::prelude::*;
@@ -52,6 +58,13 @@ pub const KIND: NodeKind = NodeKind {
             doc: "σ of a Gaussian blur (in linear light) of the photo before its pixels take their paint; 0 = none, the thesis",
         },
         ParamSpec {
+            name: "sharp_within",
+            ty: ParamType::Float { min: 0.0, max: 100.0 },
+            default: Default::Float(0.0),
+            unit: "L*",
+            doc: "with smooth: a pixel keeps its own nearest paint unless it is this much darker than the smoothed photo (0: every pixel takes the smoothed photo's paint)",
+        },
+        ParamSpec {
             name: "metric",
             ty: ParamType::Choice(&["cie76", "cie94"]),
             default: Default::Choice("cie76"),
@@ -81,8 +94,22 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     } else {
         color::delta_e76_squared
     };
+    let sharp_within = params.float("sharp_within")?;
     let labels = if sigma > 0.0 {
-        color_map_by(&gaussian_blur::blur_linear(image, sigma), &paints, metric)
+        let seen = gaussian_blur::blur_linear(image, sigma);
+        let smooth = color_map_by(&seen, &paints, metric);
+        if sharp_within > 0.0 {
+            let sharp = color_map_by(image, &paints, metric);
+            let seen_l = color::image_lab(&seen);
+            let (h, w) = sharp.dim();
+            Array2::from_shape_fn((h, w), |(y, x)| match sharp[[y, x]] {
+                UNLABELED => UNLABELED,
+                l if paints[l as usize].lab[0] < seen_l[[y, x, 0]] as f64 - sharp_within => smooth[[y, x]],
+                l => l,
+            })
+        } else {
+            smooth
+        }
     } else {
         color_map_by(image, &paints, metric)
     };
@@ -153,6 +180,7 @@ fn numbers<const N: usize>(v: &serde_json::Value) -> Option<[f64; N]> {
 }
 
 /// Per pixel the index of the nearest paint in Lab; [`UNLABELED`] where fully transparent.
+#[cfg(test)]
 pub(crate) fn color_map(image: &Image, paints: &[Paint]) -> Array2<u32> {
     color_map_by(image, paints, color::delta_e76_squared)
 }
@@ -204,12 +232,27 @@ mod tests {
     }
 
     fn run_map(image: Image, palette: serde_json::Value) -> Result<LabelMap, NodeError> {
+        run_map_with(image, palette, &[])
+    }
+
+    fn run_map_with(
+        image: Image,
+        palette: serde_json::Value,
+        set: &[(&str, ParamValue)],
+    ) -> Result<LabelMap, NodeError> {
         let inputs = Inputs::new(BTreeMap::from([
             ("image", Arc::new(Value::Image(image))),
             ("palette", Arc::new(Value::Data(palette))),
         ]));
         let ctx = Context::default();
-        match (KIND.run)(&inputs, &Params::default(), &ctx)?.remove("labels") {
+        let params = Params::new(
+            KIND.params
+                .iter()
+                .map(|p| (p.name.to_string(), p.default_value().unwrap()))
+                .chain(set.iter().map(|(k, v)| (k.to_string(), v.clone())))
+                .collect(),
+        );
+        match (KIND.run)(&inputs, &params, &ctx)?.remove("labels") {
             Some(Value::Labels(l)) => Ok(l),
             other => panic!("unexpected output {other:?}"),
         }
@@ -381,5 +424,64 @@ mod tests {
         for l in 0..4 {
             assert!(one.iter().any(|&v| v == l), "label {l} unused");
         }
+    }
+
+    #[test]
+    fn cie94_gives_a_dull_dark_orange_the_vivid_paint_of_its_lightness() {
+        // a dull brown-orange (L* 33, C* 34) between a vivid red-orange of about its lightness
+        // (L* 39, C* 77: CIE76 44, CIE94 18) and a near black (L* 16: CIE76 35, CIE94 21)
+        let palette = json!({"colors": [{"hex": "#b41e00"}, {"hex": "#2d2624"}]});
+        let gray = image_of(&[[120, 60, 40]], 1);
+        assert_eq!(
+            run_map(gray.clone(), palette.clone()).unwrap().labels[[0, 0]],
+            1,
+            "CIE76: the black"
+        );
+        let by94 = run_map_with(gray, palette, &[("metric", ParamValue::Choice("cie94".into()))]).unwrap();
+        assert_eq!(by94.labels[[0, 0]], 0, "CIE94: the red-brown");
+    }
+
+    #[test]
+    fn smoothing_takes_the_paint_of_the_photo_at_that_scale() {
+        // a one-pixel dark line across a light field: its own paint, unless blurred away
+        let mut px = vec![[230u8, 230, 230]; 15 * 15];
+        for y in 0..15 {
+            px[y * 15 + 7] = [20, 20, 20];
+        }
+        let palette = json!({"colors": [{"hex": "#e6e6e6"}, {"hex": "#141414"}]});
+        let sharp = run_map(image_of(&px, 15), palette.clone()).unwrap();
+        assert_eq!(sharp.labels[[5, 7]], 1);
+        let smooth = run_map_with(
+            image_of(&px, 15),
+            palette,
+            &[("smooth", ParamValue::Length(Length::px(1.5)))],
+        )
+        .unwrap();
+        assert!(smooth.labels.iter().all(|&l| l == 0));
+    }
+
+    #[test]
+    fn sharp_within_keeps_crisp_shapes_and_drops_dark_threads() {
+        // a light field with a one-pixel dark line and a 5 px wide mid-tone band
+        let mut px = vec![[230u8, 230, 230]; 15 * 15];
+        for y in 0..15 {
+            px[y * 15 + 3] = [20, 20, 20];
+            for x in 8..13 {
+                px[y * 15 + x] = [150, 150, 150];
+            }
+        }
+        let palette = json!({"colors": [{"hex": "#e6e6e6"}, {"hex": "#969696"}, {"hex": "#141414"}]});
+        let m = run_map_with(
+            image_of(&px, 15),
+            palette,
+            &[
+                ("smooth", ParamValue::Length(Length::px(1.5))),
+                ("sharp_within", ParamValue::Float(15.0)),
+            ],
+        )
+        .unwrap();
+        assert_ne!(m.labels[[7, 3]], 2, "the dark thread is no spot of black");
+        assert_eq!(m.labels[[7, 8]], 1, "the band keeps its crisp edge");
+        assert_eq!(m.labels[[7, 7]], 0, "and the field beside it its paint");
     }
 }

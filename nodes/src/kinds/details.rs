@@ -35,7 +35,7 @@ use crate::api::*;
 use crate::kinds::dilate::{check_size, optional_mask, paint_hex};
 use crate::kinds::shading::{detail_map, smoothed_gray};
 use crate::superpixels;
-use crate::tone::{self, Side};
+use crate::tone;
 
 pub const KIND: NodeKind = NodeKind {
     name: "details",
@@ -175,23 +175,15 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let k = params.int("k")? as usize;
     let contrast = params.int("min_contrast")? as u8;
     let mask = if params.choice("method")? == "tonal" {
-        let contrast = params.float("contrast")?;
-        let light = tone::lightness(image, colors, params.length("scale")?.to_px(scale));
-        let mut dark = tone::beyond_paint(&light, colors, None, Side::Darker, contrast);
-        let seen = params.length("print_scale")?.to_px(scale);
-        if seen > 0.0 {
-            let coarse = tone::seen_lightness(image, seen);
-            let also = tone::beyond_paint(
-                &coarse,
-                colors,
-                None,
-                Side::Darker,
-                params.float("print_contrast")?,
-            );
-            dark.zip_mut_with(&also, |d, &a| *d &= a);
-        }
-        let hold = params.length("hold")?.to_px(scale);
-        tone::holdable(&dark, hold, params.float("min_area")? * px_per_mm * px_per_mm)
+        let t = Tonal {
+            sigma: params.length("scale")?.to_px(scale),
+            seen: params.length("print_scale")?.to_px(scale),
+            contrast: params.float("contrast")?,
+            print_contrast: params.float("print_contrast")?,
+            hold: params.length("hold")?.to_px(scale),
+            min_px: params.float("min_area")? * px_per_mm * px_per_mm,
+        };
+        tonal(image, colors, &t)
     } else {
         details(image, water, edges, k, smooth, close, max_px, contrast)
     };
@@ -207,6 +199,29 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         }
     }
     Ok(Outputs::from([("details", Value::Layers(layers))]))
+}
+
+/// The tonal method's settings, in pixels.
+struct Tonal {
+    sigma: f64,
+    seen: f64,
+    contrast: f64,
+    print_contrast: f64,
+    hold: f64,
+    min_px: f64,
+}
+
+/// Where the photo is darker than its paint at the detail's scale and the print's, as
+/// holdable shapes.
+fn tonal(image: &Image, colors: &LabelMap, t: &Tonal) -> Array2<bool> {
+    let light = tone::lightness(image, colors, t.sigma);
+    let mut dark = tone::darker_than_paint(&light, colors, None, t.contrast);
+    if t.seen > 0.0 {
+        let coarse = tone::seen_lightness(image, t.seen);
+        let also = tone::darker_than_paint(&coarse, colors, None, t.print_contrast);
+        dark.zip_mut_with(&also, |d, &a| *d &= a);
+    }
+    tone::holdable(&dark, t.hold, t.min_px)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -282,5 +297,41 @@ mod tests {
         // the spot is 180 levels darker than its surround: a contrast of 200 drops it
         assert!(details(&image, None, None, 50, 0.0, 0.0, 10.0, 180)[[5, 5]]);
         assert!(!details(&image, None, None, 50, 0.0, 0.0, 10.0, 200)[[5, 5]]);
+    }
+
+    #[test]
+    fn tonal_details_print_what_is_dark_at_both_scales_and_at_a_holdable_size() {
+        // paint gray 160; a 10x10 dark square (gray 40), a 1 px dark line, 4 dark pixels
+        let (h, w) = (40, 60);
+        let g = Array2::from_shape_fn((h, w), |(y, x)| {
+            if (10..20).contains(&y) && (10..20).contains(&x) {
+                40u8
+            } else if x == 40 || ((30..32).contains(&y) && (50..52).contains(&x)) {
+                40
+            } else {
+                160
+            }
+        });
+        let image = Image {
+            rgb: Array3::from_shape_fn((h, w, 3), |(y, x, _)| g[[y, x]] as f32 / 255.0),
+            alpha: None,
+        };
+        let colors = LabelMap {
+            labels: Array2::zeros((h, w)),
+            colors: vec![[160, 160, 160]],
+            names: vec![],
+        };
+        let t = Tonal {
+            sigma: 0.5,
+            seen: 3.0,
+            contrast: 15.0,
+            print_contrast: 20.0,
+            hold: 1.0,
+            min_px: 8.0,
+        };
+        let m = tonal(&image, &colors, &t);
+        assert!(m[[15, 15]], "the square is a detail");
+        assert!(!m[[25, 40]], "a thin line the eye averages away is not");
+        assert!(!m[[30, 50]], "nor a speck");
     }
 }

@@ -395,4 +395,21 @@ mod tests {
             "closing removed a pixel"
         );
     }
+
+    #[test]
+    fn only_edges_between_differing_paints_are_kept() {
+        // three columns of colour: two near paints, then a far one
+        let colors = LabelMap {
+            labels: Array2::from_shape_fn((20, 30), |(_, x)| (x / 10) as u32),
+            colors: vec![[200, 200, 200], [190, 195, 200], [40, 30, 20]],
+            names: vec![],
+        };
+        let keep = separating(&colors, 1.5, 25.0);
+        assert!(
+            !keep[[10, 10]] && !keep[[10, 9]],
+            "the near paints need no mask between them"
+        );
+        assert!(keep[[10, 20]] && keep[[10, 19]], "the far ones do");
+        assert!(!keep[[10, 5]] && !keep[[10, 25]], "nor inside a region");
+    }
 }

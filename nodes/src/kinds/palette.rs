@@ -709,4 +709,55 @@ mod tests {
         assert_eq!(d("sigma_a"), Some(ParamValue::Float(80.0)));
         assert_eq!(d("max_iterations"), Some(ParamValue::Int(100)));
     }
+
+    #[test]
+    fn a_named_region_far_from_every_paint_gets_its_own() {
+        // k = 2 over wide brown and white stripes and a thin green one the k-means folds in
+        let img = stripes(
+            &[([120, 80, 50], 20), ([40, 200, 60], 2), ([250, 250, 250], 20)],
+            10,
+        );
+        let labels = ndarray::Array2::from_shape_fn((42, 10), |(y, _)| match y {
+            0..20 => 0,
+            20..22 => 1,
+            _ => 2,
+        });
+        let regions = LabelMap {
+            labels,
+            colors: vec![[0, 0, 0]; 3],
+            names: vec!["wood".into(), "leaf".into(), "paper".into()],
+        };
+        let run = |far: f64, with: bool| {
+            let mut map = BTreeMap::from([("image", Arc::new(Value::Image(img.clone())))]);
+            if with {
+                map.insert("regions", Arc::new(Value::Labels(regions.clone())));
+            }
+            let mut p = params(2);
+            let mut values: BTreeMap<String, ParamValue> =
+                p.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+            values.insert("region_delta_e".into(), ParamValue::Float(far));
+            p = Params::new(values);
+            let mut out = (KIND.run)(&Inputs::new(map), &p, &Context::default()).unwrap();
+            match out.remove("palette") {
+                Some(Value::Data(d)) => d,
+                other => panic!("{other:?}"),
+            }
+        };
+        assert_eq!(
+            hexes(&run(10.0, false)).len(),
+            2,
+            "unwired: the k colours (the thesis)"
+        );
+        let extended = run(10.0, true);
+        assert_eq!(hexes(&extended).len(), 3);
+        let leaf: Vec<_> = extended["colors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|c| c["region"] == "leaf")
+            .collect();
+        assert_eq!(leaf.len(), 1, "{extended}");
+        assert_eq!(leaf[0]["hex"], "#28c83c");
+        assert_eq!(hexes(&run(500.0, true)).len(), 2, "a far limit adds nothing");
+    }
 }

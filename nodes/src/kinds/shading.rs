@@ -67,7 +67,7 @@ use crate::api::*;
 use crate::kinds::dilate::{check_size, paint_hex};
 use crate::kinds::edges::erode_mask;
 use crate::superpixels::{self, Superpixels, NONE};
-use crate::tone::{self, Side};
+use crate::tone;
 
 pub const KIND: NodeKind = NodeKind {
     name: "shading",
@@ -374,7 +374,7 @@ struct Tonal {
 fn tonal(image: &Image, colors: &LabelMap, water: &Array2<bool>, t: &Tonal) -> Shading {
     let light = tone::lightness(image, colors, t.sigma);
     let wet = erode_mask(water, t.water_erode);
-    let raw = tone::beyond_paint(&light, colors, Some(&wet), Side::Darker, t.shadow);
+    let raw = tone::darker_than_paint(&light, colors, Some(&wet), t.shadow);
     let shadow = tone::holdable(&raw, t.hold, t.min_px);
     let (h, w) = colors.labels.dim();
     let mut per_colour = Vec::new();
@@ -712,5 +712,55 @@ mod tests {
         let (shadows, _, highlights) = shading(&image_from_gray(&g), &colors, &water, &settings());
         assert!(shadows.is_empty());
         assert!(highlights.iter().all(|&b| !b));
+    }
+
+    fn tonal_settings() -> Tonal {
+        Tonal {
+            sigma: 2.0,
+            shadow: 10.0,
+            highlight: 15.0,
+            hold: 1.0,
+            min_px: 12.0,
+            water_erode: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_tonal_shadow_follows_a_dark_area_and_not_its_grain_nor_its_neighbours_edge() {
+        // one wet colour (gray 128, L* ~54); its left part darker (gray 90), a checker of
+        // +-30 grain on the right half, and a black colour region beside it at the bottom
+        let (h, w) = (40, 60);
+        let g = Array2::from_shape_fn((h, w), |(y, x)| {
+            if y >= 30 {
+                0u8
+            } else if x < 20 {
+                90
+            } else if x >= 30 {
+                if (x + y) % 2 == 0 {
+                    158
+                } else {
+                    98
+                }
+            } else {
+                128
+            }
+        });
+        let colors = LabelMap {
+            labels: Array2::from_shape_fn((h, w), |(y, _)| u32::from(y >= 30)),
+            colors: vec![[128, 128, 128], [0, 0, 0]],
+            names: vec![],
+        };
+        let water = Array2::from_elem((h, w), true);
+        let (shadows, _, highlights) = tonal(&image_from_gray(&g), &colors, &water, &tonal_settings());
+        assert_eq!(shadows.len(), 1, "only the gray colour has a shadow");
+        let (c, m) = &shadows[0];
+        assert_eq!(*c, 0);
+        assert!(m[[10, 5]] && m[[10, 15]], "the dark area is shaded");
+        assert!(!m[[10, 45]], "grain averages to the paint: no shadow");
+        assert!(!m[[27, 45]], "no halo of the black region below along the border");
+        assert!(
+            !highlights.iter().any(|&b| b),
+            "nothing is nearer the paper than the paint"
+        );
     }
 }

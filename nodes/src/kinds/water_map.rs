@@ -362,6 +362,7 @@ mod tests {
             values.insert("threshold".to_string(), ParamValue::Float(t));
         }
         values.insert("auto_split".to_string(), ParamValue::Choice("balanced".into()));
+        values.insert("min_wet_area".to_string(), ParamValue::Float(min_wet_area()));
         let ctx = Context::default();
         let mut out = run(&inputs, &Params::new(values), &ctx)?;
         let mask = |out: &mut Outputs, port: &str| match out.remove(port) {
@@ -516,6 +517,7 @@ mod tests {
             let params = KIND.params_with(&[
                 ("threshold", ParamValue::Float(0.5)),
                 ("unprinted", ParamValue::Names(vec!["eye".into()])),
+                ("min_wet_area", ParamValue::Float(0.0)),
             ]);
             run(&inputs, &params, &Context::default())
         };
@@ -549,5 +551,27 @@ mod tests {
             err.contains("print_regions has the regions sea, skin, eye"),
             "{err}"
         );
+    }
+
+    thread_local! {
+        static MIN_WET_AREA: std::cell::Cell<f64> = const { std::cell::Cell::new(0.0) };
+    }
+    fn min_wet_area() -> f64 {
+        MIN_WET_AREA.with(|c| c.get())
+    }
+
+    #[test]
+    fn a_region_smaller_than_min_wet_area_is_dry_unless_forced_wet() {
+        // threshold 0.1: every region is wet by its smoothness
+        let (water, _, _) = run_full(smoothness(), Some(0.1), &[], &[], &[]).unwrap();
+        assert!(water[[0, 1]] && water[[0, 4]] && water[[3, 5]]);
+        MIN_WET_AREA.with(|c| c.set(1.0e6));
+        let (water, _, summary) = run_full(smoothness(), Some(0.1), &["skin"], &[], &[]).unwrap();
+        MIN_WET_AREA.with(|c| c.set(0.0));
+        assert!(!water[[0, 1]] && !water[[3, 5]], "small free regions are dry");
+        assert!(water[[0, 4]], "a region forced wet stays wet");
+        let regions = summary["regions"].as_array().unwrap();
+        assert_eq!(regions[0]["small"], true);
+        assert_eq!(regions[1]["small"], false);
     }
 }

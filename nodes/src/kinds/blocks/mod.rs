@@ -13,6 +13,12 @@
 //! 5. `detail`: one per colour, the `details` input, brightest first, printed dry with a darker
 //!    paint once everything has dried.
 //!
+//! Small washes (ours, issue 30; `min_wet_piece` 0 is the thesis): a piece of one colour in
+//! the wet area (8-connected) smaller than `min_wet_piece` (12 mm²) is printed dry, as the
+//! dry area is: masked while the paper is wet, then its colour printed crisp. A wet spot that
+//! small is gone once the water spreads it (the eyes and mouth of a wet face, a window in a
+//! wet wall), so it is taken out of the water map before anything else.
+//!
 //! Unprinted regions (the `unprinted` input, from `water-map`'s list of regions that stay
 //! paper): they are dry whatever the water map says, under the masking block, and no colour,
 //! shadow or detail block prints there, so the paper stays white (the thesis' flower and
@@ -50,7 +56,7 @@ use crate::wood::{
 
 pub const KIND: NodeKind = NodeKind {
     name: "blocks",
-    version: 5,
+    version: 6,
     doc: "the woodblock set: masking, wet colour, shadow, dry colour and detail blocks with paints and order",
     inputs: &[
         PortSpec::new("water", PortType::Mask, "the water map, true where wet"),
@@ -104,6 +110,13 @@ pub const KIND: NodeKind = NodeKind {
         ),
     ],
     params: &[
+        ParamSpec {
+            name: "min_wet_piece",
+            ty: ParamType::Float { min: 0.0, max: 1.0e6 },
+            default: Default::Float(12.0),
+            unit: "mm²",
+            doc: "a piece of one colour in the wet area smaller than this is printed dry (ours; 0 = as the water map says, the thesis)",
+        },
         ParamSpec {
             name: "share_distance",
             ty: ParamType::Length {
@@ -222,6 +235,15 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         }
         None => water,
     };
+    let scale = ctx.scale_for(w, h);
+    let min_wet = params.float("min_wet_piece")? * scale.px_per_mm * scale.px_per_mm;
+    let small_dried;
+    let water = if min_wet > 1.0 {
+        small_dried = dry_small_washes(water, &colors.labels, min_wet);
+        &small_dried
+    } else {
+        water
+    };
     let palette = match inputs.get("palette") {
         Some(_) => palette_colors(inputs.data("palette")?, colors.regions())?,
         None => colors.colors.clone(),
@@ -271,7 +293,6 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let shadows = layers_input("shadows", params.bool("use_shadows")?)?;
     let details = layers_input("details", params.bool("use_details")?)?;
     let darken = (params.float("shadow_darken")?, params.float("detail_darken")?);
-    let scale = ctx.scale_for(w, h);
     let rule = if params.bool("cuttable")? {
         let mm = |name: &str| -> Result<f64, NodeError> {
             Ok(params.length(name)?.to_px(scale) / scale.px_per_mm)
@@ -312,6 +333,31 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         ("blocks", Value::Layers(blocks)),
         ("inks", Value::Layers(inks)),
     ]))
+}
+
+/// `water` without its pieces of one colour (8-connected, within the water) of fewer than
+/// `min_px` pixels.
+fn dry_small_washes(water: &Array2<bool>, labels: &Array2<u32>, min_px: f64) -> Array2<bool> {
+    let mut out = water.clone();
+    let mut colours: Vec<u32> = labels.iter().copied().collect();
+    colours.sort_unstable();
+    colours.dedup();
+    for c in colours {
+        let wet_c = Array2::from_shape_fn(water.dim(), |p| water[p] && labels[p] == c);
+        let (pieces, n) = raster::components(&wet_c);
+        let mut size = vec![0usize; n as usize];
+        for &l in pieces.iter() {
+            if l != raster::NO_PIXEL {
+                size[l as usize] += 1;
+            }
+        }
+        for (o, &l) in out.iter_mut().zip(pieces.iter()) {
+            if l != raster::NO_PIXEL && (size[l as usize] as f64) < min_px {
+                *o = false;
+            }
+        }
+    }
+    out
 }
 
 /// The parts of [`parts`], cuttable: the partition into (colour, wet or dry) and unprinted

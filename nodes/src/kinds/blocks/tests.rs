@@ -296,3 +296,19 @@ fn darker_lowers_lightness_only() {
     assert!((a[1] - b[1]).abs() < 2.0 && (a[2] - b[2]).abs() < 2.0);
     assert_eq!(darker(c, 0.0), c);
 }
+
+#[test]
+fn a_small_wet_piece_of_one_colour_is_printed_dry() {
+    let (h, w) = (20, 30);
+    let water = Array2::from_elem((h, w), true);
+    // colour 0 everywhere, a 3x3 spot of colour 1 and a 6x6 patch of colour 1
+    let labels = Array2::from_shape_fn((h, w), |(y, x)| {
+        u32::from(
+            ((2..5).contains(&y) && (2..5).contains(&x)) || ((10..16).contains(&y) && (15..21).contains(&x)),
+        )
+    });
+    let dried = dry_small_washes(&water, &labels, 20.0);
+    assert!(!dried[[3, 3]], "the 9 px spot is dry");
+    assert!(dried[[12, 17]], "the 36 px patch stays wet");
+    assert!(dried[[0, 0]], "and so does the field around");
+}
