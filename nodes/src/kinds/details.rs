@@ -304,10 +304,10 @@ mod tests {
         // paint gray 160; a 10x10 dark square (gray 40), a 1 px dark line, 4 dark pixels
         let (h, w) = (40, 60);
         let g = Array2::from_shape_fn((h, w), |(y, x)| {
-            if (10..20).contains(&y) && (10..20).contains(&x) {
+            let square = (10..20).contains(&y) && (10..20).contains(&x);
+            let speck = (30..32).contains(&y) && (50..52).contains(&x);
+            if square || x == 40 || speck {
                 40u8
-            } else if x == 40 || ((30..32).contains(&y) && (50..52).contains(&x)) {
-                40
             } else {
                 160
             }

@@ -253,8 +253,8 @@ fn region_means(image: &Image, labels: &ndarray::Array2<u32>) -> Vec<(u32, [f64;
         }
         let lab = color::srgb_to_lab([0, 1, 2].map(|c| image.rgb[[y, x, c]] as f64));
         let e = acc.entry(l).or_insert(([0.0; 3], 0));
-        for k in 0..3 {
-            e.0[k] += lab[k];
+        for (sum, v) in e.0.iter_mut().zip(lab) {
+            *sum += v;
         }
         e.1 += 1;
     }
