@@ -458,9 +458,35 @@ pub fn request_with_host(addr: &str, method: &str, target: &str, host: &str) -> 
         }
         None => {
             r.read_to_end(&mut body).unwrap();
+            let chunked = head.lines().any(|l| {
+                l.split_once(':').is_some_and(|(k, v)| {
+                    k.eq_ignore_ascii_case("transfer-encoding") && v.trim().eq_ignore_ascii_case("chunked")
+                })
+            });
+            if chunked {
+                body = dechunk(&body);
+            }
         }
     }
     (status, head, body)
+}
+
+/// The payload of a `Transfer-Encoding: chunked` body (hex size line, data, CRLF, ..., 0).
+fn dechunk(raw: &[u8]) -> Vec<u8> {
+    let mut out = Vec::new();
+    let mut at = 0;
+    while let Some(end) = raw[at..].windows(2).position(|w| w == b"\r\n") {
+        let line = std::str::from_utf8(&raw[at..at + end]).expect("a chunk size line");
+        let size =
+            usize::from_str_radix(line.split(';').next().unwrap().trim(), 16).expect("a hex chunk size");
+        at += end + 2;
+        if size == 0 {
+            break;
+        }
+        out.extend_from_slice(&raw[at..at + size]);
+        at += size + 2;
+    }
+    out
 }
 
 /// A raw HTTP/1.1 request with the given headers (`Host` first) and body: status, headers,
