@@ -298,50 +298,33 @@ fn io_reason(e: &std::io::Error) -> String {
 }
 
 fn merge_file(recipe: &mut Recipe, top: BTreeMap<String, (Loc, Item)>, diags: &mut Vec<Diagnostic>) {
-    if let Some((loc, item)) = top.get("print") {
-        match &item.value {
-            Raw::Table(t) => {
-                recipe.print_loc = Some(loc.clone());
-                for (k, v) in t {
-                    recipe.print.insert(k.clone(), (v.loc.clone(), v.clone()));
-                }
-            }
-            other => diags.push(Diagnostic::new(
-                Some(loc.clone()),
-                None,
-                format!("print must be a table, not {}", other.type_name()),
-            )),
-        }
-    }
-    if let Some((loc, item)) = top.get("limits") {
-        match &item.value {
-            Raw::Table(t) => {
-                recipe.limits_loc = Some(loc.clone());
-                for (k, v) in t {
-                    recipe.limits.insert(k.clone(), (v.loc.clone(), v.clone()));
-                }
-            }
-            other => diags.push(Diagnostic::new(
-                Some(loc.clone()),
-                None,
-                format!("limits must be a table, not {}", other.type_name()),
-            )),
-        }
-    }
-    if let Some((loc, item)) = top.get("sweep") {
+    // [print], [limits] and [sweep]: a later file's entries replace an earlier one's key by key
+    let mut table = |name: &str, into: &mut BTreeMap<String, (Loc, Item)>| -> Option<Loc> {
+        let (loc, item) = top.get(name)?;
         match &item.value {
             Raw::Table(t) => {
                 for (k, v) in t {
-                    recipe.sweep.insert(k.clone(), (v.loc.clone(), v.clone()));
+                    into.insert(k.clone(), (v.loc.clone(), v.clone()));
                 }
+                Some(loc.clone())
             }
-            other => diags.push(Diagnostic::new(
-                Some(loc.clone()),
-                None,
-                format!("sweep must be a table, not {}", other.type_name()),
-            )),
+            other => {
+                diags.push(Diagnostic::new(
+                    Some(loc.clone()),
+                    None,
+                    format!("{name} must be a table, not {}", other.type_name()),
+                ));
+                None
+            }
         }
+    };
+    if let Some(loc) = table("print", &mut recipe.print) {
+        recipe.print_loc = Some(loc);
     }
+    if let Some(loc) = table("limits", &mut recipe.limits) {
+        recipe.limits_loc = Some(loc);
+    }
+    table("sweep", &mut recipe.sweep);
     let Some((loc, nodes)) = top.get("nodes") else {
         return;
     };

@@ -14,7 +14,7 @@
 //! outside [0, 1], which [`to_u8`] clamps when quantising. [`image_lab`] converts a whole
 //! image, rows in parallel.
 
-use ndarray::Array3;
+use ndarray::{Array2, Array3};
 use rayon::prelude::*;
 
 use crate::api::Image;
@@ -169,6 +169,11 @@ pub fn to_u8(c: f64) -> u8 {
 /// PNG is unchanged.
 pub fn on_8bit_levels(c: [f32; 3]) -> [f32; 3] {
     c.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() / 255.0)
+}
+
+/// The L* channel of a Lab raster (as [`image_lab`] gives).
+pub fn lightness_of(lab: &Array3<f32>) -> Array2<f32> {
+    lab.index_axis(ndarray::Axis(2), 0).to_owned()
 }
 
 /// The squared CIE76 colour difference (squared Euclidean distance in L*a*b*).

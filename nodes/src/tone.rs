@@ -23,28 +23,26 @@ use crate::raster;
 /// region's tone near its border is its own and not its neighbour's (no halo of a dark
 /// neighbour along a light region's edge). Unlabelled pixels are blurred among themselves.
 pub fn lightness(image: &Image, colors: &LabelMap, sigma: f64) -> Array2<f32> {
-    let lab = color::image_lab(image);
-    let l = lab.index_axis(ndarray::Axis(2), 0).to_owned();
+    let l = color::lightness_of(&color::image_lab(image));
     if sigma <= 0.0 {
         return l;
     }
     let mut keys: Vec<u32> = colors.labels.iter().copied().collect();
     keys.sort_unstable();
     keys.dedup();
-    let blurred: Vec<(u32, Array2<f32>, Array2<f32>)> = keys
+    let blurred: Vec<(Array2<f32>, Array2<f32>)> = keys
         .par_iter()
         .map(|&k| {
             let m = colors.labels.mapv(|v| if v == k { 1.0f32 } else { 0.0 });
             let lm = &l * &m;
-            (k, gaussian_blur::blur(&lm, sigma), gaussian_blur::blur(&m, sigma))
+            (gaussian_blur::blur(&lm, sigma), gaussian_blur::blur(&m, sigma))
         })
         .collect();
-    let mut out = l.clone();
-    for (k, lm, m) in &blurred {
-        for ((p, o), &v) in out.indexed_iter_mut().zip(colors.labels.iter()) {
-            if v == *k && m[p] > 1e-6 {
-                *o = lm[p] / m[p];
-            }
+    let mut out = l;
+    for ((p, o), v) in out.indexed_iter_mut().zip(colors.labels.iter()) {
+        let (lm, m) = &blurred[keys.binary_search(v).expect("every label is a key")];
+        if m[p] > 1e-6 {
+            *o = lm[p] / m[p];
         }
     }
     out
@@ -58,8 +56,7 @@ pub fn seen_lightness(image: &Image, sigma: f64) -> Array2<f32> {
     } else {
         image.clone()
     };
-    let lab = color::image_lab(&seen);
-    lab.index_axis(ndarray::Axis(2), 0).to_owned()
+    color::lightness_of(&color::image_lab(&seen))
 }
 
 /// The pixels (of `within`, when given) whose `light` is at least `contrast` below the L*

@@ -179,13 +179,8 @@ fn numbers<const N: usize>(v: &serde_json::Value) -> Option<[f64; N]> {
     Some(out)
 }
 
-/// Per pixel the index of the nearest paint in Lab; [`UNLABELED`] where fully transparent.
-#[cfg(test)]
-pub(crate) fn color_map(image: &Image, paints: &[Paint]) -> Array2<u32> {
-    color_map_by(image, paints, color::delta_e76_squared)
-}
-
-/// [`color_map`] with the squared colour difference `metric(pixel, paint)`.
+/// Per pixel the index of the nearest paint in Lab by the squared colour difference
+/// `metric(pixel, paint)`; [`UNLABELED`] where fully transparent.
 fn color_map_by(image: &Image, paints: &[Paint], metric: fn([f64; 3], [f64; 3]) -> f64) -> Array2<u32> {
     let (h, w, _) = image.rgb.dim();
     let labs: Vec<[f64; 3]> = paints.iter().map(|p| p.lab).collect();
@@ -417,7 +412,7 @@ mod tests {
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| color_map(&img, &paints))
+                .install(|| color_map_by(&img, &paints, color::delta_e76_squared))
         };
         let one = on(1);
         assert_eq!(one, on(4));

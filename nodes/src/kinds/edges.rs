@@ -141,20 +141,17 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     let scale = ctx.scale_for(w, h);
     let px = |name: &str| -> Result<f64, NodeError> { Ok(params.length(name)?.to_px(scale)) };
     let radius = |name: &str| -> Result<f64, NodeError> { Ok(params.length(name)?.to_radius_px(scale)) };
-    let colors = match inputs.get("colors") {
-        Some(_) => {
-            let c = inputs.labels("colors")?;
-            if c.labels.dim() != (h, w) {
-                return Err(NodeError::new(format!(
-                    "the colour map is {}x{} px but the photo is {w}x{h} px",
-                    c.labels.dim().1,
-                    c.labels.dim().0
-                )));
-            }
-            Some(c)
-        }
-        None => None,
-    };
+    let colors = inputs
+        .get("colors")
+        .map(|_| inputs.labels("colors"))
+        .transpose()?;
+    if let Some(c) = colors.filter(|c| c.labels.dim() != (h, w)) {
+        return Err(NodeError::new(format!(
+            "the colour map is {}x{} px but the photo is {w}x{h} px",
+            c.labels.dim().1,
+            c.labels.dim().0
+        )));
+    }
     let min_length = px("min_length")?;
     let mut edges = edges(
         image,

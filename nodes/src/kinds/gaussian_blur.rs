@@ -55,7 +55,20 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
 /// blurred, encoded again); the alpha is kept.
 pub(crate) fn blur_linear(img: &Image, sigma: f64) -> Image {
     let (h, w) = (img.height(), img.width());
-    let channels: Vec<Array2<f32>> = (0..3)
+    let channels = blur_linear_channels(img, sigma);
+    Image {
+        rgb: ndarray::Array3::from_shape_fn((h, w, 3), |(y, x, k)| {
+            crate::color::linear_to_srgb(channels[k][[y, x]] as f64) as f32
+        }),
+        alpha: img.alpha.clone(),
+    }
+}
+
+/// The three linear-light channels of `img` (each sRGB channel linearised), each blurred by a
+/// Gaussian of `sigma` px.
+pub(crate) fn blur_linear_channels(img: &Image, sigma: f64) -> Vec<Array2<f32>> {
+    let (h, w) = (img.height(), img.width());
+    (0..3)
         .into_par_iter()
         .map(|k| {
             let lin = Array2::from_shape_fn((h, w), |(y, x)| {
@@ -63,13 +76,7 @@ pub(crate) fn blur_linear(img: &Image, sigma: f64) -> Image {
             });
             blur(&lin, sigma)
         })
-        .collect();
-    Image {
-        rgb: ndarray::Array3::from_shape_fn((h, w, 3), |(y, x, k)| {
-            crate::color::linear_to_srgb(channels[k][[y, x]] as f64) as f32
-        }),
-        alpha: img.alpha.clone(),
-    }
+        .collect()
 }
 
 /// The normalised kernel for `sigma` px, offsets `-r..=r`, `r = ceil(4 sigma)`.

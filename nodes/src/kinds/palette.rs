@@ -164,13 +164,12 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     }
     let seeds = seed(&hist, k, sigma_a);
     let initial: Vec<[f64; 3]> = seeds.iter().map(|&s| hist[s].lab).collect();
-    let clusters = kmeans(&hist, initial, max_iterations);
+    let mut clusters = kmeans(&hist, initial, max_iterations);
 
     let mut shares = vec![0u64; k];
     for (bin, &c) in hist.iter().zip(&clusters.assignment) {
         shares[c] += bin.count;
     }
-    let mut clusters = clusters;
     let mut region_of: Vec<Option<String>> = vec![None; k];
     if inputs.get("regions").is_some() {
         let regions = inputs.labels("regions")?;

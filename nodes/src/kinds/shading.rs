@@ -361,6 +361,19 @@ fn shadow_shares(
 
 type Shading = (Vec<(usize, Array2<bool>)>, Array2<bool>, Array2<bool>);
 
+/// `mask` split by the colour map: per colour with pixels in it, that colour's part.
+fn split_by_colour(mask: &Array2<bool>, colors: &LabelMap) -> Vec<(usize, Array2<bool>)> {
+    (0..colors.regions())
+        .map(|c| {
+            (
+                c,
+                Array2::from_shape_fn(mask.dim(), |p| mask[p] && colors.labels[p] == c as u32),
+            )
+        })
+        .filter(|(_, m)| m.iter().any(|&b| b))
+        .collect()
+}
+
 struct Tonal {
     sigma: f64,
     shadow: f64,
@@ -376,14 +389,7 @@ fn tonal(image: &Image, colors: &LabelMap, water: &Array2<bool>, t: &Tonal) -> S
     let wet = erode_mask(water, t.water_erode);
     let raw = tone::darker_than_paint(&light, colors, Some(&wet), t.shadow);
     let shadow = tone::holdable(&raw, t.hold, t.min_px);
-    let (h, w) = colors.labels.dim();
-    let mut per_colour = Vec::new();
-    for c in 0..colors.regions() {
-        let m = Array2::from_shape_fn((h, w), |p| shadow[p] && colors.labels[p] == c as u32);
-        if m.iter().any(|&b| b) {
-            per_colour.push((c, m));
-        }
-    }
+    let per_colour = split_by_colour(&shadow, colors);
     let bright = tone::where_tone(&light, colors, Some(water), |l, paint| {
         l - paint >= t.highlight.max((100.0 - paint) / 2.0)
     });
@@ -428,13 +434,7 @@ fn shading(image: &Image, colors: &LabelMap, water: &Array2<bool>, s: &Settings)
     };
     let shadow = sp.mask(&selected);
     let minima = sp.mask(&seeds);
-    let mut per_colour: Vec<(usize, Array2<bool>)> = Vec::new();
-    for c in 0..colors.regions() {
-        let m = Array2::from_shape_fn((h, w), |p| shadow[p] && colors.labels[p] == c as u32);
-        if m.iter().any(|&b| b) {
-            per_colour.push((c, m));
-        }
-    }
+    let per_colour = split_by_colour(&shadow, colors);
 
     // highlights
     let q50 = detail_map(&gray, s.k_detail, s.highlight_smooth);

@@ -340,14 +340,29 @@ mod tests {
         Ok((water, summary))
     }
 
-    /// The node on the test regions; `threshold` `None` is auto.
+    type Run = Result<(Array2<bool>, Array2<bool>, serde_json::Value), NodeError>;
+
+    /// The node on the test regions; `threshold` `None` is auto; every region wet or dry by
+    /// its smoothness however small (`min_wet_area` 0).
     fn run_full(
         smooth: Array2<f32>,
         threshold: Option<f64>,
         wet: &[&str],
         dry: &[&str],
         unprinted: &[&str],
-    ) -> Result<(Array2<bool>, Array2<bool>, serde_json::Value), NodeError> {
+    ) -> Run {
+        run_small(smooth, threshold, wet, dry, unprinted, 0.0)
+    }
+
+    /// [`run_full`] with `min_wet_area`.
+    fn run_small(
+        smooth: Array2<f32>,
+        threshold: Option<f64>,
+        wet: &[&str],
+        dry: &[&str],
+        unprinted: &[&str],
+        min_wet_area: f64,
+    ) -> Run {
         let inputs = Inputs::new(BTreeMap::from([
             ("smoothness", Arc::new(Value::Map(smooth))),
             ("regions", Arc::new(Value::Labels(labels()))),
@@ -362,7 +377,7 @@ mod tests {
             values.insert("threshold".to_string(), ParamValue::Float(t));
         }
         values.insert("auto_split".to_string(), ParamValue::Choice("balanced".into()));
-        values.insert("min_wet_area".to_string(), ParamValue::Float(min_wet_area()));
+        values.insert("min_wet_area".to_string(), ParamValue::Float(min_wet_area));
         let ctx = Context::default();
         let mut out = run(&inputs, &Params::new(values), &ctx)?;
         let mask = |out: &mut Outputs, port: &str| match out.remove(port) {
@@ -553,21 +568,12 @@ mod tests {
         );
     }
 
-    thread_local! {
-        static MIN_WET_AREA: std::cell::Cell<f64> = const { std::cell::Cell::new(0.0) };
-    }
-    fn min_wet_area() -> f64 {
-        MIN_WET_AREA.with(|c| c.get())
-    }
-
     #[test]
     fn a_region_smaller_than_min_wet_area_is_dry_unless_forced_wet() {
         // threshold 0.1: every region is wet by its smoothness
         let (water, _, _) = run_full(smoothness(), Some(0.1), &[], &[], &[]).unwrap();
         assert!(water[[0, 1]] && water[[0, 4]] && water[[3, 5]]);
-        MIN_WET_AREA.with(|c| c.set(1.0e6));
-        let (water, _, summary) = run_full(smoothness(), Some(0.1), &["skin"], &[], &[]).unwrap();
-        MIN_WET_AREA.with(|c| c.set(0.0));
+        let (water, _, summary) = run_small(smoothness(), Some(0.1), &["skin"], &[], &[], 1.0e6).unwrap();
         assert!(!water[[0, 1]] && !water[[3, 5]], "small free regions are dry");
         assert!(water[[0, 4]], "a region forced wet stays wet");
         let regions = summary["regions"].as_array().unwrap();

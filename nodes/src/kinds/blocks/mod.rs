@@ -338,24 +338,13 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
 /// `water` without its pieces of one colour (8-connected, within the water) of fewer than
 /// `min_px` pixels.
 fn dry_small_washes(water: &Array2<bool>, labels: &Array2<u32>, min_px: f64) -> Array2<bool> {
-    let mut out = water.clone();
+    let mut out = Array2::from_elem(water.dim(), false);
     let mut colours: Vec<u32> = labels.iter().copied().collect();
     colours.sort_unstable();
     colours.dedup();
     for c in colours {
         let wet_c = Array2::from_shape_fn(water.dim(), |p| water[p] && labels[p] == c);
-        let (pieces, n) = raster::components(&wet_c);
-        let mut size = vec![0usize; n as usize];
-        for &l in pieces.iter() {
-            if l != raster::NO_PIXEL {
-                size[l as usize] += 1;
-            }
-        }
-        for (o, &l) in out.iter_mut().zip(pieces.iter()) {
-            if l != raster::NO_PIXEL && (size[l as usize] as f64) < min_px {
-                *o = false;
-            }
-        }
+        out.zip_mut_with(&crate::tone::drop_small(&wet_c, min_px), |o, &k| *o |= k);
     }
     out
 }

@@ -34,15 +34,7 @@ pub(super) fn blurred_lab(img: &Image, sigma: f64) -> Array3<f32> {
         return image_lab(img);
     }
     let (h, w) = (img.height(), img.width());
-    let channels: Vec<Array2<f32>> = (0..3)
-        .into_par_iter()
-        .map(|k| {
-            let lin = Array2::from_shape_fn((h, w), |(y, x)| {
-                color::srgb_to_linear(img.rgb[[y, x, k]] as f64) as f32
-            });
-            gaussian_blur::blur(&lin, sigma)
-        })
-        .collect();
+    let channels = gaussian_blur::blur_linear_channels(img, sigma);
     lab_rows(h, w, |y, x| {
         color::xyz_to_lab(color::linear_to_xyz(
             [0, 1, 2].map(|k| channels[k][[y, x]] as f64),

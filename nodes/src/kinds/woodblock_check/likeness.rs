@@ -39,11 +39,6 @@ pub(super) fn ssim(a: &Array2<f32>, b: &Array2<f32>, sigma: f64) -> f64 {
     sum / (h * w) as f64
 }
 
-/// Channel `k` of a Lab raster.
-pub(super) fn channel(lab: &Array3<f32>, k: usize) -> Array2<f32> {
-    lab.index_axis(ndarray::Axis(2), k).to_owned()
-}
-
 /// The 8-connected pieces where the print's L* is more than `darker` below the photo's,
 /// whose area is within `[min_px, max_px]` pixels: dark spots the photo does not have.
 pub(super) fn blotches(

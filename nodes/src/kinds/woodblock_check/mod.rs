@@ -310,16 +310,13 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             cmap.regions()
         )));
     }
-    let regions = match inputs.get("regions") {
-        None => None,
-        Some(_) => {
-            let r = inputs.labels("regions")?;
-            if r.labels.dim() != (h, w) {
-                return Err(size_error("input", "\"regions\" ", r.labels.dim(), (h, w)));
-            }
-            Some(r)
-        }
-    };
+    let regions = inputs
+        .get("regions")
+        .map(|_| inputs.labels("regions"))
+        .transpose()?;
+    if let Some(r) = regions.filter(|r| r.labels.dim() != (h, w)) {
+        return Err(size_error("input", "\"regions\" ", r.labels.dim(), (h, w)));
+    }
     let scale = ctx.scale_for(w, h);
     let s = Scale {
         px_per_mm: scale.px_per_mm,
@@ -563,13 +560,12 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     });
 
     // ---- likeness: SSIM of L* against the colour map's, blotches, region ΔE
-    let target_l = likeness::channel(&target, 0);
-    let preview_l = likeness::channel(&prev_lab, 0);
-    let cmap_lab = Array3::from_shape_fn((h, w, 3), |(y, x, k)| match cmap.labels[[y, x]] {
-        UNLABELED => target[[y, x, k]],
-        l => region_lab[l as usize][k] as f32,
+    let target_l = color::lightness_of(&target);
+    let preview_l = color::lightness_of(&prev_lab);
+    let cmap_l = Array2::from_shape_fn((h, w), |(y, x)| match cmap.labels[[y, x]] {
+        UNLABELED => target_l[[y, x]],
+        l => region_lab[l as usize][0] as f32,
     });
-    let cmap_l = likeness::channel(&cmap_lab, 0);
     let ssim_sigma = px("ssim_sigma")?;
     let (ssim_preview, ssim_floor) = rayon::join(
         || likeness::ssim(&preview_l, &target_l, ssim_sigma),
@@ -625,13 +621,13 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             .and_then(|r| r.names.get(l as usize).cloned())
             .unwrap_or_else(|| format!("region {l}"))
     };
-    let regions_pass = worst_region.is_none_or(|r| r.delta_e <= max_region_de);
     let failing_regions: Vec<u32> = region_list
         .iter()
         .flatten()
         .filter(|r| r.delta_e > max_region_de)
         .map(|r| r.label)
         .collect();
+    let regions_pass = failing_regions.is_empty();
     let region_json = match &region_list {
         None => Json::Null,
         Some(list) => json!({
