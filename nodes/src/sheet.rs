@@ -1065,6 +1065,29 @@ pub fn without_stubs(mut c: Canvas, stub_px: f64) -> Canvas {
     c
 }
 
+/// A dot texture without the dots the clip cut into (8-connected pieces under `share` of a
+/// whole dot of `dot_px` across): a finger counts a piece of a dot as a dot out of place,
+/// and its centre, pulled toward the next dot, measures a gap under the rule's.
+pub fn without_partial_dots(mut c: Canvas, dot_px: f64, share: f64) -> Canvas {
+    let (labels, n) = crate::raster::components(&c.mask);
+    if n == 0 {
+        return c;
+    }
+    let mut area = vec![0usize; n as usize];
+    for &l in labels.iter() {
+        if l != crate::raster::NO_PIXEL {
+            area[l as usize] += 1;
+        }
+    }
+    let whole = std::f64::consts::PI * (dot_px / 2.0).powi(2);
+    for (m, &l) in c.mask.iter_mut().zip(labels.iter()) {
+        if l != crate::raster::NO_PIXEL && (area[l as usize] as f64) < share * whole {
+            *m = false;
+        }
+    }
+    c
+}
+
 /// Keeps only the raised pixels that belong to a raised 2 x 2 block: the one-pixel nib a
 /// round cap rasterises to where its end falls between pixel centres goes (a tracer turns
 /// it into a long taper thinner than the line, which the laser's rules reject), and so do

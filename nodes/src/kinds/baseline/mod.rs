@@ -73,11 +73,11 @@ use crate::sheet::{
     self, mask_image, opened, without_nibs, without_stubs, Canvas, Paper, Window, MARGIN_PARAM,
     ORIENTATION_PARAM, PAPER_PARAM,
 };
-use crate::sheet::{KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
+use crate::sheet::{without_partial_dots, KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
 
 pub const KIND: NodeKind = NodeKind {
     name: "baseline",
-    version: 4,
+    version: 5,
     doc: "the BANA-style baseline of user study 3: canonical view(s), part outlines, five distinct uniform textures by semantic part, 3 mm gaps",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -220,6 +220,9 @@ pub const KIND: NodeKind = NodeKind {
 };
 
 /// The five textures, in the order the largest parts get them.
+/// A dot the clip leaves under this share of a whole one goes ([`without_partial_dots`]).
+pub(crate) const PARTIAL_DOT: f64 = 0.8;
+
 pub(crate) const TEXTURES: [&str; 5] = ["horizontal", "vertical", "diagonal", "cross", "dots"];
 
 /// Line orientations of each texture (degrees, counter-clockwise from the paper's x axis).
@@ -758,7 +761,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
                     // and of lines, the pieces the clip leaves shorter than the gap: a finger
                     // reads them as dots, and the laser's rules, as slivers (dots stay dots)
                     let textured = if TEXTURES[t] == "dots" {
-                        textured
+                        without_partial_dots(textured, pattern.dot, PARTIAL_DOT)
                     } else {
                         without_stubs(textured, gap_px)
                     };

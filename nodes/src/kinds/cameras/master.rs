@@ -13,6 +13,8 @@ use crate::trace;
 pub(super) struct Scene<'a> {
     pub(super) mesh: &'a Mesh,
     pub(super) tris: Vec<u32>,
+    /// Per part, its triangles.
+    pub(super) part_tris: Vec<Vec<u32>>,
     pub(super) area: Vec<f64>,
     pub(super) centroid: Vec<DVec3>,
     pub(super) center: DVec3,
@@ -64,6 +66,7 @@ pub(super) fn scene(mesh: &Mesh) -> Result<Scene<'_>, NodeError> {
     Ok(Scene {
         mesh,
         tris: (0..mesh.triangles.len() as u32).collect(),
+        part_tris: ortho::part_triangles(mesh),
         area,
         centroid,
         center,
@@ -184,6 +187,77 @@ pub(super) fn above_preference(eye: DVec3) -> f64 {
 
 pub(super) const DEPTH_BINS: usize = 32;
 
+/// A part is seen in a view when at least this share of it shows (`part-visibility`).
+pub(super) const SEEN_SHARE: f64 = 0.5;
+
+/// A part no candidate shows more of than this is inside another (a filament in a bulb).
+pub(super) const INSIDE_SHARE: f64 = 0.05;
+
+/// Per part, its pixels in `view` with the whole mesh drawn, and rendered alone, in the
+/// bounding sphere's frame.
+pub(super) fn part_pixels(scene: &Scene, view: &View, resolution: usize) -> Vec<(usize, usize)> {
+    let r = scene.radius;
+    let frame = Frame::fit([-r, -r, r, r], resolution, 1);
+    let raster = ortho::rasterize(scene.mesh, &scene.tris, view, &frame);
+    let n = scene.part_tris.len();
+    let mut visible = vec![0usize; n];
+    for &t in raster.triangle.iter().filter(|&&t| t != NONE) {
+        if let Some(&p) = scene.mesh.triangle_parts.get(t as usize) {
+            if (p as usize) < n {
+                visible[p as usize] += 1;
+            }
+        }
+    }
+    scene
+        .part_tris
+        .iter()
+        .zip(&visible)
+        .map(|(tris, &seen)| {
+            let alone = ortho::rasterize(scene.mesh, tris, view, &frame)
+                .triangle
+                .iter()
+                .filter(|&&t| t != NONE)
+                .count();
+            (seen, alone)
+        })
+        .collect()
+}
+
+/// Per part, the share of it a view shows: its visible pixels there over the most pixels
+/// it covers alone in any candidate (so a door seen edge on shows little of itself); `None`
+/// for a part too small to cover a pixel anywhere.
+pub(super) fn part_shares(pixels: &[(usize, usize)], most: &[usize]) -> Vec<Option<f64>> {
+    pixels
+        .iter()
+        .zip(most)
+        .map(|(&(seen, _), &most)| (most > 0).then(|| (seen as f64 / most as f64).min(1.0)))
+        .collect()
+}
+
+/// `part-visibility` (ours): the mean over the parts not `inside` of how much of each
+/// shows, counted up to [`SEEN_SHARE`] (a part half seen is seen), plus the silhouette length
+/// as a share of a hundred times the frame (a tie-break, A.1's a4): the view that shows
+/// every part, and among those the one with the longest outline.
+pub(super) fn part_visibility_score(
+    shares: &[Option<f64>],
+    inside: &[bool],
+    silhouette: f64,
+    resolution: usize,
+) -> f64 {
+    let counted: Vec<f64> = shares
+        .iter()
+        .zip(inside)
+        .filter(|(s, &i)| !i && s.is_some())
+        .map(|(s, _)| (s.unwrap_or(0.0) / SEEN_SHARE).min(1.0))
+        .collect();
+    let mean = if counted.is_empty() {
+        0.0
+    } else {
+        counted.iter().sum::<f64>() / counted.len() as f64
+    };
+    mean + silhouette / (100.0 * resolution as f64)
+}
+
 /// The attribute's score of one view, rendered into the fixed frame of the bounding sphere.
 pub(super) fn score(scene: &Scene, view: &View, attribute: &str, resolution: usize) -> f64 {
     if attribute == "above-preference" {
@@ -266,11 +340,18 @@ pub(super) fn score(scene: &Scene, view: &View, attribute: &str, resolution: usi
     }
 }
 
+/// One candidate: its azimuth, its attribute's score, and per part its pixels seen and
+/// alone ([`part_pixels`]).
+type Scored = (f64, f64, Vec<(usize, usize)>);
+
 pub(super) struct Master {
     pub(super) view: View,
     pub(super) azimuth: f64,
     pub(super) score: f64,
     pub(super) candidates: Vec<(f64, f64)>,
+    /// With `part-visibility`: per part, the share of it the master view shows, and whether
+    /// no candidate shows it (inside another part).
+    pub(super) parts: Option<Vec<(Option<f64>, bool)>>,
 }
 
 /// The master camera: the best scored of `n` candidates on the ring, or, `fixed`, the view at
@@ -282,15 +363,55 @@ pub(super) fn master_camera(
     resolution: usize,
     fixed: Option<f64>,
 ) -> Master {
-    let candidates: Vec<(f64, f64)> = (0..n)
+    let by_parts = attribute == "part-visibility";
+    let score = |view: &View| {
+        score(
+            scene,
+            view,
+            if by_parts { "silhouette-length" } else { attribute },
+            resolution,
+        )
+    };
+    // per candidate: the attribute's score (the silhouette's, for part-visibility), and the
+    // parts' pixels
+    let scored: Vec<Scored> = (0..n)
         .into_par_iter()
         .map(|k| {
             let az = 360.0 * k as f64 / n as f64;
-            (
-                az,
-                score(scene, &ring_view(scene.center, az), attribute, resolution),
-            )
+            let view = ring_view(scene.center, az);
+            let pixels = if by_parts {
+                part_pixels(scene, &view, resolution)
+            } else {
+                Vec::new()
+            };
+            (az, score(&view), pixels)
         })
+        .collect();
+    let parts = scene.part_tris.len();
+    let most: Vec<usize> = (0..parts)
+        .map(|p| {
+            scored
+                .iter()
+                .map(|c| c.2.get(p).map_or(0, |x| x.1))
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let shares: Vec<Vec<Option<f64>>> = scored.iter().map(|c| part_shares(&c.2, &most)).collect();
+    let inside: Vec<bool> = (0..parts)
+        .map(|p| by_parts && most[p] > 0 && shares.iter().all(|s| s[p].unwrap_or(0.0) <= INSIDE_SHARE))
+        .collect();
+    let total = |silhouette: f64, shares: &[Option<f64>]| {
+        if by_parts {
+            part_visibility_score(shares, &inside, silhouette, resolution)
+        } else {
+            silhouette
+        }
+    };
+    let candidates: Vec<(f64, f64)> = scored
+        .iter()
+        .zip(&shares)
+        .map(|(c, s)| (c.0, total(c.1, s)))
         .collect();
     let mut best = 0;
     for (k, &(_, s)) in candidates.iter().enumerate() {
@@ -299,20 +420,24 @@ pub(super) fn master_camera(
             best = k;
         }
     }
-    let (azimuth, score) = match fixed {
+    let (azimuth, score, shares) = match fixed {
         Some(az) => {
             let az = az.rem_euclid(360.0);
-            (
-                az,
-                score(scene, &ring_view(scene.center, az), attribute, resolution),
-            )
+            let view = ring_view(scene.center, az);
+            let shares = if by_parts {
+                part_shares(&part_pixels(scene, &view, resolution), &most)
+            } else {
+                Vec::new()
+            };
+            (az, total(score(&view), &shares), shares)
         }
-        None => candidates[best],
+        None => (candidates[best].0, candidates[best].1, shares[best].clone()),
     };
     Master {
         view: ring_view(scene.center, azimuth),
         azimuth,
         score,
         candidates,
+        parts: by_parts.then(|| shares.into_iter().zip(inside).collect()),
     }
 }

@@ -21,7 +21,7 @@
 //! - `viewpoint-entropy` (a3): -Σ p log2 p over each visible triangle's share of the image's
 //!   pixels and the background's share (A.1 prints the sum without the minus sign; Secord and
 //!   Vázquez et al. define the entropy, which is positive).
-//! - `silhouette-length` (a4, the default): A.1's pixel runs, see [`silhouette_length`].
+//! - `silhouette-length` (a4, the thesis' choice): A.1's pixel runs, see [`silhouette_length`].
 //! - `silhouette-curvature` (a5) and `silhouette-curvature-extrema` (a6): over the contours
 //!   of the coverage (A.1 uses OpenCV's findContours, with every angle made non-zero; we use
 //!   the potrace optimal polygon of [`crate::trace`], whose vertices are exactly the turning
@@ -30,6 +30,13 @@
 //! - `max-depth` (a7): the largest normalised depth of a covered pixel.
 //! - `depth-distribution` (a8): `1 - Σ_i val_i² / |B|` over |B| = 32 bins (A.1 gives no
 //!   count) of the covered pixels' normalised depths.
+//! - `part-visibility` (ours, the default): per candidate, how much of each part shows with
+//!   the whole mesh drawn (its pixels in the render over the most it covers alone in any
+//!   candidate, so a door seen edge on shows little); the score is the mean over the parts
+//!   of that share counted up to a half (a part half seen is seen), plus the silhouette
+//!   length over a hundred frames (a tie-break): front and back are not alike when the
+//!   doors are at the front. A part no candidate shows more than 5% of is inside another (a
+//!   filament in a bulb), left out of the score and listed as `inside`.
 //! - `above-preference` (a12): `exp(-(φ - 67.5°)² / 45²)` with φ the eye's angle from the
 //!   top pole (so the maximum is 22.5° above the equator, as A.1 says). Constant on the
 //!   ring, so it always picks azimuth 0: it exists for comparison.
@@ -119,6 +126,7 @@ use pictures::*;
 use repeats::*;
 
 const ATTRIBUTES: &[&str] = &[
+    "part-visibility",
     "silhouette-length",
     "projected-area",
     "surface-visibility",
@@ -132,8 +140,8 @@ const ATTRIBUTES: &[&str] = &[
 
 pub const KIND: NodeKind = NodeKind {
     name: "cameras",
-    version: 3,
-    doc: "the master camera (longest silhouette on the ring) and a PCA camera per part, repeats alike",
+    version: 4,
+    doc: "the master camera (the ring's view showing the most of every part) and a PCA camera per part, repeats alike",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
         PortSpec::new(
@@ -171,9 +179,9 @@ pub const KIND: NodeKind = NodeKind {
         ParamSpec {
             name: "attribute",
             ty: ParamType::Choice(ATTRIBUTES),
-            default: Default::Choice("silhouette-length"),
+            default: Default::Choice("part-visibility"),
             unit: "",
-            doc: "the viewpoint attribute (thesis appendix A.1) the master camera maximises",
+            doc: "the viewpoint attribute the master camera maximises: part-visibility (ours: the mean over the parts of how much of each shows, up to a half, then the silhouette's length), or one of thesis appendix A.1 (silhouette-length is the thesis' choice)",
         },
         ParamSpec {
             name: "azimuth",
@@ -411,6 +419,28 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
     master["azimuth_deg"] = json!(r6(c.master.azimuth));
     if params.get("azimuth").is_some() {
         master["fixed"] = json!(true);
+    }
+    if let Some(parts) = &c.master.parts {
+        master["part_visibility"] = parts
+            .iter()
+            .zip(names)
+            .map(|((share, inside), name)| {
+                let mut j = json!({ "name": name, "share": share.map(r6) });
+                if *inside {
+                    j["inside"] = json!(true);
+                }
+                j
+            })
+            .collect();
+        let inside: Vec<&String> = parts
+            .iter()
+            .zip(names)
+            .filter(|(p, _)| p.1)
+            .map(|(_, n)| n)
+            .collect();
+        if !inside.is_empty() {
+            master["inside"] = json!(inside);
+        }
     }
     master["candidates"] = c
         .master

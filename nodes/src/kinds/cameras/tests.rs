@@ -122,6 +122,62 @@ fn silhouette_length_measures_known_outlines() {
     assert_eq!(silhouette_length(&Array2::from_elem((5, 5), false)), 0.0);
 }
 
+/// A cabinet with two doors on its back (+y): the thesis' silhouette length scores back
+/// and front alike and takes the smaller azimuth, the front (eye at -y), where the doors are
+/// hidden; part-visibility looks at the doors.
+#[test]
+fn master_sees_the_doors_of_a_cabinet() {
+    let m = boxes(
+        &[
+            (0, [-2.0, -1.0, 0.0], [2.0, 1.0, 3.0]),
+            (1, [-1.9, 1.0, 0.1], [-0.05, 1.1, 2.9]),
+            (2, [0.05, 1.0, 0.1], [1.9, 1.1, 2.9]),
+        ],
+        &["body", "door-left", "door-right"],
+    );
+    let sk = line_skeleton(&m, &[None, None, None]);
+    let seen = |c: &Computed| {
+        let parts = c.master.parts.as_ref().unwrap();
+        parts.iter().filter(|(s, _)| s.unwrap_or(0.0) >= 0.4).count()
+    };
+    let thesis = cams(
+        &m,
+        &sk,
+        &[("attribute", ParamValue::Choice("silhouette-length".into()))],
+    );
+    let eye_y = |c: &Computed| -c.master.view.direction.y;
+    assert!(
+        eye_y(&thesis) < 0.0,
+        "the thesis' rule looks from the front: {}",
+        thesis.master.azimuth
+    );
+    let ours = cams(&m, &sk, &[]);
+    assert!(
+        eye_y(&ours) > 0.45,
+        "the master looks at the doors: azimuth {}",
+        ours.master.azimuth
+    );
+    let shares: Vec<f64> = ours
+        .master
+        .parts
+        .as_ref()
+        .unwrap()
+        .iter()
+        .map(|(s, _)| s.unwrap())
+        .collect();
+    assert!(
+        shares.iter().all(|&s| s >= 0.4),
+        "every part shows two fifths of itself or more: {shares:?}"
+    );
+    let from_front = cams(&m, &sk, &[("azimuth", ParamValue::Float(thesis.master.azimuth))]);
+    assert!(
+        seen(&from_front) < 3,
+        "from the thesis' view the doors are hidden"
+    );
+    let parts = ours.master.parts.as_ref().unwrap();
+    assert!(parts.iter().all(|(_, inside)| !inside));
+}
+
 #[test]
 fn master_looks_at_the_long_side_of_an_elongated_box() {
     let m = boxes(&[(0, [-2.0, -0.5, -0.5], [2.0, 0.5, 0.5])], &["bar"]);
@@ -129,7 +185,8 @@ fn master_looks_at_the_long_side_of_an_elongated_box() {
         &m,
         &[Some((DVec3::new(-2.0, 0.0, 0.0), DVec3::new(2.0, 0.0, 0.0)))],
     );
-    let c = cams(&m, &sk, &[]);
+    let thesis = [("attribute", ParamValue::Choice("silhouette-length".into()))];
+    let c = cams(&m, &sk, &thesis);
     let cand = &c.master.candidates;
     assert_eq!(cand.len(), 36);
     // the silhouette is a rectangle 1 high and 4|cos a| + |sin a| wide: its length

@@ -35,13 +35,15 @@ use rayon::prelude::*;
 use serde_json::{json, Value as Json};
 
 use crate::api::*;
-use crate::kinds::baseline::{Pattern, TEXTURES};
+use crate::kinds::baseline::{Pattern, PARTIAL_DOT, TEXTURES};
 use crate::ortho::{self, View};
-use crate::sheet::{mask_image, opened, without_nibs, without_stubs, Canvas, Distances, Paper, Window};
+use crate::sheet::{
+    mask_image, opened, without_nibs, without_partial_dots, without_stubs, Canvas, Distances, Paper, Window,
+};
 
 pub const KIND: NodeKind = NodeKind {
     name: "composite",
-    version: 7,
+    version: 8,
     doc: "the multi-projection tactile sheet: part outlines and section textures placed by the layout, nearer parts hiding farther ones behind a gap",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -150,9 +152,20 @@ struct Placed {
     sections: Vec<Vec<Vec<[f64; 2]>>>,
     /// How many of them cross another in space (the sections' `crossing_sections`).
     crossing: usize,
+    /// The other sets the sections offer (its `alternatives`: cuts across the part's long
+    /// and short axis), tried in order where the skeleton's cannot be read.
+    alternatives: Vec<Alternative>,
     /// The part this one repeats or mirrors (the cameras' `repeat_of` / `mirror_of`): a
     /// uniform texture it is given is that part's, so two earpieces feel alike.
     copy_of: Option<usize>,
+}
+
+/// One other set of a part's sections: the axis it is cut across, its loops in painting
+/// order and how many cross the next.
+struct Alternative {
+    axis: String,
+    sections: Vec<Vec<Vec<[f64; 2]>>>,
+    crossing: usize,
 }
 
 /// A part's drawing before occlusion.
@@ -161,6 +174,8 @@ struct Drawn {
     /// The silhouette grown by the gap: what this part erases from farther ones.
     cut: Canvas,
     outline: Canvas,
+    /// Distances to the outline, up to the reach crowding needs: for drawing other sections.
+    near_outline: Distances,
     /// Its sections as drawn, in painting order, to draw the texture again once nearer
     /// parts are known.
     strokes: Vec<Stroked>,
@@ -184,6 +199,35 @@ fn point2(v: &Json, what: &str) -> Result<[f64; 2], NodeError> {
         Some([x, y, ..]) => Ok([num(x, what)?, num(y, what)?]),
         _ => Err(NodeError::new(format!("{what} is not a point [x, y]"))),
     }
+}
+
+/// The loops of each section of one list (`sections` of a part or of one of its
+/// alternatives), in painting order.
+fn read_sections(list: &Json, name: &str, which: &str) -> Result<Vec<Vec<Vec<[f64; 2]>>>, NodeError> {
+    let mut out = Vec::new();
+    for (i, sec) in list
+        .get("sections")
+        .and_then(Json::as_array)
+        .into_iter()
+        .flatten()
+        .enumerate()
+    {
+        let mut rings = Vec::new();
+        for l in sec.get("loops").and_then(Json::as_array).into_iter().flatten() {
+            let what = format!("a point of section {i}{which} of {name:?}");
+            let ring = l
+                .as_array()
+                .ok_or_else(|| {
+                    NodeError::new(format!("a loop of section {i}{which} of {name:?} is not a list"))
+                })?
+                .iter()
+                .map(|q| point2(q, &what))
+                .collect::<Result<Vec<_>, _>>()?;
+            rings.push(ring);
+        }
+        out.push(rings);
+    }
+    Ok(out)
 }
 
 /// Reads the cameras, layout and sections into per-part placements and the painting order.
@@ -212,10 +256,18 @@ fn read(
         order.push(find(n.as_str().unwrap_or(""), "the layout's order")?);
     }
     let mut origins: Vec<Option<[f64; 2]>> = vec![None; names.len()];
+    // the view the layout drew each part in (its camera's, or its parent's when joined so)
+    let mut drawn_in: Vec<Option<View>> = vec![None; names.len()];
     for p in layout.get("parts").and_then(Json::as_array).into_iter().flatten() {
         let k = find(p.get("name").and_then(Json::as_str).unwrap_or(""), "the layout")?;
         let what = format!("the layout's origin of {:?}", names[k]);
         origins[k] = Some(point2(p.get("origin_mm").unwrap_or(&Json::Null), &what)?);
+        if let Some(v) = p.get("view") {
+            drawn_in[k] = Some(
+                View::from_json(v)
+                    .map_err(|e| NodeError::new(format!("the layout's view of {:?}: {e}", names[k])))?,
+            );
+        }
     }
     let mut views: Vec<Option<View>> = vec![None; names.len()];
     let mut copy_of: Vec<Option<usize>> = vec![None; names.len()];
@@ -235,6 +287,7 @@ fn read(
     }
     let mut loops: Vec<Vec<Vec<Vec<[f64; 2]>>>> = vec![Vec::new(); names.len()];
     let mut crossing = vec![0usize; names.len()];
+    let mut alternatives: Vec<Vec<Alternative>> = (0..names.len()).map(|_| Vec::new()).collect();
     if let Some(s) = sections {
         let parts = s
             .get("parts")
@@ -243,27 +296,23 @@ fn read(
         for p in parts {
             let k = find(p.get("name").and_then(Json::as_str).unwrap_or(""), "the sections")?;
             crossing[k] = p.get("crossing_sections").and_then(Json::as_u64).unwrap_or(0) as usize;
-            for (i, sec) in p
-                .get("sections")
+            loops[k] = read_sections(p, &names[k], "")?;
+            for alt in p
+                .get("alternatives")
                 .and_then(Json::as_array)
                 .into_iter()
                 .flatten()
-                .enumerate()
             {
-                let mut rings = Vec::new();
-                for l in sec.get("loops").and_then(Json::as_array).into_iter().flatten() {
-                    let what = format!("a point of section {i} of {:?}", names[k]);
-                    let ring = l
-                        .as_array()
-                        .ok_or_else(|| {
-                            NodeError::new(format!("a loop of section {i} of {:?} is not a list", names[k]))
-                        })?
-                        .iter()
-                        .map(|q| point2(q, &what))
-                        .collect::<Result<Vec<_>, _>>()?;
-                    rings.push(ring);
-                }
-                loops[k].push(rings);
+                let axis = alt
+                    .get("axis")
+                    .and_then(Json::as_str)
+                    .unwrap_or("other")
+                    .to_string();
+                alternatives[k].push(Alternative {
+                    sections: read_sections(alt, &names[k], &format!(" across its {axis} axis"))?,
+                    crossing: alt.get("crossing_sections").and_then(Json::as_u64).unwrap_or(0) as usize,
+                    axis,
+                });
             }
         }
     }
@@ -283,7 +332,9 @@ fn read(
                 "the layout's order leaves out part {name:?}"
             )));
         }
-        let view = views[k].ok_or_else(|| NodeError::new(format!("part {name:?} has no camera")))?;
+        let view = drawn_in[k]
+            .or(views[k])
+            .ok_or_else(|| NodeError::new(format!("part {name:?} has no camera")))?;
         let origin =
             origins[k].ok_or_else(|| NodeError::new(format!("the layout does not place part {name:?}")))?;
         placed.push(Placed {
@@ -291,6 +342,7 @@ fn read(
             origin,
             sections: std::mem::take(&mut loops[k]),
             crossing: crossing[k],
+            alternatives: std::mem::take(&mut alternatives[k]),
             copy_of: copy_of[k],
         });
     }
@@ -322,12 +374,33 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
     // pixel centres more than gap + 1 px apart leave a gap of `gap` between the pixels' edges,
     // which is what tactile-check (and a finger) measures
     let (outline, cut) = silhouette.outline_and_grown(outline_px, gap_px + 1.0);
+    let near_outline = outline.distances(silhouette.window(), section_gap_px + 1.0 + texture_px / 2.0);
+    let strokes = section_strokes(&p.sections, &to_sheet, &silhouette, &near_outline, widths);
+    Drawn {
+        silhouette,
+        cut,
+        outline,
+        near_outline,
+        strokes,
+    }
+}
+
+/// The strokes of one list of a part's sections (camera plane, painting order) on the
+/// sheet: each section's rings, and the stretches of them a pen draws, those crowding the
+/// lines drawn before or the outline (`near_outline`) left out.
+fn section_strokes(
+    sections: &[Vec<Vec<[f64; 2]>>],
+    to_sheet: &dyn Fn(f64, f64) -> [f64; 2],
+    silhouette: &Canvas,
+    near_outline: &Distances,
+    widths: [f64; 4],
+) -> Vec<Stroked> {
+    let [_, texture_px, _, section_gap_px] = widths;
     // the lines drawn so far, as later sections' fills leave them: what a new section's
     // lines are kept clear of (only needed when crowded stretches are left out)
-    let mut drawn = Canvas::new(res, silhouette.window());
-    let near_outline = outline.distances(silhouette.window(), section_gap_px + 1.0 + texture_px / 2.0);
-    let mut strokes = Vec::with_capacity(p.sections.len());
-    for rings in &p.sections {
+    let mut drawn = Canvas::new(silhouette.px_per_mm, silhouette.window());
+    let mut strokes = Vec::with_capacity(sections.len());
+    for rings in sections {
         let rings: Vec<Vec<[f64; 2]>> = rings
             .iter()
             .map(|r| r.iter().map(|q| to_sheet(q[0], q[1])).collect())
@@ -339,8 +412,8 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
             let runs = uncrowded_runs(
                 &rings,
                 &drawn,
-                &silhouette,
-                &near_outline,
+                silhouette,
+                near_outline,
                 section_gap_px,
                 texture_px,
             );
@@ -351,12 +424,7 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
         };
         strokes.push(Stroked { rings, runs });
     }
-    Drawn {
-        silhouette,
-        cut,
-        outline,
-        strokes,
-    }
+    strokes
 }
 
 /// A part's section lines as the sheet shows them, drawn from its sections' strokes: each
@@ -366,7 +434,13 @@ fn draw(mesh: &Mesh, tris: &[u32], p: &Placed, scale: f64, res: f64, widths: [f6
 /// sections are walked nearest first, each hidden by the fills of those after it. Erasing
 /// the raster instead (as the thesis' painter's algorithm does) shaves a line that a later
 /// fill meets at a slant into a long taper, thinner than a line.
-fn visible_lines(d: &Drawn, hidden: Option<&Canvas>, texture_px: f64, stub_px: f64) -> Canvas {
+fn visible_lines(
+    d: &Drawn,
+    strokes: &[Stroked],
+    hidden: Option<&Canvas>,
+    texture_px: f64,
+    stub_px: f64,
+) -> Canvas {
     let win = d.silhouette.window();
     let k = d.silhouette.px_per_mm;
     let mut covered = match hidden {
@@ -375,7 +449,7 @@ fn visible_lines(d: &Drawn, hidden: Option<&Canvas>, texture_px: f64, stub_px: f
     };
     let reach = texture_px / 2.0 + 1.0;
     let mut texture = Canvas::new(k, win);
-    for s in d.strokes.iter().rev() {
+    for s in strokes.iter().rev() {
         for (run, closed) in &s.runs {
             let pts = resampled(run, *closed, 0.5 / k);
             let keep: Vec<bool> = pts.iter().map(|&p| !touches(&covered, p, reach)).collect();
@@ -704,6 +778,67 @@ struct PartReport {
     /// The largest bare disc's radius among the section lines, px ([`bare_radius`]).
     bare: Option<f64>,
     hidden_share: f64,
+    /// The axis across which the drawn sections were cut, when not along the skeleton.
+    axis: Option<String>,
+    /// Why the skeleton's sections (and any axis tried before) were not drawn, when an
+    /// axis's were.
+    skeleton_why: Option<String>,
+}
+
+/// How one set of a part's section lines reads: the gaps between them, the widest bare
+/// patch, and why a finger cannot read them, if so.
+struct Judged {
+    gaps: Option<(f64, f64)>,
+    bare: Option<f64>,
+    why: Option<String>,
+}
+
+/// Judges a part's section lines as drawn (`lines`) as the fallback rules measure them:
+/// sections that cross each other in space (`crossing` of `count`), the paper between the
+/// lines (5th percentile and median, as tactile-check measures) and the widest bare patch.
+fn judge(
+    f: &Fallback,
+    lines: &Canvas,
+    d: &Drawn,
+    hidden: Option<&Canvas>,
+    crossing: usize,
+    count: usize,
+    res: f64,
+) -> Judged {
+    let gaps = crate::kinds::tactile_check::gap_quantiles(&lines.mask, f.max_gap);
+    let radius = bare_radius(d, hidden, lines, f.max_bare);
+    let why = match gaps {
+        // a fan of cuts: their lines cross each other however far apart they are
+        _ if crossing * CROSSING_SHARE.1 > count * CROSSING_SHARE.0 => Some(format!(
+            "the sections cross each other: {crossing} of {count} cross the next one in space, so their lines tangle"
+        )),
+        Some((p5, _)) if p5 < f.min_gap - f.tolerance => Some(format!(
+            "the section lines crowd: the narrowest 5% of the paper between them is {:.2} mm or less, under {:.2} mm",
+            (p5 / res * 100.0).round() / 100.0,
+            f.min_gap / res
+        )),
+        Some((_, median)) if median > f.max_gap + f.tolerance => Some(format!(
+            "the section lines are sparse: the paper between them is {:.2} mm in the median, over {:.2} mm",
+            (median / res * 100.0).round() / 100.0,
+            f.max_gap / res
+        )),
+        // a fan of sections over one side of a face leaves the rest bare
+        _ if 2.0 * radius > f.max_bare + f.tolerance => {
+            let r = radius;
+            Some(format!(
+                "the section lines leave part of it bare: a patch {:.1} mm across{} has no line, over {:.1} mm",
+                (2.0 * r / res * 10.0).floor() / 10.0,
+                if r > f.max_bare { " or more" } else { "" },
+                f.max_bare / res
+            ))
+        }
+        _ => None,
+    };
+    Judged {
+        gaps,
+        bare: Some(radius),
+        why,
+    }
 }
 
 /// The radius in px (to `cap` px, then `cap + 1`) of the largest disc inside a part's visible
@@ -855,50 +990,85 @@ fn composite(
                 gaps: None,
                 bare: None,
                 hidden_share,
+                axis: None,
+                skeleton_why: None,
             };
             let texture = if sections {
                 // section lines only: the stubs go (uniform textures' dots are meant to be dots)
-                let drawn = visible_lines(d, h.as_ref(), widths[1], widths[3]);
-                let lines = without_stubs(finish(drawn), widths[3]);
+                let lines_of = |strokes: &[Stroked]| {
+                    without_stubs(
+                        finish(visible_lines(d, strokes, h.as_ref(), widths[1], widths[3])),
+                        widths[3],
+                    )
+                };
+                let lines = lines_of(&d.strokes);
                 match fallback {
                     None => lines,
                     Some(f) => {
-                        report.gaps = crate::kinds::tactile_check::gap_quantiles(&lines.mask, f.max_gap);
-                        report.bare = Some(bare_radius(d, h.as_ref(), &lines, f.max_bare));
-                        let (crossing, count) = (placed[j].crossing, placed[j].sections.len());
-                        let why = match report.gaps {
-                            // a fan of cuts: their lines cross each other however far apart
-                            // they are
-                            _ if crossing * CROSSING_SHARE.1 > count * CROSSING_SHARE.0 => Some(format!(
-                                "the sections cross each other: {crossing} of {count} cross the next one in space, so their lines tangle"
-                            )),
-                            Some((p5, _)) if p5 < f.min_gap - f.tolerance => Some(format!(
-                                "the section lines crowd: the narrowest 5% of the paper between them is {:.2} mm or less, under {:.2} mm",
-                                (p5 / res * 100.0).round() / 100.0,
-                                f.min_gap / res
-                            )),
-                            Some((_, median)) if median > f.max_gap + f.tolerance => Some(format!(
-                                "the section lines are sparse: the paper between them is {:.2} mm in the median, over {:.2} mm",
-                                (median / res * 100.0).round() / 100.0,
-                                f.max_gap / res
-                            )),
-                            // a fan of sections over one side of a face leaves the rest bare
-                            _ if report.bare.is_some_and(|r| 2.0 * r > f.max_bare + f.tolerance) => {
-                                let r = report.bare.unwrap_or(0.0);
-                                Some(format!(
-                                    "the section lines leave part of it bare: a patch {:.1} mm across{} has no line, over {:.1} mm",
-                                    (2.0 * r / res * 10.0).floor() / 10.0,
-                                    if r > f.max_bare { " or more" } else { "" },
-                                    f.max_bare / res
-                                ))
+                        let place = &placed[j];
+                        let judged = judge(
+                            &f,
+                            &lines,
+                            d,
+                            h.as_ref(),
+                            place.crossing,
+                            place.sections.len(),
+                            res,
+                        );
+                        (report.gaps, report.bare) = (judged.gaps, judged.bare);
+                        match judged.why {
+                            None => lines,
+                            Some(first) => {
+                                // the skeleton's sections cannot be read: the cuts across the
+                                // part's axes, in order, before a uniform texture
+                                let to_sheet = |x: f64, y: f64| {
+                                    [place.origin[0] + scale * x, place.origin[1] - scale * y]
+                                };
+                                let mut whys = vec![first];
+                                let mut chosen = None;
+                                for alt in place.alternatives.iter().filter(|a| !a.sections.is_empty()) {
+                                    let strokes = section_strokes(
+                                        &alt.sections,
+                                        &to_sheet,
+                                        &d.silhouette,
+                                        &d.near_outline,
+                                        widths,
+                                    );
+                                    let alt_lines = lines_of(&strokes);
+                                    let t = judge(
+                                        &f,
+                                        &alt_lines,
+                                        d,
+                                        h.as_ref(),
+                                        alt.crossing,
+                                        alt.sections.len(),
+                                        res,
+                                    );
+                                    match t.why {
+                                        None => {
+                                            chosen = Some((alt.axis.clone(), alt_lines, t));
+                                            break;
+                                        }
+                                        Some(why) => {
+                                            whys.push(format!("across its {} axis, {why}", alt.axis))
+                                        }
+                                    }
+                                }
+                                match chosen {
+                                    Some((axis, alt_lines, t)) => {
+                                        (report.gaps, report.bare) = (t.gaps, t.bare);
+                                        report.axis = Some(axis);
+                                        report.skeleton_why = Some(whys.join("; "));
+                                        alt_lines
+                                    }
+                                    None => {
+                                        report.texture = "uniform";
+                                        report.why = Some(whys.join("; "));
+                                        lines
+                                    }
+                                }
                             }
-                            _ => None,
-                        };
-                        if why.is_some() {
-                            report.texture = "uniform";
-                            report.why = why;
                         }
-                        lines
                     }
                 }
             } else {
@@ -907,7 +1077,12 @@ fn composite(
                     _ => Canvas::new(res, d.silhouette.window()),
                 };
                 hide(&mut t);
-                finish(t)
+                match fill {
+                    Fill::Uniform(pattern) if TEXTURES[texture_of[j]] == "dots" => {
+                        without_partial_dots(finish(t), pattern.dot, PARTIAL_DOT)
+                    }
+                    _ => finish(t),
+                }
             };
             let outline = match h {
                 // where a nearer part cuts an outline at a slant it tapers to a point over
@@ -940,6 +1115,25 @@ fn composite(
     // read less surely in the small parts that fall back most), the largest first, so
     // neighbours differ where they can
     if let Some(f) = fallback {
+        // a repeat or mirror whose original falls back (or an original whose repeat does)
+        // takes a uniform texture too where it reads only across an axis, the second-best
+        // way, so two earpieces feel alike (one read along its skeleton keeps its sections)
+        for (j, place) in placed.iter().enumerate() {
+            let Some(i) = place.copy_of.filter(|&i| i != j) else {
+                continue;
+            };
+            for (k, other) in [(i, j), (j, i)] {
+                if parts[k].2.axis.is_some() && parts[other].2.why.is_some() {
+                    let name = &mesh.part_names[other];
+                    parts[k].2.why = Some(format!(
+                        "it reads only across an axis and its {} {name:?} falls back, so both take a uniform texture",
+                        if k == i { "repeat" } else { "original" }
+                    ));
+                    parts[k].2.texture = "uniform";
+                    parts[k].2.axis = None;
+                }
+            }
+        }
         let falls: Vec<bool> = parts.iter().map(|p| p.2.why.is_some()).collect();
         let patterns = textures_by_size(&by_size, placed, |j| falls[j], FALLBACK_TEXTURES);
         for (j, part) in parts.iter_mut().enumerate().filter(|(j, _)| falls[*j]) {
@@ -1039,6 +1233,12 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
         }
         if let Some(why) = &report.why {
             j["fallback"] = json!(why);
+        }
+        if let Some(axis) = &report.axis {
+            j["sections_across"] = json!(format!("{axis} axis"));
+        }
+        if let Some(why) = &report.skeleton_why {
+            j["skeleton_sections"] = json!(why);
         }
         if let Some(bare) = report.bare {
             j["section_bare_mm"] = json!(crate::sheet::r6(2.0 * bare / res));

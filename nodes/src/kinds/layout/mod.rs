@@ -47,7 +47,7 @@ use crate::sheet::{KEY_SPACE_PARAM, TITLE_SPACE_PARAM};
 
 pub const KIND: NodeKind = NodeKind {
     name: "layout",
-    version: 3,
+    version: 4,
     doc: "places the part layers on the paper: depth order, connection points meeting, fitted in the margins",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -110,10 +110,17 @@ pub const KIND: NodeKind = NodeKind {
         },
         ParamSpec {
             name: "overlap",
-            ty: ParamType::Choice(&["separate", "keep"]),
-            default: Default::Choice("separate"),
+            ty: ParamType::Choice(&["join", "separate", "keep"]),
+            default: Default::Choice("join"),
             unit: "",
-            doc: "a part drawn across its parent (overlapping it by more than overlap_limit of the smaller) moves away from it along their connection until it does not, unless the two are seen alike (a door on a cabinet's front), which stay and are painted in the order a render from their view shows; keep places every part where its connection puts it, in the farthest-vertex order (the thesis)",
+            doc: "join: every part at its joint along the part tree (exact; connections closing a cycle report their residual), a part its own view lays across its parent (overlapping by more than overlap_limit of the smaller) drawn in the parent's view, or, where that hides over half of it, moved by the least distance that clears the overlap, each move reported; separate: a part drawn across its parent (overlapping it by more than overlap_limit of the smaller) moves away from it along their connection until it does not, unless the two are seen alike (a door on a cabinet's front), which stay and are painted in the order a render from their view shows; keep places every part where its connection puts it, in the farthest-vertex order (the thesis)",
+        },
+        ParamSpec {
+            name: "root",
+            ty: ParamType::Choice(&["largest", "farthest"]),
+            default: Default::Choice("largest"),
+            unit: "",
+            doc: "with overlap = join, where each group of connected parts starts: its largest part by surface (the body the others hang on), or its farthest from the master camera (the thesis' traversal)",
         },
         ParamSpec {
             name: "overlap_limit",
@@ -129,6 +136,8 @@ pub const KIND: NodeKind = NodeKind {
 /// The share of the drawing's diagonal a part `explode_parts` names moves when `explode` is 0.
 pub const PART_EXPLODE: f64 = 0.2;
 
+mod join;
+
 /// One connection between parts i and j at the 3D point a.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Connection {
@@ -138,6 +147,7 @@ pub(crate) struct Connection {
 }
 
 /// Everything the placement needs, read and checked from the inputs.
+#[derive(Clone)]
 pub(crate) struct Scene {
     pub names: Vec<String>,
     pub master: View,
@@ -157,8 +167,28 @@ pub(crate) struct Placement {
     pub offset: Vec<DVec2>,
     /// Per part, its layer's extent [xmin, ymin, xmax, ymax] in its own view plane.
     pub extent: Vec<[f64; 4]>,
-    /// Per component, its parts (the first is its root, the farthest).
+    /// Per component, its parts (the first is its farthest).
     pub components: Vec<Vec<usize>>,
+    /// Per part, the view it is drawn in (its camera's, or its parent's when joined so).
+    pub views: Vec<View>,
+    /// Per part, how joining placed it (`overlap = "join"`), else `None`.
+    pub how: Vec<Option<join::How>>,
+    /// Per part, its parent in the part tree.
+    pub parent: Vec<Option<usize>>,
+    /// Per connection, whether it is an edge of the part tree (with `join`; else every
+    /// connection counts as one).
+    pub tree_edge: Vec<bool>,
+}
+
+/// How parts drawn across their parent are resolved.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Overlap {
+    /// At the joints along the tree, in the parent's view or moved the least (ours).
+    Join { limit: f64, largest_root: bool },
+    /// Moved along the connection until they overlap no more than the limit.
+    Separate(f64),
+    /// Where the connections put them (the thesis).
+    Keep,
 }
 
 impl Scene {
@@ -374,8 +404,12 @@ pub(crate) fn place(
     explode: f64,
     explode_parts: &[String],
     side_by_side: bool,
-    separate: Option<f64>,
+    overlap: Overlap,
 ) -> Result<Placement, NodeError> {
+    let separate = match overlap {
+        Overlap::Separate(limit) => Some(limit),
+        _ => None,
+    };
     let n = s.names.len();
     let vertex = |v: u32| ortho::vertex(mesh, v);
     let depth: Vec<f64> = (0..n)
@@ -436,7 +470,7 @@ pub(crate) fn place(
             .iter()
             .filter(|c| comp_of[c.i] == comp_of[root])
             .count();
-        let off = if edges >= comp.len() {
+        let off = if edges >= comp.len() && !matches!(overlap, Overlap::Join { .. }) {
             least_squares(s, comp, root)?
         } else {
             off
@@ -446,17 +480,20 @@ pub(crate) fn place(
             parent[p] = par[p];
         }
     }
-    let extent: Vec<[f64; 4]> = (0..n)
-        .map(|p| {
-            let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
-            for &v in &s.vertices[p] {
-                let q = s.views[p].project(vertex(v));
-                b = [b[0].min(q.x), b[1].min(q.y), b[2].max(q.x), b[3].max(q.y)];
-            }
-            b
-        })
-        .collect();
-    let union = |offset: &[DVec2], parts: &mut dyn Iterator<Item = usize>| {
+    let extent_in = |views: &[View]| -> Vec<[f64; 4]> {
+        (0..n)
+            .map(|p| {
+                let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
+                for &v in &s.vertices[p] {
+                    let q = views[p].project(vertex(v));
+                    b = [b[0].min(q.x), b[1].min(q.y), b[2].max(q.x), b[3].max(q.y)];
+                }
+                b
+            })
+            .collect()
+    };
+    let mut extent = extent_in(&s.views);
+    let union = |extent: &[[f64; 4]], offset: &[DVec2], parts: &mut dyn Iterator<Item = usize>| {
         let mut b = [f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY];
         for p in parts {
             let (e, o) = (extent[p], offset[p]);
@@ -469,6 +506,49 @@ pub(crate) fn place(
         }
         b
     };
+    // joining: exact along the tree from each component's root, a part drawn across its
+    // parent in the parent's view or moved the least
+    let mut how = vec![None; n];
+    let mut tree_edge = vec![true; s.connections.len()];
+    let joined_scene;
+    let s = if let Overlap::Join { limit, largest_root } = overlap {
+        let b = union(&extent, &offset, &mut (0..n));
+        let diag = ((b[2] - b[0]).powi(2) + (b[3] - b[1]).powi(2)).sqrt();
+        let area = surface_areas(mesh, n);
+        let roots: Vec<usize> = components
+            .iter()
+            .map(|c| {
+                if largest_root {
+                    // the largest, ties by painting order
+                    c.iter()
+                        .copied()
+                        .max_by(|&a, &b| area[a].total_cmp(&area[b]).then(rank[b].cmp(&rank[a])))
+                        .unwrap_or(c[0])
+                } else {
+                    c[0]
+                }
+            })
+            .collect();
+        let cell = if diag.is_finite() && diag > 0.0 {
+            diag / 400.0
+        } else {
+            1.0
+        };
+        let j = join::join(s, mesh, &components, &roots, &adj, limit, cell, 0.5 * diag);
+        offset = j.offset;
+        parent = j.parent;
+        tree_edge = j.tree_edge;
+        how = j.how.into_iter().map(Some).collect();
+        joined_scene = Scene {
+            views: j.views,
+            ..s.clone()
+        };
+        extent = extent_in(&joined_scene.views);
+        &joined_scene
+    } else {
+        s
+    };
+    let union = |offset: &[DVec2], parts: &mut dyn Iterator<Item = usize>| union(&extent, offset, parts);
     // explode: each part and the parts hanging from it move away from its parent
     let mut listed = vec![explode_parts.is_empty(); n];
     for name in explode_parts {
@@ -515,7 +595,7 @@ pub(crate) fn place(
     }
     // parts seen alike stay overlapping as in the object: the one in front there is painted
     // after the one behind (a listed order is the user's and stays)
-    let order = if separate.is_some() && !user_order {
+    let order = if overlap != Overlap::Keep && !user_order {
         front_after_back(s, mesh, order)
     } else {
         order
@@ -567,7 +647,24 @@ pub(crate) fn place(
         offset,
         extent,
         components,
+        views: s.views.clone(),
+        how,
+        parent,
+        tree_edge,
     })
+}
+
+/// Per part, the area of its surface (mesh units squared).
+fn surface_areas(mesh: &Mesh, n: usize) -> Vec<f64> {
+    let mut area = vec![0.0; n];
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        let p = mesh.triangle_parts.get(t).map_or(0, |&p| p as usize);
+        if p < n {
+            let [a, b, c] = tri.map(|v| ortho::vertex(mesh, v));
+            area[p] += 0.5 * (b - a).cross(c - a).length();
+        }
+    }
+    area
 }
 
 /// The direction in the view plane in which part `p` moves away from its parent `q`: from
@@ -812,10 +909,19 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         params.names("explode_parts")?,
         params.choice("components")? == "side-by-side",
         match params.choice("overlap")? {
-            "separate" => Some(params.float("overlap_limit")?),
-            _ => None,
+            "join" => Overlap::Join {
+                limit: params.float("overlap_limit")?,
+                largest_root: params.choice("root")? == "largest",
+            },
+            "separate" => Overlap::Separate(params.float("overlap_limit")?),
+            _ => Overlap::Keep,
         },
     )?;
+    // every part is drawn in the view the placement chose for it
+    let scene = Scene {
+        views: placement.views.clone(),
+        ..scene
+    };
     let fit = paper.fit(placement.bounds())?;
     let n = scene.names.len();
     let origin: Vec<[f64; 2]> = (0..n)
@@ -832,12 +938,36 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                 [origin[p][0] + fit.scale * e[0], origin[p][1] - fit.scale * e[3]],
                 [origin[p][0] + fit.scale * e[2], origin[p][1] - fit.scale * e[1]],
             );
-            json!({
+            let mut j = json!({
                 "name": scene.names[p],
                 "origin_mm": origin[p].map(r6),
                 "depth": r6(placement.depth[p]),
                 "bounds_mm": ([a[0], a[1], b[0], b[1]].map(r6)),
-            })
+                "view": scene.views[p].to_json(),
+            });
+            if let Some(q) = placement.parent[p] {
+                j["parent"] = json!(scene.names[q]);
+            }
+            if let Some(how) = &placement.how[p] {
+                let parent = placement.parent[p].map_or("", |q| scene.names[q].as_str());
+                j["placed"] = json!(match how {
+                    join::How::Root => "the root of its group".to_string(),
+                    join::How::AtJoint => format!("at its joint with {parent:?}"),
+                    join::How::ParentView { overlap } => format!(
+                        "at its joint with {parent:?}, in {parent:?}'s view: its own laid it across {parent:?} ({:.0}% of the smaller)",
+                        100.0 * overlap
+                    ),
+                    join::How::Moved { by, overlap } => format!(
+                        "moved {:.1} mm off {parent:?}: its own view laid it across {parent:?} ({:.0}% of the smaller) and {parent:?}'s would hide over half of it",
+                        fit.scale * by.length(),
+                        100.0 * overlap
+                    ),
+                });
+                if let join::How::Moved { by, .. } = how {
+                    j["moved_mm"] = json!(r6(fit.scale * by.length()));
+                }
+            }
+            j
         })
         .collect();
     let connections: Vec<Json> = scene
@@ -853,6 +983,26 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             })
         })
         .collect();
+    // what each miss is: a tree edge's child moved off (the move), or a cycle's residual
+    let mut connections = connections;
+    for (e, (c, j)) in scene.connections.iter().zip(connections.iter_mut()).enumerate() {
+        if placement.how.iter().all(Option::is_none) {
+            break;
+        }
+        j["tree"] = json!(placement.tree_edge[e]);
+        if !placement.tree_edge[e] {
+            j["closes_cycle"] = json!(true);
+            continue;
+        }
+        let child = if placement.parent[c.i] == Some(c.j) {
+            c.i
+        } else {
+            c.j
+        };
+        if let Some(join::How::Moved { .. }) = placement.how[child] {
+            j["moved"] = json!(scene.names[child]);
+        }
+    }
     let layout = json!({
         "paper": paper.to_json(),
         "scale": r6(fit.scale),

@@ -175,7 +175,8 @@ pub(crate) fn strs(v: &Json) -> Vec<&str> {
 /// Sheet position of a 3D point of part `name` by the interfaces' formula.
 pub(crate) fn on_sheet(layout: &Json, cams: &Json, name: &str, p: [f64; 3]) -> [f64; 2] {
     let part = part_named(layout, name);
-    let v = View::from_json(part_named(cams, name)).unwrap();
+    // the view the layout drew it in, else its camera's
+    let v = View::from_json(part.get("view").unwrap_or_else(|| part_named(cams, name))).unwrap();
     let q = v.project(DVec3::from_array(p));
     let s = layout["scale"].as_f64().unwrap();
     let o = [
@@ -384,11 +385,12 @@ fn a_part_drawn_across_its_parent_moves_off_it_unless_kept() {
         kept > 0.9,
         "the thesis' placement: the drawer lies on the cabinet ({kept})"
     );
-    let moved = drawer_overlap(&[]);
+    let separate = ("overlap", ParamValue::Choice("separate".into()));
+    let moved = drawer_overlap(std::slice::from_ref(&separate));
     // boxes are their own silhouettes: at most the limit (0.3) and a grid cell's worth
     assert!(moved <= 0.32, "the drawer still lies {moved} on the cabinet");
     assert!(moved > 0.2, "moved farther than needed: {moved}");
-    let looser = drawer_overlap(&[("overlap_limit", ParamValue::Float(0.6))]);
+    let looser = drawer_overlap(&[separate, ("overlap_limit", ParamValue::Float(0.6))]);
     assert!(looser > moved + 0.2 && looser <= 0.62, "{looser} against {moved}");
 }
 
@@ -513,4 +515,165 @@ fn clear_errors() {
     assert!(e.message.contains("\"leg-b\" has no camera"), "{}", e.message);
     let e = run_layout(&m, &json!({}), &c, &[]).unwrap_err();
     assert!(e.message.contains("graph"), "{}", e.message);
+}
+
+/// With `overlap = "join"` (the default) the drawer, which its own camera sees from above
+/// across the cabinet's front, is drawn in the cabinet's view at its joint: on the
+/// cabinet's front, where the object has it, its connection met exactly.
+#[test]
+fn a_part_across_its_parent_is_drawn_in_the_parents_view_at_its_joint() {
+    let m = boxes(&[
+        ("cabinet", [0.0, 0.0, 0.0], [4.0, 1.0, 4.0]),
+        ("drawer", [1.0, -0.5, 0.5], [3.0, 0.5, 1.5]),
+    ]);
+    let names = ["cabinet", "drawer"];
+    let centers = [[2.0, 0.5, 2.0], [2.0, 0.0, 1.0]];
+    let g = graph(&names, &centers, &[(0, 1, [2.0, 0.0, 1.0])]);
+    let front = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
+    let above = ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0]);
+    let c = cameras(&names, &centers, &[front, above]);
+    let out = run_layout(&m, &g, &c, &[]).unwrap();
+    let l = layout_of(&out);
+    let drawer = part_named(l, "drawer");
+    let view = View::from_json(&drawer["view"]).unwrap();
+    assert!(
+        view.direction.dot(DVec3::Y) > 0.99,
+        "drawn from the front: {:?}",
+        view.direction
+    );
+    assert!(
+        drawer["placed"].as_str().unwrap().contains("\"cabinet\"'s view"),
+        "{drawer}"
+    );
+    assert_eq!(drawer["parent"], "cabinet");
+    let conn = &l["connections"][0];
+    assert!(conn["miss_mm"].as_f64().unwrap() < 1e-6, "{conn}");
+    assert_eq!(conn["tree"], true);
+    // its corners on the sheet are where the cabinet's view puts them: inside the cabinet
+    let (a, b) = (
+        floats(&part_named(l, "cabinet")["bounds_mm"]),
+        floats(&drawer["bounds_mm"]),
+    );
+    assert!(b[0] >= a[0] - 1e-6 && b[2] <= a[2] + 1e-6 && b[1] >= a[1] - 1e-6 && b[3] <= a[3] + 1e-6);
+    // the thesis' placement keeps its own view, seen from above
+    let kept = run_layout(&m, &g, &c, &[("overlap", ParamValue::Choice("keep".into()))]).unwrap();
+    let v = View::from_json(&part_named(layout_of(&kept), "drawer")["view"]).unwrap();
+    assert!(v.direction.dot(DVec3::Z) < -0.99);
+}
+
+/// A prism standing on the plane z = z0..z1 over the triangle (0, 0), a, b.
+fn wedge(list: &mut Mesh, part: u32, a: [f64; 2], b: [f64; 2], z: [f64; 2]) {
+    let base = list.vertices.len() as u32;
+    for h in z {
+        for q in [[0.0, 0.0], a, b] {
+            list.vertices.push([q[0] as f32, q[1] as f32, h as f32]);
+        }
+    }
+    let (v0, v1, v2, v3, v4, v5) = (base, base + 1, base + 2, base + 3, base + 4, base + 5);
+    for t in [
+        [v0, v2, v1],
+        [v3, v4, v5],
+        [v0, v1, v4],
+        [v0, v4, v3],
+        [v1, v2, v5],
+        [v1, v5, v4],
+        [v2, v0, v3],
+        [v2, v3, v5],
+    ] {
+        list.triangles.push(t);
+        list.triangle_parts.push(part);
+    }
+}
+
+/// Six like slices of a cake on a plate, each seen by its own camera from outside (its own
+/// turn, as a repeat's camera is), each connected to the plate: joined, they are drawn in
+/// the plate's view from above and keep their ring, each slice's centre at the same distance
+/// from the plate's and 60 degrees from the next.
+#[test]
+fn six_slices_in_a_ring_keep_their_ring() {
+    let mut m = boxes(&[("plate", [-1.2, -1.2, -0.1], [1.2, 1.2, 0.0])]);
+    let mut names = vec!["plate".to_string()];
+    let mut centers = vec![[0.0, 0.0, -0.05]];
+    let mut dirs = vec![([0.0, 0.0, -1.0], [0.0, 1.0, 0.0])];
+    let mut edges = Vec::new();
+    for k in 0..6 {
+        let (a0, a1) = (
+            (k as f64 * 60.0).to_radians(),
+            ((k + 1) as f64 * 60.0).to_radians(),
+        );
+        let mid = 0.5 * (a0 + a1);
+        wedge(
+            &mut m,
+            k + 1,
+            [a0.cos(), a0.sin()],
+            [a1.cos(), a1.sin()],
+            [0.0, 0.4],
+        );
+        names.push(format!("slice-{}", k + 1));
+        let c = [0.6 * mid.cos(), 0.6 * mid.sin(), 0.2];
+        centers.push(c);
+        dirs.push(([-mid.cos(), -mid.sin(), 0.0], [0.0, 0.0, 1.0]));
+        edges.push((0, k as usize + 1, [c[0], c[1], 0.0]));
+    }
+    m.part_names = names.clone();
+    let names: Vec<&str> = names.iter().map(String::as_str).collect();
+    let g = graph(&names, &centers, &edges);
+    let c = cameras(&names, &centers, &dirs);
+    let out = run_layout(&m, &g, &c, &[]).unwrap();
+    let l = layout_of(&out);
+    let hub = on_sheet(l, &c, "plate", [0.0, 0.0, 0.0]);
+    let mut angles = Vec::new();
+    for (k, name) in names.iter().enumerate().skip(1) {
+        let at = on_sheet(l, &c, name, centers[k]);
+        let (dx, dy) = (at[0] - hub[0], at[1] - hub[1]);
+        let r = (dx * dx + dy * dy).sqrt();
+        let want = 0.6 * l["scale"].as_f64().unwrap();
+        assert!(
+            (r - want).abs() < 0.05 * want,
+            "{name} at {r} mm from the middle, not {want}"
+        );
+        angles.push(dy.atan2(dx).to_degrees());
+    }
+    for k in 0..6 {
+        let step = (angles[(k + 1) % 6] - angles[k]).rem_euclid(360.0);
+        assert!(
+            (step - 60.0).abs() < 1.0 || (step - 300.0).abs() < 1.0,
+            "{angles:?}"
+        );
+    }
+    for conn in l["connections"].as_array().unwrap() {
+        assert!(conn["miss_mm"].as_f64().unwrap() < 1e-6, "{conn}");
+    }
+}
+
+/// A cycle (three parts each connected to the other two, seen from different sides): the
+/// tree's two connections meet exactly, the third reports what is left as the cycle's
+/// residual.
+#[test]
+fn a_cycle_meets_along_its_tree_and_reports_the_rest() {
+    let (m, g, c) = table();
+    // close a cycle between two legs through a stretcher point they do not share in view
+    let mut g = g;
+    let names: Vec<String> = g["parts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["name"].as_str().unwrap().to_string())
+        .collect();
+    let (a, b) = (names[1].clone(), names[2].clone());
+    g["edges"]
+        .as_array_mut()
+        .unwrap()
+        .push(json!({"parts": [a, b], "point": [0.0, -0.85, 1.0]}));
+    let out = run_layout(&m, &g, &c, &[]).unwrap();
+    let l = layout_of(&out);
+    let conns = l["connections"].as_array().unwrap();
+    let cycle: Vec<&Json> = conns.iter().filter(|c| c["closes_cycle"] == true).collect();
+    assert_eq!(cycle.len(), 1, "{conns:?}");
+    for conn in conns
+        .iter()
+        .filter(|c| c["tree"] == true && c.get("moved").is_none())
+    {
+        assert!(conn["miss_mm"].as_f64().unwrap() < 1e-6, "{conn}");
+    }
 }

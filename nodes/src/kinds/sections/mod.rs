@@ -18,6 +18,14 @@
 //! `small_step` a share of the part's bounding-box diagonal), and projected with the part
 //! camera. Sections are listed in painting order: depth after the offset, farthest first
 //! (ties by sampling order), so nearer sections, painted later, hide the lines behind them.
+//!
+//! With `alternatives = "axes"` (ours; `"none"` is the thesis) each part also gets two other
+//! sets, cut the same way along a straight line through its surface's centroid: the long and
+//! the short axis of its silhouette in its own view (the principal axes of the projected
+//! surface, area-weighted), so the planes are parallel, across the part, and every loop is
+//! the part's cross-section turned to face the camera. `composite` draws one of them, long
+//! axis first, where the skeleton's sections cannot be read (they cross, crowd, thin out or
+//! leave a face bare), before it falls back to a uniform texture.
 
 use std::fmt::Write;
 
@@ -32,7 +40,7 @@ use crate::slice::{weld, Slicer};
 
 pub const KIND: NodeKind = NodeKind {
     name: "sections",
-    version: 3,
+    version: 4,
     doc: "flattened cross sections (algorithm 1): cuts normal to each part's skeleton, turned to face its camera and layered by depth",
     inputs: &[
         PortSpec::new("mesh", PortType::Mesh, "the mesh with its named parts"),
@@ -87,6 +95,13 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Choice("nearest"),
             unit: "",
             doc: "nearest: the loop around (or nearest) the sample and the loops inside it; all: every loop of the plane",
+        },
+        ParamSpec {
+            name: "alternatives",
+            ty: ParamType::Choice(&["axes", "none"]),
+            default: Default::Choice("axes"),
+            unit: "",
+            doc: "axes: each part also gets sections by parallel planes across the long and the short axis of its silhouette in its view, which composite draws where the skeleton's cannot be read; none: the skeleton's only (the thesis)",
         },
     ],
     run,
@@ -485,6 +500,63 @@ pub(crate) struct PartInput {
     pub view: View,
 }
 
+/// The names of the alternative axes, in the order composite tries them.
+pub(crate) const AXES: [&str; 2] = ["long", "short"];
+
+/// The long and the short axis of a part's silhouette in its view, each as a straight
+/// polyline through the surface's area-weighted centroid spanning the part: the principal
+/// axes of the triangles' projected centroids weighted by their area. `None` for a part
+/// without area.
+pub(crate) fn axis_lines(mesh: &Mesh, triangles: &[u32], view: &View) -> Option<[Vec<DVec3>; 2]> {
+    let pos = |v: u32| DVec3::from(mesh.vertices[v as usize].map(|x| x as f64));
+    let (mut total, mut c3) = (0.0, DVec3::ZERO);
+    let mut pts: Vec<(DVec2, f64)> = Vec::with_capacity(triangles.len());
+    for &t in triangles {
+        let [a, b, c] = mesh.triangles[t as usize].map(pos);
+        let area = 0.5 * (b - a).cross(c - a).length();
+        if !(area > 0.0 && area.is_finite()) {
+            continue;
+        }
+        let m = (a + b + c) / 3.0;
+        total += area;
+        c3 += m * area;
+        pts.push((DVec2::new(m.dot(view.right), m.dot(view.up)), area));
+    }
+    if total <= 0.0 {
+        return None;
+    }
+    let c3 = c3 / total;
+    let c2 = DVec2::new(c3.dot(view.right), c3.dot(view.up));
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for &(q, w) in &pts {
+        let d = q - c2;
+        sxx += w * d.x * d.x;
+        sxy += w * d.x * d.y;
+        syy += w * d.y * d.y;
+    }
+    // the major axis of [[sxx, sxy], [sxy, syy]]
+    let angle = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let major = DVec2::new(angle.cos(), angle.sin());
+    let minor = major.perp();
+    let mut verts: Vec<u32> = triangles
+        .iter()
+        .flat_map(|&t| mesh.triangles[t as usize])
+        .collect();
+    verts.sort_unstable();
+    verts.dedup();
+    let line = |e: DVec2| {
+        let e3 = view.right * e.x + view.up * e.y;
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+        for &v in &verts {
+            let t = (pos(v) - c3).dot(e3);
+            lo = lo.min(t);
+            hi = hi.max(t);
+        }
+        vec![c3 + e3 * lo, c3 + e3 * hi]
+    };
+    Some([line(major), line(minor)])
+}
+
 /// Sections of every part, each list in painting order.
 pub(crate) fn all_sections(
     mesh: &Mesh,
@@ -628,7 +700,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             NodeError::new("input \"layout\" has no positive `scale` (mm on paper per mesh unit)")
         })?;
     let tris = crate::ortho::part_triangles(mesh);
-    let mut parts = Vec::with_capacity(mesh.part_names.len());
+    let mut parts = Vec::with_capacity(3 * mesh.part_names.len());
     for (name, triangles) in mesh.part_names.iter().zip(tris) {
         let sk = part_entry(skeleton, "skeleton", name)?;
         let lines = sk.get("polylines").and_then(Json::as_array).ok_or_else(|| {
@@ -648,7 +720,19 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                     .collect::<Result<Vec<_>, _>>()?,
             );
         }
-        let cam = part_entry(cameras, "cameras", name)?;
+        // the view the layout draws the part in, else its camera's
+        let drawn_in = layout
+            .get("parts")
+            .and_then(Json::as_array)
+            .and_then(|l| {
+                l.iter()
+                    .find(|p| p.get("name").and_then(Json::as_str) == Some(name))
+            })
+            .and_then(|p| p.get("view"));
+        let cam = match drawn_in {
+            Some(v) => v,
+            None => part_entry(cameras, "cameras", name)?,
+        };
         let view =
             View::from_json(cam).map_err(|e| NodeError::new(format!("the camera of part {name:?}: {e}")))?;
         parts.push(PartInput {
@@ -657,17 +741,28 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             view,
         });
     }
-    let sections = all_sections(mesh, &parts, scale, &set);
+    let count = parts.len();
+    if params.choice("alternatives")? == "axes" {
+        // after the skeleton's: per part, the long axis's, then the short axis's
+        for k in 0..count {
+            let lines = axis_lines(mesh, &parts[k].triangles, &parts[k].view);
+            for a in 0..AXES.len() {
+                parts.push(PartInput {
+                    triangles: parts[k].triangles.clone(),
+                    polylines: lines.as_ref().map_or_else(Vec::new, |l| vec![l[a].clone()]),
+                    view: parts[k].view,
+                });
+            }
+        }
+    }
+    let mut sections = all_sections(mesh, &parts, scale, &set);
     // crossing by more than a loop too small to keep, on paper
     let crossing: Vec<usize> = sections
         .iter()
         .map(|list| crossing_sections(list, set.min_loop_mm / scale))
         .collect();
-    let data = json!({
-        "spacing_mm": set.spacing_mm,
-        "small_step": set.small_step,
-        "parts": mesh.part_names.iter().zip(&sections).zip(&crossing).map(|((name, list), crossing)| json!({
-            "name": name,
+    let listed = |list: &[Section], crossing: usize| {
+        json!({
             "crossing_sections": crossing,
             "sections": list.iter().map(|s| json!({
                 "at": s.at.to_array().map(r6),
@@ -675,8 +770,26 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                 "depth": r6(s.depth),
                 "loops": s.loops.iter().map(|l| rounded_loop(l)).collect::<Vec<_>>(),
             })).collect::<Vec<_>>(),
-        })).collect::<Vec<_>>(),
+        })
+    };
+    let data = json!({
+        "spacing_mm": set.spacing_mm,
+        "small_step": set.small_step,
+        "parts": mesh.part_names.iter().enumerate().map(|(k, name)| {
+            let mut j = listed(&sections[k], crossing[k]);
+            j["name"] = json!(name);
+            if sections.len() > count {
+                j["alternatives"] = json!(AXES.iter().enumerate().map(|(a, axis)| {
+                    let i = count + AXES.len() * k + a;
+                    let mut alt = listed(&sections[i], crossing[i]);
+                    alt["axis"] = json!(axis);
+                    alt
+                }).collect::<Vec<_>>());
+            }
+            j
+        }).collect::<Vec<_>>(),
     });
+    sections.truncate(count);
     let svg = picture(&mesh.part_names, &sections, scale);
     Ok(Outputs::from([
         ("sections", Value::Data(data)),
