@@ -557,15 +557,12 @@ impl<'a> Exec<'a> {
         Ok((Arc::new(values), hashes, ms))
     }
 
-    /// Reads the files a node's parameters name, checking they still hash as planned, so
-    /// a result is never stored under a key computed from a different file.
+    /// Reads the files a node's parameters name (and the files those name), checking they
+    /// still hash as planned, so a result is never stored under a key computed from a
+    /// different file.
     fn load_files(&self, i: usize) -> Result<Params, Failure> {
         let node = &self.graph.nodes[i];
-        if node.files.is_empty() {
-            return Ok(node.params.clone());
-        }
-        let mut values: BTreeMap<String, ParamValue> =
-            node.params.iter().map(|(k, v)| (k.clone(), v.clone())).collect();
+        let mut params = node.params.clone();
         for f in &node.files {
             let bytes = std::fs::read(&f.path).map_err(|e| {
                 Failure::Node(format!(
@@ -581,15 +578,22 @@ impl<'a> Exec<'a> {
                     f.path.display()
                 )));
             }
-            if let Some(ParamValue::File(input)) = values.get_mut(&f.param) {
-                *input = FileInput {
-                    path: input.path.clone(),
-                    bytes: Arc::new(bytes),
-                    hash,
-                };
+            let planned = match &f.companion {
+                None => params.file(&f.param).ok(),
+                Some(rel) => params.companion(&f.param, rel),
+            };
+            let Some(planned) = planned else { continue };
+            let input = FileInput {
+                path: planned.path.clone(),
+                bytes: Arc::new(bytes),
+                hash,
+            };
+            match &f.companion {
+                None => params.set(&f.param, ParamValue::File(input)),
+                Some(rel) => params.set_companion(&f.param, rel, input),
             }
         }
-        Ok(Params::new(values))
+        Ok(params)
     }
 
     /// Node `j`'s values: in memory, else read (and verified) from the store, else

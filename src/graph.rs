@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 
 use petgraph::graph::{DiGraph, NodeIndex};
 use stylfab_nodes::api::{
-    FileInput, Length, LengthUnit, Limits, NodeKind, ParamType, ParamValue, Params, PrintSize,
+    CompanionsFn, FileInput, Length, LengthUnit, Limits, NodeKind, ParamType, ParamValue, Params,
+    PrintSize,
 };
 
 use crate::diag::{did_you_mean, Diagnostic, Diagnostics, Loc};
@@ -27,6 +28,51 @@ pub struct FileParam {
     pub param: String,
     pub path: PathBuf,
     pub hash: String,
+    /// For a file that the parameter's file names ([`ParamType::Files`]), its path
+    /// relative to that file's folder, as the node asks for it.
+    pub companion: Option<String>,
+}
+
+/// Where a file parameter's file is: `path`, or the file `in_folder` inside it when `path`
+/// is a folder (a [`ParamType::Files`] parameter reading a dataset's folder).
+pub fn file_in(path: &Path, in_folder: Option<&str>) -> PathBuf {
+    match in_folder {
+        Some(name) if path.is_dir() => path.join(name),
+        _ => path.to_path_buf(),
+    }
+}
+
+/// The files that the file at `path` (with these bytes) names through `list`, each with its
+/// relative path and where it is: paths that leave the file's folder (absolute, through
+/// `..` or a symbolic link) are refused. Missing files are kept, for hashing to report.
+pub fn companions_of(path: &Path, bytes: &[u8], list: CompanionsFn) -> Result<Vec<(String, PathBuf)>, String> {
+    let folder = path.parent().unwrap_or(Path::new(""));
+    let mut out: Vec<(String, PathBuf)> = Vec::new();
+    for rel in list(bytes)? {
+        let leaves = || format!("it names {rel:?}, which is not a path inside its folder");
+        let p = Path::new(&rel);
+        if rel.is_empty()
+            || rel.contains('\\')
+            || !p
+                .components()
+                .all(|c| matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir))
+        {
+            return Err(leaves());
+        }
+        let full = folder.join(p);
+        if let (Ok(real), Ok(base)) = (full.canonicalize(), folder.canonicalize()) {
+            if !real.starts_with(&base) {
+                return Err(format!(
+                    "it names {rel:?}, a symbolic link to {}, outside its folder",
+                    real.display()
+                ));
+            }
+        }
+        if !out.iter().any(|(r, _)| *r == rel) {
+            out.push((rel, full));
+        }
+    }
+    Ok(out)
 }
 
 /// One node of a validated graph.
@@ -345,6 +391,19 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
                     continue;
                 }
                 match convert_param(&spec.ty, item) {
+                    Ok(ParamValue::File(f)) if matches!(spec.ty, ParamType::Files { .. }) => {
+                        let ParamType::Files { in_folder, companions: list } = spec.ty else {
+                            unreachable!("matched above")
+                        };
+                        match read_files_param(key, &base_dir(&item.loc), &f.path, in_folder, list, hasher) {
+                            Ok((input, read)) => {
+                                params.insert(key.clone(), ParamValue::File(input));
+                                files.extend(read);
+                            }
+                            Err(why) => diags.push(Diagnostic::new(Some(loc.clone()), node, format!("{key}: {why}"))),
+                        }
+                        explicit.insert(key.clone());
+                    }
                     Ok(ParamValue::File(f)) => {
                         let path = base_dir(&item.loc).join(&f.path);
                         match hasher.hash(&path) {
@@ -353,6 +412,7 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
                                     param: key.clone(),
                                     path: path.clone(),
                                     hash: hash.clone(),
+                                    companion: None,
                                 });
                                 let input = FileInput {
                                     path: f.path,
@@ -420,7 +480,21 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
                 ));
             }
         }
-        nodes.push((raw, kind, Params::new(params), explicit, inputs, files));
+        let mut params = Params::new(params);
+        for f in &files {
+            let Some(rel) = &f.companion else { continue };
+            let shown = match params.get(&f.param) {
+                Some(ParamValue::File(main)) => companion_shown(&main.path, rel),
+                _ => rel.clone(),
+            };
+            let input = FileInput {
+                path: shown,
+                bytes: Default::default(),
+                hash: f.hash.clone(),
+            };
+            params.set_companion(&f.param, rel, input);
+        }
+        nodes.push((raw, kind, params, explicit, inputs, files));
     }
     // dependency order, with cycles named
     let mut g: DiGraph<usize, ()> = DiGraph::new();
@@ -509,6 +583,73 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
         nodes: sorted,
         recipe: recipe.clone(),
     })
+}
+
+/// A companion's path for messages: the recipe's path of the file that names it, with its
+/// last component replaced by `rel`.
+fn companion_shown(main: &str, rel: &str) -> String {
+    match Path::new(main).parent() {
+        Some(dir) if !dir.as_os_str().is_empty() => format!("{}/{rel}", dir.display()),
+        _ => rel.to_string(),
+    }
+}
+
+/// Reads a [`ParamType::Files`] parameter written `written` (relative to `dir`): its file,
+/// hashed from the bytes read, and the files those bytes name, hashed. Returns the
+/// parameter's value (hash, no bytes yet) and every file it reads.
+fn read_files_param(
+    key: &str,
+    dir: &Path,
+    written: &str,
+    in_folder: Option<&str>,
+    list: CompanionsFn,
+    hasher: &FileHasher,
+) -> Result<(FileInput, Vec<FileParam>), String> {
+    let given = dir.join(written);
+    let path = file_in(&given, in_folder);
+    let shown = match in_folder {
+        Some(name) if path != given => format!("{}/{name}", written.trim_end_matches('/')),
+        _ => written.to_string(),
+    };
+    let bytes = std::fs::read(&path).map_err(|e| match (in_folder, e.kind()) {
+        (Some(name), std::io::ErrorKind::NotFound) if path != given => {
+            format!("{} is a folder without a {name} in it", given.display())
+        }
+        _ => format!(
+            "cannot read input file {}: {}",
+            path.display(),
+            e.to_string().to_lowercase()
+        ),
+    })?;
+    let hash = blake3::hash(&bytes).to_hex().to_string();
+    let named = companions_of(&path, &bytes, list).map_err(|why| format!("{}: {why}", path.display()))?;
+    let mut files = vec![FileParam {
+        param: key.to_string(),
+        path: path.clone(),
+        hash: hash.clone(),
+        companion: None,
+    }];
+    for (rel, full) in named {
+        let hash = hasher.hash(&full).map_err(|e| {
+            format!(
+                "cannot read input file {}, which {} names: {e}",
+                full.display(),
+                path.display()
+            )
+        })?;
+        files.push(FileParam {
+            param: key.to_string(),
+            path: full,
+            hash,
+            companion: Some(rel),
+        });
+    }
+    let input = FileInput {
+        path: shown,
+        bytes: Default::default(),
+        hash,
+    };
+    Ok((input, files))
 }
 
 fn is_valid_names(recipe: &Recipe, diags: &mut Vec<Diagnostic>) -> bool {
@@ -603,14 +744,14 @@ pub fn convert_param(ty: &ParamType, item: &Item) -> Result<ParamValue, String> 
         }
         (ParamType::Color, Raw::Str(s)) => parse_color(s).map(ParamValue::Color),
         (ParamType::Color, _) => Err(format!("expected a colour like \"#e0a080\", found {got}")),
-        (ParamType::File | ParamType::Painting { .. }, Raw::Str(s)) if !s.is_empty() => {
+        (ParamType::File | ParamType::Files { .. } | ParamType::Painting { .. }, Raw::Str(s)) if !s.is_empty() => {
             Ok(ParamValue::File(FileInput {
                 path: s.clone(),
                 bytes: Default::default(),
                 hash: String::new(),
             }))
         }
-        (ParamType::File | ParamType::Painting { .. }, _) => {
+        (ParamType::File | ParamType::Files { .. } | ParamType::Painting { .. }, _) => {
             Err(format!("expected a file path, found {got}"))
         }
         (ParamType::Names | ParamType::Parts(_), Raw::Array(items)) => {

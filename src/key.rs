@@ -39,11 +39,23 @@ fn canonical_param(v: &ParamValue) -> Json {
     }
 }
 
-/// The canonical form of a node's parameters.
+/// The canonical form of a node's parameters. A file that names other files
+/// (`ParamType::Files`) carries their hashes too, by relative path; a file naming none
+/// keeps the plain `{"file": hash}` form, so keys of other files do not move.
 pub fn canonical_params(params: &Params) -> BTreeMap<String, Json> {
     params
         .iter()
-        .map(|(k, v)| (k.clone(), canonical_param(v)))
+        .map(|(k, v)| {
+            let mut json = canonical_param(v);
+            let named: BTreeMap<&String, &str> = params
+                .companions(k)
+                .map(|(rel, f)| (rel, f.hash.as_str()))
+                .collect();
+            if !named.is_empty() {
+                json["names"] = json!(named);
+            }
+            (k.clone(), json)
+        })
         .collect()
 }
 
@@ -94,7 +106,20 @@ pub fn explain_change(old: &Json, new: &Json, input_sources: &BTreeMap<String, S
     for (k, v) in np {
         match op.get(k) {
             Some(o) if o == v => {}
-            Some(o) if o.get("file").is_some() => why.push(format!("file {k} changed")),
+            Some(o) if o.get("file").is_some() && o["file"] != v["file"] => why.push(format!("file {k} changed")),
+            Some(o) if o.get("file").is_some() => {
+                let (on, nn) = (
+                    o["names"].as_object().unwrap_or(&empty),
+                    v["names"].as_object().unwrap_or(&empty),
+                );
+                let mut moved: Vec<&str> = nn
+                    .iter()
+                    .filter(|(rel, h)| on.get(*rel) != Some(h))
+                    .map(|(rel, _)| rel.as_str())
+                    .collect();
+                moved.extend(on.keys().filter(|rel| !nn.contains_key(*rel)).map(String::as_str));
+                why.push(format!("a file that file {k} names changed ({})", moved.join(", ")));
+            }
             Some(o) => why.push(format!("{k} {} -> {}", short(o), short(v))),
             None => why.push(format!("{k} = {} is new", short(v))),
         }

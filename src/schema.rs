@@ -84,7 +84,7 @@ fn param_schema(p: &ParamSpec) -> Value {
             s.insert("type".into(), json!("string"));
             s.insert("pattern".into(), json!(COLOR_PATTERN));
         }
-        ParamType::File | ParamType::Painting { .. } => {
+        ParamType::File | ParamType::Files { .. } | ParamType::Painting { .. } => {
             s.insert("type".into(), json!("string"));
             s.insert("minLength".into(), json!(1));
         }

@@ -1,5 +1,6 @@
 //! `stylfab watch`: run a recipe, then run it again whenever the recipe, a recipe it
-//! extends or a file it reads really changes, re-running only the nodes whose keys changed.
+//! extends, a file it reads or a file that one names (a `.gltf`'s buffers) really changes,
+//! re-running only the nodes whose keys changed.
 //!
 //! The parent directories of the watched files are watched (so editors' rename-saves are
 //! seen) and events are filtered by path; a burst of events waits for a quiet period, then
@@ -73,7 +74,11 @@ pub fn watch_list(path: &Path, overrides: &[Override]) -> Vec<PathBuf> {
             let (Some(spec), Raw::Str(s)) = (kind.param(key), &item.value) else {
                 continue;
             };
-            if !matches!(spec.ty, ParamType::File | ParamType::Painting { .. }) || s.is_empty() {
+            if !matches!(
+                spec.ty,
+                ParamType::File | ParamType::Files { .. } | ParamType::Painting { .. }
+            ) || s.is_empty()
+            {
                 continue;
             }
             // as graph::load resolves them: relative to the file that says it
@@ -83,7 +88,19 @@ pub fn watch_list(path: &Path, overrides: &[Override]) -> Vec<PathBuf> {
             } else {
                 recipe.path.parent()
             };
-            files.push(dir.unwrap_or(Path::new("")).join(s));
+            let path = dir.unwrap_or(Path::new("")).join(s);
+            let ParamType::Files { in_folder, companions } = spec.ty else {
+                files.push(path);
+                continue;
+            };
+            // and the files it names, as far as it can be read now
+            let path = graph::file_in(&path, in_folder);
+            if let Ok(bytes) = std::fs::read(&path) {
+                if let Ok(named) = graph::companions_of(&path, &bytes, companions) {
+                    files.extend(named.into_iter().map(|(_, p)| p));
+                }
+            }
+            files.push(path);
         }
     }
     files.sort();

@@ -298,6 +298,16 @@ pub enum ParamType {
     Color,
     /// A file read by the engine, path relative to the recipe; the node sees its bytes.
     File,
+    /// A file like [`ParamType::File`] that names other files it needs (a `.gltf` and its
+    /// `.bin` buffers, a dataset's index and its meshes). The engine calls `companions` on
+    /// the file's bytes for their paths, relative to the file's folder; it refuses any path
+    /// that leaves that folder, reads and hashes each one into the node's key, watches them
+    /// and hands their bytes to the node ([`Params::companion`]). When the path names a
+    /// folder, the engine reads the file `in_folder` in it instead (when that is `Some`).
+    Files {
+        in_folder: Option<&'static str>,
+        companions: CompanionsFn,
+    },
     /// A file like [`ParamType::File`] that a person paints: a PNG over the image on the
     /// input `over`, drawn in flat colours that the colour-table parameter `colors` names,
     /// on the colour parameter `blank` (the paper). The engine lets the live page edit it
@@ -340,6 +350,7 @@ impl ParamType {
             ParamType::Length { .. } => "length",
             ParamType::Color => "color",
             ParamType::File => "file",
+            ParamType::Files { .. } => "file (with the files it names)",
             ParamType::Painting { .. } => "painted file",
             ParamType::Names => "names",
             ParamType::Turn { .. } => "angle",
@@ -348,6 +359,11 @@ impl ParamType {
         }
     }
 }
+
+/// The files a [`ParamType::Files`] file names, from its bytes: paths relative to its
+/// folder, `/`-separated. An error is a reason naming what is wrong ("buffer 0's URI
+/// \"../a.bin\" leaves the file's folder"); the engine adds the file's path.
+pub type CompanionsFn = fn(&[u8]) -> Result<Vec<String>, String>;
 
 /// How the live page edits a [`ParamType::Parts`] list.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -460,11 +476,35 @@ impl fmt::Display for ParamValue {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Params {
     values: BTreeMap<String, ParamValue>,
+    /// Per [`ParamType::Files`] parameter, the files it names, by their relative path.
+    companions: BTreeMap<String, BTreeMap<String, FileInput>>,
 }
 
 impl Params {
     pub fn new(values: BTreeMap<String, ParamValue>) -> Self {
-        Params { values }
+        Params {
+            values,
+            companions: BTreeMap::new(),
+        }
+    }
+    /// Sets a parameter's value.
+    pub fn set(&mut self, name: &str, value: ParamValue) {
+        self.values.insert(name.to_string(), value);
+    }
+    /// Gives file parameter `param` the file `rel` it names (relative to its folder).
+    pub fn set_companion(&mut self, param: &str, rel: &str, file: FileInput) {
+        self.companions
+            .entry(param.to_string())
+            .or_default()
+            .insert(rel.to_string(), file);
+    }
+    /// The file `rel` that file parameter `param` names, as the engine read it.
+    pub fn companion(&self, param: &str, rel: &str) -> Option<&FileInput> {
+        self.companions.get(param)?.get(rel)
+    }
+    /// Every file that file parameter `param` names, by relative path.
+    pub fn companions(&self, param: &str) -> impl Iterator<Item = (&String, &FileInput)> {
+        self.companions.get(param).into_iter().flatten()
     }
     pub fn iter(&self) -> impl Iterator<Item = (&String, &ParamValue)> {
         self.values.iter()
