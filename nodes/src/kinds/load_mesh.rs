@@ -1,12 +1,23 @@
-//! `load-mesh`: read an OBJ or glTF/GLB file into a z-up triangle mesh split into named parts.
+//! `load-mesh`: read an OBJ, glTF/GLB or PartNet folder into a z-up triangle mesh split into
+//! named parts.
 //!
 //! OBJ (via `tobj`): a part per `o`/`g` name (faces of the same name are one part, in order of
 //! first appearance); polygons are fan-triangulated; `mtllib`/`usemtl` are ignored, so no
-//! `.mtl` file is needed. glTF 2.0 (via `gltf`), binary `.glb` or `.gltf` JSON with its
-//! buffers embedded as `data:` URIs: a part per mesh-carrying node of the default scene, the
-//! node's world matrix (the product of the transforms down the hierarchy) applied, the part
-//! named after the node, else its mesh, else `Object_<node index>`; repeated names get `.2`,
-//! `.3`, ... Triangle lists, strips and fans are read, points and lines skipped.
+//! `.mtl` file is needed. glTF 2.0 (via `gltf`), binary `.glb` or `.gltf` JSON, its buffers
+//! in the GLB's BIN chunk, in base64 `data:` URIs or in files beside it (relative URIs,
+//! percent-decoded, that stay in the file's folder: no absolute paths, no `..`, no scheme
+//! but `data:`; the engine reads them, keys the node on them and watches them; images are
+//! not read): a part per mesh-carrying node of the default scene, the node's world matrix
+//! (the product of the transforms down the hierarchy) applied, the part named after the
+//! node, else its mesh, else `Object_<node index>`; repeated names get `.2`, `.3`, ...
+//! Triangle lists, strips and fans are read, points and lines skipped.
+//!
+//! PartNet's layout (`path` names the folder): `result.json`, a list of nested nodes (`text`
+//! or `name`, `id`, optional `objs`, the names of files `objs/<name>.obj`, and `children`),
+//! gives a part per node `partnet_level` levels below the root (1: the root's children, the
+//! chair's back, seat and base; a branch that ends sooner gives its last node), named after
+//! its `text` (else `name`, else `part_<id>`) with repeats numbered as above, holding the
+//! triangles of every obj file in its subtree. PartNet's meshes are y-up like other OBJs.
 //!
 //! Then, in this order: `split` breaks the listed parts into connected components (triangles
 //! sharing a vertex position), named `<part>-1`, `<part>-2`, ... in the order of their first
@@ -15,11 +26,13 @@
 //! stays right-handed); centring of the bounding box on the origin; uniform scaling.
 //!
 //! Hostile files fail with the file named: non-finite coordinates (also after the
-//! transforms), vertex indices out of range, no faces. Faces with a repeated vertex or zero
-//! area are dropped. The run's limits (`max_mesh_faces`, `max_mesh_vertices`, `max_parts`)
-//! are checked while reading, before the large buffers are built, and again after `split`.
+//! transforms), vertex indices out of range, no faces, buffer URIs or obj names that leave
+//! the folder. Faces with a repeated vertex or zero area are dropped. The run's limits
+//! (`max_mesh_faces`, `max_mesh_vertices`, `max_parts`) are checked while reading, before
+//! the large buffers are built, and again after `split`.
 
 use std::collections::{BTreeMap, HashMap};
+use std::sync::Arc;
 
 use glam::{Mat4, Vec3};
 use serde_json::json;
@@ -28,8 +41,8 @@ use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "load-mesh",
-    version: 2,
-    doc: "read an OBJ or glTF/GLB file into a z-up triangle mesh split into named parts",
+    version: 3,
+    doc: "read an OBJ, glTF/GLB or PartNet folder into a z-up triangle mesh split into named parts",
     inputs: &[],
     outputs: &[
         PortSpec::new(
@@ -46,17 +59,30 @@ pub const KIND: NodeKind = NodeKind {
     params: &[
         ParamSpec {
             name: "path",
-            ty: ParamType::File,
+            ty: ParamType::Files {
+                in_folder: Some("result.json"),
+                companions: named_files,
+            },
             default: Default::Required,
             unit: "",
-            doc: "the mesh: OBJ, GLB, or glTF with embedded buffers, relative to the recipe",
+            doc: "the mesh, relative to the recipe: OBJ, GLB, glTF (its .bin buffers beside it), \
+                  or a PartNet folder (result.json and objs/)",
         },
         ParamSpec {
             name: "format",
-            ty: ParamType::Choice(&["auto", "obj", "gltf"]),
+            ty: ParamType::Choice(&["auto", "obj", "gltf", "partnet"]),
             default: Default::Choice("auto"),
             unit: "",
-            doc: "file format; auto: GLB magic or JSON object means glTF, else OBJ",
+            doc: "file format; auto: GLB magic or a JSON object means glTF, a JSON list PartNet's \
+                  result.json, else OBJ",
+        },
+        ParamSpec {
+            name: "partnet_level",
+            ty: ParamType::Int { min: 0, max: 64 },
+            default: Default::Int(1),
+            unit: "",
+            doc: "PartNet: the hierarchy level that makes the parts (0 the whole object, 1 the root's \
+                  children, ...; a branch ending sooner gives its last node; 64 the leaves)",
         },
         ParamSpec {
             name: "up",
@@ -115,15 +141,17 @@ fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, Node
             file.path
         )));
     }
-    let gltf = match params.choice("format")? {
-        "obj" => false,
-        "gltf" => true,
-        _ => looks_like_gltf(bytes),
+    let format = match params.choice("format")? {
+        "obj" => Format::Obj,
+        "gltf" => Format::Gltf,
+        "partnet" => Format::PartNet,
+        _ => detect(bytes),
     };
-    let parts = if gltf {
-        read_gltf(bytes, limits)
-    } else {
-        read_obj(bytes, limits)
+    let named = |rel: &str| params.companion("path", rel).map(|f| f.bytes.clone());
+    let parts = match format {
+        Format::Gltf => read_gltf(bytes, limits, &named),
+        Format::Obj => read_obj(bytes, limits),
+        Format::PartNet => read_partnet(bytes, params.int("partnet_level")?, limits, &named),
     }
     .map_err(|why| NodeError::new(format!("cannot read {:?}: {why}", file.path)))?;
     let mut parts = check(parts).map_err(|why| NodeError::new(format!("{:?}: {why}", file.path)))?;
@@ -182,13 +210,123 @@ fn run(_inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, Node
     ]))
 }
 
-/// Whether the bytes are a GLB (magic "glTF") or a glTF JSON document (first non-blank '{').
-fn looks_like_gltf(bytes: &[u8]) -> bool {
+/// What a mesh file holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Format {
+    Obj,
+    Gltf,
+    PartNet,
+}
+
+/// A GLB (magic "glTF") or a glTF JSON document (first non-blank '{'), PartNet's
+/// `result.json` (first non-blank '['), else OBJ.
+fn detect(bytes: &[u8]) -> Format {
     if bytes.starts_with(b"glTF") {
-        return true;
+        return Format::Gltf;
     }
     let body = bytes.strip_prefix(b"\xef\xbb\xbf").unwrap_or(bytes);
-    body.iter().find(|b| !b.is_ascii_whitespace()) == Some(&b'{')
+    match body.iter().find(|b| !b.is_ascii_whitespace()) {
+        Some(b'{') => Format::Gltf,
+        Some(b'[') => Format::PartNet,
+        _ => Format::Obj,
+    }
+}
+
+/// The files a mesh file names (the engine reads them): a glTF's external buffers,
+/// PartNet's obj files. A glTF too broken to list its buffers names none: reading it then
+/// says what is wrong.
+fn named_files(bytes: &[u8]) -> Result<Vec<String>, String> {
+    match detect(bytes) {
+        Format::Obj => Ok(Vec::new()),
+        Format::PartNet => {
+            let tree = partnet_tree(bytes)?;
+            let mut files = Vec::new();
+            for node in &tree {
+                node.obj_files(&mut files);
+            }
+            Ok(files)
+        }
+        Format::Gltf => {
+            let Some(doc) = gltf_json(bytes).and_then(|j| serde_json::from_slice::<serde_json::Value>(j).ok())
+            else {
+                return Ok(Vec::new());
+            };
+            let mut files = Vec::new();
+            for (i, buffer) in doc["buffers"].as_array().into_iter().flatten().enumerate() {
+                if let Some(uri) = buffer["uri"].as_str() {
+                    files.extend(buffer_file(uri).map_err(|why| uri_error(i, uri, &why))?);
+                }
+            }
+            Ok(files)
+        }
+    }
+}
+
+fn uri_error(buffer: usize, uri: &str, why: &str) -> String {
+    let shown: String = uri.chars().take(60).collect();
+    format!("buffer {buffer}'s URI {shown:?} {why}")
+}
+
+/// The file a glTF buffer URI names, relative to the glTF's folder and percent-decoded;
+/// `None` for a `data:` URI. Errors say why the URI is refused.
+fn buffer_file(uri: &str) -> Result<Option<String>, String> {
+    if uri.starts_with("data:") {
+        return Ok(None);
+    }
+    let colon = uri.find(':');
+    let first_special = uri.find(['/', '?', '#']);
+    if let Some(c) = colon.filter(|&c| first_special.is_none_or(|s| c < s)) {
+        let scheme = &uri[..c];
+        let is_scheme = scheme.starts_with(|ch: char| ch.is_ascii_alphabetic())
+            && scheme
+                .chars()
+                .all(|ch| ch.is_ascii_alphanumeric() || matches!(ch, '+' | '-' | '.'));
+        if is_scheme && scheme.len() == 1 {
+            return Err("is an absolute path; load-mesh reads buffers beside the file only".into());
+        }
+        if is_scheme {
+            return Err(format!(
+                "has the scheme {scheme}:; load-mesh reads data: URIs and relative paths to files beside \
+                 the file only"
+            ));
+        }
+    }
+    let path = uri.split(['?', '#']).next().unwrap_or("");
+    let path = percent_decode(path).ok_or("has a broken percent escape or is not UTF-8 once decoded")?;
+    if path.is_empty() {
+        return Err("names no file".into());
+    }
+    if path.starts_with('/') {
+        return Err("is an absolute path; load-mesh reads buffers beside the file only".into());
+    }
+    if path.contains('\\') {
+        return Err("has a backslash; a URI separates folders with /".into());
+    }
+    if path.split('/').any(|seg| seg == "..") {
+        return Err("leaves the file's folder through \"..\"; load-mesh reads buffers beside the file only".into());
+    }
+    Ok(Some(path))
+}
+
+/// Decodes `%XX` escapes (RFC 3986); `None` for a broken escape or bytes that are not UTF-8.
+fn percent_decode(text: &str) -> Option<String> {
+    let bytes = text.as_bytes();
+    let mut out = Vec::with_capacity(bytes.len());
+    let mut i = 0;
+    while i < bytes.len() {
+        if bytes[i] == b'%' {
+            let hex = bytes.get(i + 1..i + 3)?;
+            if !hex.iter().all(u8::is_ascii_hexdigit) {
+                return None;
+            }
+            out.push(u8::from_str_radix(std::str::from_utf8(hex).ok()?, 16).ok()?);
+            i += 3;
+        } else {
+            out.push(bytes[i]);
+            i += 1;
+        }
+    }
+    String::from_utf8(out).ok()
 }
 
 /// Checks the totals read so far against the limits, as "the file has ...".
@@ -250,6 +388,125 @@ fn read_obj(bytes: &[u8], limits: &Limits) -> Result<Vec<Part>, String> {
             }
             part.triangles.push([base + t[0], base + t[1], base + t[2]]);
         }
+    }
+    Ok(parts)
+}
+
+/// A node of PartNet's `result.json` hierarchy.
+#[derive(Debug, Default)]
+struct PartNetNode {
+    /// `text`, else `name`, else `part_<id>`.
+    name: String,
+    /// Its own obj files, by name (`objs/<name>.obj`).
+    objs: Vec<String>,
+    children: Vec<PartNetNode>,
+}
+
+impl PartNetNode {
+    /// The obj files of this node's subtree, as paths relative to the folder, each once.
+    fn obj_files(&self, out: &mut Vec<String>) {
+        for name in &self.objs {
+            let file = format!("objs/{name}.obj");
+            if !out.contains(&file) {
+                out.push(file);
+            }
+        }
+        for c in &self.children {
+            c.obj_files(out);
+        }
+    }
+
+    /// The nodes that make parts: those `level` levels down, or the last node of a branch
+    /// that ends sooner.
+    fn parts_at<'a>(&'a self, level: i64, out: &mut Vec<&'a PartNetNode>) {
+        if level <= 0 || self.children.is_empty() {
+            out.push(self);
+        } else {
+            for c in &self.children {
+                c.parts_at(level - 1, out);
+            }
+        }
+    }
+}
+
+/// Parses PartNet's `result.json`: a list of root nodes. Obj names must be plain file names
+/// (no `/`, `\`, `.` or `..`), since they become paths in `objs/`.
+fn partnet_tree(bytes: &[u8]) -> Result<Vec<PartNetNode>, String> {
+    let doc: serde_json::Value =
+        serde_json::from_slice(bytes).map_err(|e| format!("not a PartNet result.json: not JSON ({e})"))?;
+    let roots = doc
+        .as_array()
+        .ok_or("not a PartNet result.json: not a list of nodes")?;
+    fn node(v: &serde_json::Value, at: &str) -> Result<PartNetNode, String> {
+        let obj = v
+            .as_object()
+            .ok_or_else(|| format!("not a PartNet result.json: {at} is not an object"))?;
+        let text = |k: &str| obj.get(k).and_then(|t| t.as_str()).map(str::trim).filter(|t| !t.is_empty());
+        let id = obj.get("id").map_or_else(|| "?".to_string(), |i| i.to_string());
+        let name = text("text")
+            .or(text("name"))
+            .map_or_else(|| format!("part_{id}"), str::to_string);
+        let mut objs = Vec::new();
+        for o in obj.get("objs").and_then(|o| o.as_array()).into_iter().flatten() {
+            let file = o.as_str().unwrap_or("");
+            if file.is_empty() || file.contains(['/', '\\']) || file == "." || file == ".." {
+                return Err(format!(
+                    "node {id} ({name:?}) lists objs entry {o}, which is not a file name in objs/"
+                ));
+            }
+            objs.push(file.to_string());
+        }
+        let mut children = Vec::new();
+        for (k, c) in obj.get("children").and_then(|c| c.as_array()).into_iter().flatten().enumerate() {
+            children.push(node(c, &format!("child {k} of node {id}"))?);
+        }
+        Ok(PartNetNode { name, objs, children })
+    }
+    roots
+        .iter()
+        .enumerate()
+        .map(|(k, r)| node(r, &format!("root {k}")))
+        .collect()
+}
+
+/// Reads PartNet's layout: a part per node `level` levels below the root (see the module
+/// doc), the triangles of its subtree's obj files concatenated.
+fn read_partnet(bytes: &[u8], level: i64, limits: &Limits, named: &Named) -> Result<Vec<Part>, String> {
+    let tree = partnet_tree(bytes)?;
+    let mut chosen = Vec::new();
+    for root in &tree {
+        root.parts_at(level, &mut chosen);
+    }
+    let mut parts: Vec<Part> = Vec::new();
+    let mut names: HashMap<String, usize> = HashMap::new();
+    let (mut faces, mut vertices) = (0usize, 0usize);
+    for node in chosen {
+        let mut files = Vec::new();
+        node.obj_files(&mut files);
+        let mut part = Part::default();
+        for file in files {
+            let data = named(&file).ok_or_else(|| format!("{file} was not read (the engine reads the obj files result.json names)"))?;
+            for p in read_obj(&data, limits).map_err(|why| format!("{file}: {why}"))? {
+                let base = part.vertices.len() as u32;
+                faces += p.triangles.len();
+                vertices += p.vertices.len();
+                check_totals(limits, faces, vertices, parts.len() + 1)?;
+                part.vertices.extend(p.vertices);
+                part.triangles
+                    .extend(p.triangles.iter().map(|t| t.map(|v| v + base)));
+            }
+        }
+        if part.triangles.is_empty() {
+            continue;
+        }
+        let count = names.entry(node.name.clone()).or_insert(0);
+        *count += 1;
+        part.name = if *count == 1 {
+            node.name.clone()
+        } else {
+            format!("{}.{count}", node.name)
+        };
+        parts.push(part);
     }
     Ok(parts)
 }
@@ -328,30 +585,36 @@ fn precheck_gltf(bytes: &[u8]) -> Result<(), String> {
 /// Reads a glTF/GLB file. The `gltf` crate still panics on some malformed documents that
 /// the pre-check does not see (one fuzz finding, `fuzz/regressions/gltf/`), so its panics
 /// are turned into a clear error about the file instead of a node failing with a panic.
-fn read_gltf(bytes: &[u8], limits: &Limits) -> Result<Vec<Part>, String> {
-    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read_gltf_checked(bytes, limits))).unwrap_or_else(
+fn read_gltf(bytes: &[u8], limits: &Limits, named: &Named) -> Result<Vec<Part>, String> {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| read_gltf_checked(bytes, limits, named))).unwrap_or_else(
         |_| Err("not a valid glTF file (the glTF reader rejected its structure: an index, accessor or reference is inconsistent)".to_string()),
     )
 }
 
-fn read_gltf_checked(bytes: &[u8], limits: &Limits) -> Result<Vec<Part>, String> {
+/// The bytes of a file the mesh file names, by its path relative to the mesh file's folder
+/// (as [`named_files`] lists it), if the engine read it.
+type Named<'a> = dyn Fn(&str) -> Option<Arc<Vec<u8>>> + 'a;
+
+fn read_gltf_checked(bytes: &[u8], limits: &Limits, named: &Named) -> Result<Vec<Part>, String> {
     precheck_gltf(bytes)?;
     let gltf = gltf::Gltf::from_slice(bytes).map_err(|e| format!("not a valid glTF file ({e})"))?;
-    let mut buffers: Vec<Vec<u8>> = Vec::new();
+    let mut buffers: Vec<Arc<Vec<u8>>> = Vec::new();
     for buffer in gltf.document.buffers() {
+        let i = buffer.index();
         let data = match buffer.source() {
-            gltf::buffer::Source::Bin => gltf
-                .blob
-                .clone()
-                .ok_or_else(|| format!("buffer {} refers to a missing BIN chunk", buffer.index()))?,
-            gltf::buffer::Source::Uri(uri) => data_uri(uri).ok_or_else(|| {
-                let shown: String = uri.chars().take(60).collect();
-                format!(
-                    "buffer {} refers to {shown:?}; load-mesh reads .glb files or .gltf files \
-                     with base64 data: URIs only",
-                    buffer.index()
-                )
-            })?,
+            gltf::buffer::Source::Bin => Arc::new(
+                gltf.blob
+                    .clone()
+                    .ok_or_else(|| format!("buffer {i} refers to a missing BIN chunk"))?,
+            ),
+            gltf::buffer::Source::Uri(uri) => match buffer_file(uri).map_err(|why| uri_error(i, uri, &why))? {
+                None => Arc::new(
+                    data_uri(uri).ok_or_else(|| uri_error(i, uri, "is a data: URI without base64 content"))?,
+                ),
+                Some(rel) => named(&rel).ok_or_else(|| {
+                    format!("buffer {i}'s file {rel:?} was not read (the engine reads the files a glTF names)")
+                })?,
+            },
         };
         if data.len() < buffer.length() {
             return Err(format!(
@@ -419,7 +682,7 @@ fn read_gltf_checked(bytes: &[u8], limits: &Limits) -> Result<Vec<Part>, String>
     Ok(parts)
 }
 
-fn read_gltf_mesh(mesh: &gltf::Mesh, world: Mat4, buffers: &[Vec<u8>], name: &str) -> Result<Part, String> {
+fn read_gltf_mesh(mesh: &gltf::Mesh, world: Mat4, buffers: &[Arc<Vec<u8>>], name: &str) -> Result<Part, String> {
     let flip = world.determinant() < 0.0;
     let mut part = Part::default();
     for (k, primitive) in mesh.primitives().enumerate() {
@@ -776,7 +1039,6 @@ fn summary(mesh: &Mesh) -> serde_json::Value {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use std::sync::Arc;
 
     fn params(bytes: &[u8], extra: &[(&str, ParamValue)]) -> Params {
         let mut values = KIND.default_params();
@@ -795,8 +1057,22 @@ mod tests {
     }
 
     fn load(bytes: &[u8], extra: &[(&str, ParamValue)]) -> Result<Mesh, NodeError> {
+        load_with(bytes, &[], extra)
+    }
+
+    /// Loads `bytes` with the files it names given as the engine gives them.
+    fn load_with(bytes: &[u8], named: &[(&str, &[u8])], extra: &[(&str, ParamValue)]) -> Result<Mesh, NodeError> {
         let ctx = Context::default();
-        let mut out = run(&Inputs::default(), &params(bytes, extra), &ctx)?;
+        let mut params = params(bytes, extra);
+        for (rel, data) in named {
+            let file = FileInput {
+                path: rel.to_string(),
+                bytes: Arc::new(data.to_vec()),
+                hash: String::new(),
+            };
+            params.set_companion("path", rel, file);
+        }
+        let mut out = run(&Inputs::default(), &params, &ctx)?;
         match out.remove("mesh") {
             Some(Value::Mesh(m)) => Ok(m),
             _ => panic!("no mesh output"),
@@ -876,45 +1152,187 @@ f 1 2 3 4\nf 5 6 7 8\no b\nv 0 0 2\nv 1 0 2\nv 0 2 2\nf 9 10 11\n";
         assert!(e.message.contains("empty"), "{}", e.message);
     }
 
-    #[test]
-    fn gltf_with_data_uri_and_node_transform() {
-        // one triangle, translated by (10, 0, 0) in a child node under a scaled parent
+    /// One triangle's positions, as a glTF buffer.
+    fn triangle_bin() -> Vec<u8> {
         let mut bin = Vec::new();
         for v in [0f32, 0., 0., 1., 0., 0., 0., 1., 0.] {
             bin.extend_from_slice(&v.to_le_bytes());
         }
-        let b64 = {
-            const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-            let mut s = String::new();
-            for c in bin.chunks(3) {
-                let n = (c[0] as u32) << 16
-                    | (*c.get(1).unwrap_or(&0) as u32) << 8
-                    | *c.get(2).unwrap_or(&0) as u32;
-                for k in 0..=c.len() {
-                    s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
-                }
+        bin
+    }
+
+    fn base64(bin: &[u8]) -> String {
+        const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+        let mut s = String::new();
+        for c in bin.chunks(3) {
+            let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+            for k in 0..=c.len() {
+                s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
             }
-            s
-        };
-        assert_eq!(base64_decode(&b64).unwrap(), bin);
-        let doc = format!(
+        }
+        s
+    }
+
+    /// A glTF of one triangle, translated by (10, 0, 0) in a child node under a parent
+    /// scaled by 2, its buffer at `uri`.
+    fn triangle_gltf(uri: &str) -> String {
+        format!(
             r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],
             "nodes":[{{"name":"root","scale":[2,2,2],"children":[1]}},{{"mesh":0,"translation":[10,0,0]}}],
             "meshes":[{{"name":"tri","primitives":[{{"attributes":{{"POSITION":0}}}}]}}],
             "accessors":[{{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}}],
             "bufferViews":[{{"buffer":0,"byteLength":36}}],
-            "buffers":[{{"byteLength":36,"uri":"data:application/octet-stream;base64,{b64}"}}]}}"#
-        );
-        let m = load(
-            doc.as_bytes(),
-            &[
-                ("center", ParamValue::Bool(false)),
-                ("up", ParamValue::Choice("z".into())),
-            ],
+            "buffers":[{{"byteLength":36,"uri":"{uri}"}}]}}"#
         )
-        .unwrap();
+    }
+
+    fn as_is() -> [(&'static str, ParamValue); 2] {
+        [
+            ("center", ParamValue::Bool(false)),
+            ("up", ParamValue::Choice("z".into())),
+        ]
+    }
+
+    #[test]
+    fn gltf_with_data_uri_and_node_transform() {
+        let bin = triangle_bin();
+        let b64 = base64(&bin);
+        assert_eq!(base64_decode(&b64).unwrap(), bin);
+        let doc = triangle_gltf(&format!("data:application/octet-stream;base64,{b64}"));
+        assert_eq!(named_files(doc.as_bytes()).unwrap(), Vec::<String>::new());
+        let m = load(doc.as_bytes(), &as_is()).unwrap();
         assert_eq!(m.part_names, ["tri"]);
         assert_eq!(m.vertices, [[20.0, 0.0, 0.0], [22.0, 0.0, 0.0], [20.0, 2.0, 0.0]]);
+    }
+
+    #[test]
+    fn gltf_with_an_external_buffer_reads_as_embedded() {
+        let bin = triangle_bin();
+        let embedded = triangle_gltf(&format!("data:application/octet-stream;base64,{}", base64(&bin)));
+        let external = triangle_gltf("sub%20dir/tri%C3%A9.bin");
+        assert_eq!(named_files(external.as_bytes()).unwrap(), ["sub dir/trié.bin"]);
+        let want = load(embedded.as_bytes(), &[]).unwrap();
+        let got = load_with(external.as_bytes(), &[("sub dir/trié.bin", &bin)], &[]).unwrap();
+        assert_eq!(got, want);
+        // a file the engine did not give, or too short for its declared length
+        let e = load(external.as_bytes(), &[]).unwrap_err();
+        assert!(e.message.contains("\"sub dir/trié.bin\" was not read"), "{}", e.message);
+        let e = load_with(external.as_bytes(), &[("sub dir/trié.bin", &bin[..20])], &[]).unwrap_err();
+        assert!(e.message.contains("holds 20 bytes where 36"), "{}", e.message);
+    }
+
+    #[test]
+    fn buffer_uris_that_leave_the_folder_are_refused() {
+        assert_eq!(buffer_file("data:,x").unwrap(), None);
+        assert_eq!(buffer_file("a.bin").unwrap().as_deref(), Some("a.bin"));
+        assert_eq!(buffer_file("bufs/a%23b.bin?v=2").unwrap().as_deref(), Some("bufs/a#b.bin"));
+        assert_eq!(buffer_file("./a..b.bin").unwrap().as_deref(), Some("./a..b.bin"));
+        for (uri, why) in [
+            ("../outside.bin", "leaves the file's folder"),
+            ("bufs/../../outside.bin", "leaves the file's folder"),
+            ("%2E%2E/outside.bin", "leaves the file's folder"),
+            ("/etc/passwd", "absolute path"),
+            ("%2Fetc/passwd", "absolute path"),
+            ("C:/model.bin", "absolute path"),
+            ("a\\b.bin", "backslash"),
+            ("http://example.com/a.bin", "scheme http:"),
+            ("file:///etc/passwd", "scheme file:"),
+            ("a%zz.bin", "percent escape"),
+            ("a%ff.bin", "percent escape"),
+            ("", "names no file"),
+        ] {
+            let e = buffer_file(uri).unwrap_err();
+            assert!(e.contains(why), "{uri}: {e}");
+            let doc = triangle_gltf(&uri.replace('\\', "\\\\"));
+            let e = named_files(doc.as_bytes()).unwrap_err();
+            assert!(e.starts_with("buffer 0's URI ") && e.contains(why), "{uri}: {e}");
+            // the node says the same when run without the engine's check
+            let e = load(doc.as_bytes(), &[]).unwrap_err();
+            assert!(e.message.contains("buffer 0's URI") && e.message.contains(why), "{uri}: {}", e.message);
+        }
+        // a file too broken to list its buffers names none, and reading it says why
+        assert_eq!(named_files(b"{ \"buffers\": ").unwrap(), Vec::<String>::new());
+    }
+
+    /// A PartNet hierarchy: a chair whose back has one obj, whose seat has two sub-parts
+    /// (one obj each), and whose two legs (one obj each) share a name.
+    const PARTNET: &str = r#"[{"text": "Chair", "name": "chair", "id": 0, "children": [
+        {"text": "Chair Back", "name": "chair_back", "id": 1, "objs": ["original-1"]},
+        {"text": "Chair Seat", "name": "chair_seat", "id": 2, "children": [
+            {"text": "Seat Surface", "id": 3, "objs": ["original-2"]},
+            {"name": "seat_frame", "id": 4, "objs": ["new-3", "original-2"]}]},
+        {"text": "Leg", "id": 5, "objs": ["leg-a"]},
+        {"text": "Leg", "id": 6, "objs": ["leg-b"]},
+        {"text": "Empty", "id": 7, "objs": []}]}]"#;
+
+    /// A unit right triangle in the y = 0 plane at height `x` along x, as an OBJ.
+    fn tri_obj(x: f32) -> Vec<u8> {
+        format!("o piece\nv {x} 0 0\nv {} 0 0\nv {x} 0 1\nf 1 2 3\n", x + 1.0).into_bytes()
+    }
+
+    fn partnet_files() -> Vec<(&'static str, Vec<u8>)> {
+        vec![
+            ("objs/original-1.obj", tri_obj(0.0)),
+            ("objs/original-2.obj", tri_obj(1.0)),
+            ("objs/new-3.obj", [tri_obj(2.0), b"o other\nv 0 5 0\nv 1 5 0\nv 0 5 1\nf 4 5 6\n".to_vec()].concat()),
+            ("objs/leg-a.obj", tri_obj(3.0)),
+            ("objs/leg-b.obj", tri_obj(4.0)),
+        ]
+    }
+
+    fn load_partnet(level: i64) -> Result<Mesh, NodeError> {
+        let files = partnet_files();
+        let named: Vec<(&str, &[u8])> = files.iter().map(|(r, b)| (*r, b.as_slice())).collect();
+        load_with(PARTNET.as_bytes(), &named, &[("partnet_level", ParamValue::Int(level))])
+    }
+
+    #[test]
+    fn partnet_folder_parts_by_level() {
+        let mut listed = named_files(PARTNET.as_bytes()).unwrap();
+        listed.sort();
+        let mut want: Vec<&str> = partnet_files().iter().map(|(r, _)| *r).collect();
+        want.sort();
+        assert_eq!(listed, want);
+        let m = load_partnet(1).unwrap();
+        assert_eq!(m.part_names, ["Chair Back", "Chair Seat", "Leg", "Leg.2"]);
+        // the seat holds original-2 once (named twice in its subtree) and both of new-3's objects
+        assert_eq!(m.triangle_parts, [0, 1, 1, 1, 2, 3]);
+        let m = load_partnet(0).unwrap();
+        assert_eq!(m.part_names, ["Chair"]);
+        assert_eq!(m.triangles.len(), 6);
+        let m = load_partnet(64).unwrap();
+        assert_eq!(m.part_names, ["Chair Back", "Seat Surface", "seat_frame", "Leg", "Leg.2"]);
+        assert_eq!(m.triangle_parts, [0, 1, 2, 2, 2, 3, 4]);
+        // y-up like other OBJs: the back's triangle, in the y = 0 plane, stands upright
+        let m = load_with(
+            PARTNET.as_bytes(),
+            &partnet_files().iter().map(|(r, b)| (*r, b.as_slice())).collect::<Vec<_>>(),
+            &[("center", ParamValue::Bool(false))],
+        )
+        .unwrap();
+        assert!(m.vertices.contains(&[0.0, -1.0, 0.0]), "{:?}", m.vertices);
+    }
+
+    #[test]
+    fn partnet_errors_name_what_is_wrong() {
+        let e = load(PARTNET.as_bytes(), &[]).unwrap_err();
+        assert!(e.message.contains("objs/original-1.obj was not read"), "{}", e.message);
+        let bad = PARTNET.replace("\"leg-a\"", "\"../leg-a\"");
+        let e = named_files(bad.as_bytes()).unwrap_err();
+        assert!(e.contains("node 5") && e.contains("\"../leg-a\"") && e.contains("objs/"), "{e}");
+        for name in ["..", "a/b", "", "a\\\\b"] {
+            let bad = PARTNET.replace("\"leg-a\"", &format!("\"{name}\""));
+            assert!(named_files(bad.as_bytes()).is_err(), "{name}");
+        }
+        let e = named_files(b"[1]").unwrap_err();
+        assert!(e.contains("root 0 is not an object"), "{e}");
+        let e = named_files(b"[{\"children\": ").unwrap_err();
+        assert!(e.contains("not JSON"), "{e}");
+        let files = partnet_files();
+        let mut named: Vec<(&str, &[u8])> = files.iter().map(|(r, b)| (*r, b.as_slice())).collect();
+        named[3].1 = b"v 0 0 0\nf 1 2 3\n".as_slice();
+        let e = load_with(PARTNET.as_bytes(), &named, &[]).unwrap_err();
+        assert!(e.message.contains("objs/leg-a.obj: "), "{}", e.message);
     }
 
     fn real(name: &str) -> Option<Vec<u8>> {
