@@ -371,7 +371,7 @@ fn cases() -> Vec<Case> {
             .file("short.gltf", gltf(|d| d["accessors"][0]["count"] = 1_000_000_000u64.into())),
         case("gltf-buffer-shorter-than-declared", load_mesh_recipe("short.gltf", ""), 1, &["\"short.gltf\"", "bytes where"])
             .file("short.gltf", gltf(|d| d["buffers"][0]["byteLength"] = 4000.into())),
-        case("gltf-external-buffer", load_mesh_recipe("ext.gltf", ""), 1, &["\"ext.gltf\"", "data: URIs only"])
+        case("gltf-buffer-outside-its-folder", load_mesh_recipe("ext.gltf", ""), 2, &["ext.gltf", "buffer 0's URI \"../../../../etc/passwd\"", "leaves the file's folder"])
             .file("ext.gltf", gltf(|d| d["buffers"][0]["uri"] = "../../../../etc/passwd".into())),
         case("gltf-node-cycle", load_mesh_recipe("cycle.gltf", ""), 1, &["\"cycle.gltf\""])
             .file("cycle.gltf", gltf(|d| d["nodes"][0]["children"] = serde_json::json!([0]))),
