@@ -6,8 +6,7 @@ use std::path::{Path, PathBuf};
 
 use petgraph::graph::{DiGraph, NodeIndex};
 use stylfab_nodes::api::{
-    CompanionsFn, FileInput, Length, LengthUnit, Limits, NodeKind, ParamType, ParamValue, Params,
-    PrintSize,
+    CompanionsFn, FileInput, Length, LengthUnit, Limits, NodeKind, ParamType, ParamValue, Params, PrintSize,
 };
 
 use crate::diag::{did_you_mean, Diagnostic, Diagnostics, Loc};
@@ -45,7 +44,11 @@ pub fn file_in(path: &Path, in_folder: Option<&str>) -> PathBuf {
 /// The files that the file at `path` (with these bytes) names through `list`, each with its
 /// relative path and where it is: paths that leave the file's folder (absolute, through
 /// `..` or a symbolic link) are refused. Missing files are kept, for hashing to report.
-pub fn companions_of(path: &Path, bytes: &[u8], list: CompanionsFn) -> Result<Vec<(String, PathBuf)>, String> {
+pub fn companions_of(
+    path: &Path,
+    bytes: &[u8],
+    list: CompanionsFn,
+) -> Result<Vec<(String, PathBuf)>, String> {
     let folder = path.parent().unwrap_or(Path::new(""));
     let mut out: Vec<(String, PathBuf)> = Vec::new();
     for rel in list(bytes)? {
@@ -392,7 +395,11 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
                 }
                 match convert_param(&spec.ty, item) {
                     Ok(ParamValue::File(f)) if matches!(spec.ty, ParamType::Files { .. }) => {
-                        let ParamType::Files { in_folder, companions: list } = spec.ty else {
+                        let ParamType::Files {
+                            in_folder,
+                            companions: list,
+                        } = spec.ty
+                        else {
                             unreachable!("matched above")
                         };
                         match read_files_param(key, &base_dir(&item.loc), &f.path, in_folder, list, hasher) {
@@ -400,7 +407,9 @@ fn build(recipe: Recipe, hasher: &FileHasher, diags: &mut Vec<Diagnostic>) -> Op
                                 params.insert(key.clone(), ParamValue::File(input));
                                 files.extend(read);
                             }
-                            Err(why) => diags.push(Diagnostic::new(Some(loc.clone()), node, format!("{key}: {why}"))),
+                            Err(why) => {
+                                diags.push(Diagnostic::new(Some(loc.clone()), node, format!("{key}: {why}")))
+                            }
                         }
                         explicit.insert(key.clone());
                     }
@@ -744,7 +753,9 @@ pub fn convert_param(ty: &ParamType, item: &Item) -> Result<ParamValue, String> 
         }
         (ParamType::Color, Raw::Str(s)) => parse_color(s).map(ParamValue::Color),
         (ParamType::Color, _) => Err(format!("expected a colour like \"#e0a080\", found {got}")),
-        (ParamType::File | ParamType::Files { .. } | ParamType::Painting { .. }, Raw::Str(s)) if !s.is_empty() => {
+        (ParamType::File | ParamType::Files { .. } | ParamType::Painting { .. }, Raw::Str(s))
+            if !s.is_empty() =>
+        {
             Ok(ParamValue::File(FileInput {
                 path: s.clone(),
                 bytes: Default::default(),

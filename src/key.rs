@@ -106,7 +106,9 @@ pub fn explain_change(old: &Json, new: &Json, input_sources: &BTreeMap<String, S
     for (k, v) in np {
         match op.get(k) {
             Some(o) if o == v => {}
-            Some(o) if o.get("file").is_some() && o["file"] != v["file"] => why.push(format!("file {k} changed")),
+            Some(o) if o.get("file").is_some() && o["file"] != v["file"] => {
+                why.push(format!("file {k} changed"))
+            }
             Some(o) if o.get("file").is_some() => {
                 let (on, nn) = (
                     o["names"].as_object().unwrap_or(&empty),
@@ -118,7 +120,10 @@ pub fn explain_change(old: &Json, new: &Json, input_sources: &BTreeMap<String, S
                     .map(|(rel, _)| rel.as_str())
                     .collect();
                 moved.extend(on.keys().filter(|rel| !nn.contains_key(*rel)).map(String::as_str));
-                why.push(format!("a file that file {k} names changed ({})", moved.join(", ")));
+                why.push(format!(
+                    "a file that file {k} names changed ({})",
+                    moved.join(", ")
+                ));
             }
             Some(o) => why.push(format!("{k} {} -> {}", short(o), short(v))),
             None => why.push(format!("{k} = {} is new", short(v))),

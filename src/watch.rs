@@ -89,7 +89,11 @@ pub fn watch_list(path: &Path, overrides: &[Override]) -> Vec<PathBuf> {
                 recipe.path.parent()
             };
             let path = dir.unwrap_or(Path::new("")).join(s);
-            let ParamType::Files { in_folder, companions } = spec.ty else {
+            let ParamType::Files {
+                in_folder,
+                companions,
+            } = spec.ty
+            else {
                 files.push(path);
                 continue;
             };

@@ -65,7 +65,12 @@ fn recipe(dir: &Path, nodes: &[(&str, &str)]) -> std::path::PathBuf {
 /// Runs a recipe: whether it succeeded, what it printed and its report.
 fn run(cache: &Path, recipe: &Path, extra: &[&str]) -> (bool, String, Value) {
     let report = cache.with_extension("report.json");
-    let mut args = vec!["run", recipe.to_str().unwrap(), "--report", report.to_str().unwrap()];
+    let mut args = vec![
+        "run",
+        recipe.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+    ];
     args.extend_from_slice(extra);
     let out = stylfab(cache, &args);
     let json = std::fs::read(&report)
@@ -98,16 +103,25 @@ fn a_gltf_with_an_external_buffer_loads_as_embedded_and_reruns_when_the_buffer_c
     let model = dir.path().join("model");
     write(&model.join("blade parts/tri.bin"), triangle_bin(0.0));
     write(&model.join("tri.gltf"), triangle_gltf("blade%20parts/tri.bin"));
-    let embedded = format!("data:application/octet-stream;base64,{}", base64(&triangle_bin(0.0)));
+    let embedded = format!(
+        "data:application/octet-stream;base64,{}",
+        base64(&triangle_bin(0.0))
+    );
     write(&model.join("embedded.gltf"), triangle_gltf(&embedded));
     let recipe = recipe(
         dir.path(),
-        &[("external", "model/tri.gltf"), ("embedded", "model/embedded.gltf")],
+        &[
+            ("external", "model/tri.gltf"),
+            ("embedded", "model/embedded.gltf"),
+        ],
     );
     let (ok, text, first) = run(&cache, &recipe, &[]);
     assert!(ok, "{text}");
     let outputs = node_outputs(&first);
-    assert_eq!(outputs["external"], outputs["embedded"], "the same mesh and parts");
+    assert_eq!(
+        outputs["external"], outputs["embedded"],
+        "the same mesh and parts"
+    );
 
     // the buffer's content is in the key: nothing re-runs until it changes
     let (ok, text, again) = run(&cache, &recipe, &[]);
@@ -115,7 +129,10 @@ fn a_gltf_with_an_external_buffer_loads_as_embedded_and_reruns_when_the_buffer_c
     write(&model.join("blade parts/tri.bin"), triangle_bin(-2.0));
     let plan = stylfab(&cache, &["plan", recipe.to_str().unwrap()]);
     let plan = output_text(&plan);
-    assert!(plan.contains("blade parts/tri.bin"), "plan names the changed buffer: {plan}");
+    assert!(
+        plan.contains("blade parts/tri.bin"),
+        "plan names the changed buffer: {plan}"
+    );
     let (ok, text, second) = run(&cache, &recipe, &[]);
     assert!(ok, "{text}");
     assert_eq!(ran(&second), set(&["external"]), "{text}");
@@ -138,7 +155,9 @@ fn a_buffer_uri_that_leaves_the_folder_is_refused_naming_the_file_and_the_uri() 
         let (ok, text, _) = run(&cache, &recipe, &[]);
         assert!(!ok, "{uri}: {text}");
         assert!(
-            text.contains("tri.gltf") && text.contains(&format!("buffer 0's URI {uri:?}")) && text.contains(why),
+            text.contains("tri.gltf")
+                && text.contains(&format!("buffer 0's URI {uri:?}"))
+                && text.contains(why),
             "{uri}: {text}"
         );
     }
@@ -149,13 +168,19 @@ fn a_buffer_uri_that_leaves_the_folder_is_refused_naming_the_file_and_the_uri() 
         write(&dir.path().join("model/tri.gltf"), triangle_gltf("link.bin"));
         let recipe = recipe(dir.path(), &[("blade", "model/tri.gltf")]);
         let (ok, text, _) = run(&cache, &recipe, &[]);
-        assert!(!ok && text.contains("\"link.bin\"") && text.contains("outside its folder"), "{text}");
+        assert!(
+            !ok && text.contains("\"link.bin\"") && text.contains("outside its folder"),
+            "{text}"
+        );
     }
     // a missing buffer names the file that names it
     write(&dir.path().join("model/tri.gltf"), triangle_gltf("gone.bin"));
     let recipe = recipe(dir.path(), &[("blade", "model/tri.gltf")]);
     let (ok, text, _) = run(&cache, &recipe, &[]);
-    assert!(!ok && text.contains("gone.bin") && text.contains("no such file") && text.contains("tri.gltf"), "{text}");
+    assert!(
+        !ok && text.contains("gone.bin") && text.contains("no such file") && text.contains("tri.gltf"),
+        "{text}"
+    );
 }
 
 /// A PartNet-like folder (our own tiny data): a table whose top has one obj and whose base
@@ -192,13 +217,21 @@ fn a_partnet_folder_loads_a_part_per_level() {
     assert!(ok, "{text}");
     let names = |node: &str| -> Vec<String> {
         let parts = read_json(&out.join(format!("{node}.parts.json")));
-        parts["parts"].as_array().unwrap().iter().map(|p| p["name"].as_str().unwrap().to_string()).collect()
+        parts["parts"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| p["name"].as_str().unwrap().to_string())
+            .collect()
     };
     assert_eq!(names("table"), ["Tabletop", "Table Base"]);
     assert_eq!(names("legs"), ["Tabletop", "Leg", "Leg.2"]);
 
     // an obj file is in the key
-    write(&dir.path().join("table/objs/new-3.obj"), "v 9 0 0\nv 10 0 0\nv 9 1 0\nf 1 2 3\n");
+    write(
+        &dir.path().join("table/objs/new-3.obj"),
+        "v 9 0 0\nv 10 0 0\nv 9 1 0\nf 1 2 3\n",
+    );
     let (ok, text, report) = run(&cache, &path, &[]);
     assert!(ok, "{text}");
     assert_eq!(ran(&report), set(&["legs", "table"]), "{text}");
@@ -212,18 +245,30 @@ fn partnet_folder_errors_name_the_file_and_what_is_wrong() {
     std::fs::create_dir_all(&table).unwrap();
     let path = recipe(dir.path(), &[("table", "table")]);
     let (ok, text, _) = run(&cache, &path, &[]);
-    assert!(!ok && text.contains("is a folder without a result.json in it"), "{text}");
+    assert!(
+        !ok && text.contains("is a folder without a result.json in it"),
+        "{text}"
+    );
 
     partnet_folder(&table);
     std::fs::remove_file(table.join("objs/new-3.obj")).unwrap();
     let (ok, text, _) = run(&cache, &path, &[]);
-    assert!(!ok && text.contains("objs/new-3.obj") && text.contains("no such file"), "{text}");
+    assert!(
+        !ok && text.contains("objs/new-3.obj") && text.contains("no such file"),
+        "{text}"
+    );
     assert!(text.contains("result.json"), "the file naming it: {text}");
 
     let json = std::fs::read_to_string(table.join("result.json")).unwrap();
-    write(&table.join("result.json"), json.replace("\"new-3\"", "\"../../secret\""));
+    write(
+        &table.join("result.json"),
+        json.replace("\"new-3\"", "\"../../secret\""),
+    );
     let (ok, text, _) = run(&cache, &path, &[]);
-    assert!(!ok && text.contains("\"../../secret\"") && text.contains("not a file name in objs/"), "{text}");
+    assert!(
+        !ok && text.contains("\"../../secret\"") && text.contains("not a file name in objs/"),
+        "{text}"
+    );
 }
 
 #[test]
@@ -232,11 +277,17 @@ fn watch_reruns_when_a_buffer_file_changes() {
     let model = dir.path().join("model");
     write(&model.join("bufs/tri.bin"), triangle_bin(0.0));
     write(&model.join("tri.gltf"), triangle_gltf("bufs/tri.bin"));
-    let embedded = format!("data:application/octet-stream;base64,{}", base64(&triangle_bin(0.0)));
+    let embedded = format!(
+        "data:application/octet-stream;base64,{}",
+        base64(&triangle_bin(0.0))
+    );
     write(&model.join("embedded.gltf"), triangle_gltf(&embedded));
     let recipe = recipe(
         dir.path(),
-        &[("external", "model/tri.gltf"), ("embedded", "model/embedded.gltf")],
+        &[
+            ("external", "model/tri.gltf"),
+            ("embedded", "model/embedded.gltf"),
+        ],
     );
     let mut w = Watch::start(&dir.path().join("cache"), &recipe, &[]);
     w.run_line(1);

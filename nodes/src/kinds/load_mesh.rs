@@ -247,7 +247,8 @@ fn named_files(bytes: &[u8]) -> Result<Vec<String>, String> {
             Ok(files)
         }
         Format::Gltf => {
-            let Some(doc) = gltf_json(bytes).and_then(|j| serde_json::from_slice::<serde_json::Value>(j).ok())
+            let Some(doc) =
+                gltf_json(bytes).and_then(|j| serde_json::from_slice::<serde_json::Value>(j).ok())
             else {
                 return Ok(Vec::new());
             };
@@ -303,7 +304,9 @@ fn buffer_file(uri: &str) -> Result<Option<String>, String> {
         return Err("has a backslash; a URI separates folders with /".into());
     }
     if path.split('/').any(|seg| seg == "..") {
-        return Err("leaves the file's folder through \"..\"; load-mesh reads buffers beside the file only".into());
+        return Err(
+            "leaves the file's folder through \"..\"; load-mesh reads buffers beside the file only".into(),
+        );
     }
     Ok(Some(path))
 }
@@ -441,7 +444,12 @@ fn partnet_tree(bytes: &[u8]) -> Result<Vec<PartNetNode>, String> {
         let obj = v
             .as_object()
             .ok_or_else(|| format!("not a PartNet result.json: {at} is not an object"))?;
-        let text = |k: &str| obj.get(k).and_then(|t| t.as_str()).map(str::trim).filter(|t| !t.is_empty());
+        let text = |k: &str| {
+            obj.get(k)
+                .and_then(|t| t.as_str())
+                .map(str::trim)
+                .filter(|t| !t.is_empty())
+        };
         let id = obj.get("id").map_or_else(|| "?".to_string(), |i| i.to_string());
         let name = text("text")
             .or(text("name"))
@@ -457,7 +465,13 @@ fn partnet_tree(bytes: &[u8]) -> Result<Vec<PartNetNode>, String> {
             objs.push(file.to_string());
         }
         let mut children = Vec::new();
-        for (k, c) in obj.get("children").and_then(|c| c.as_array()).into_iter().flatten().enumerate() {
+        for (k, c) in obj
+            .get("children")
+            .and_then(|c| c.as_array())
+            .into_iter()
+            .flatten()
+            .enumerate()
+        {
             children.push(node(c, &format!("child {k} of node {id}"))?);
         }
         Ok(PartNetNode { name, objs, children })
@@ -485,7 +499,9 @@ fn read_partnet(bytes: &[u8], level: i64, limits: &Limits, named: &Named) -> Res
         node.obj_files(&mut files);
         let mut part = Part::default();
         for file in files {
-            let data = named(&file).ok_or_else(|| format!("{file} was not read (the engine reads the obj files result.json names)"))?;
+            let data = named(&file).ok_or_else(|| {
+                format!("{file} was not read (the engine reads the obj files result.json names)")
+            })?;
             for p in read_obj(&data, limits).map_err(|why| format!("{file}: {why}"))? {
                 let base = part.vertices.len() as u32;
                 faces += p.triangles.len();
@@ -607,14 +623,19 @@ fn read_gltf_checked(bytes: &[u8], limits: &Limits, named: &Named) -> Result<Vec
                     .clone()
                     .ok_or_else(|| format!("buffer {i} refers to a missing BIN chunk"))?,
             ),
-            gltf::buffer::Source::Uri(uri) => match buffer_file(uri).map_err(|why| uri_error(i, uri, &why))? {
-                None => Arc::new(
-                    data_uri(uri).ok_or_else(|| uri_error(i, uri, "is a data: URI without base64 content"))?,
-                ),
-                Some(rel) => named(&rel).ok_or_else(|| {
-                    format!("buffer {i}'s file {rel:?} was not read (the engine reads the files a glTF names)")
-                })?,
-            },
+            gltf::buffer::Source::Uri(uri) => {
+                match buffer_file(uri).map_err(|why| uri_error(i, uri, &why))? {
+                    None => Arc::new(
+                        data_uri(uri)
+                            .ok_or_else(|| uri_error(i, uri, "is a data: URI without base64 content"))?,
+                    ),
+                    Some(rel) => named(&rel).ok_or_else(|| {
+                        format!(
+                        "buffer {i}'s file {rel:?} was not read (the engine reads the files a glTF names)"
+                    )
+                    })?,
+                }
+            }
         };
         if data.len() < buffer.length() {
             return Err(format!(
@@ -682,7 +703,12 @@ fn read_gltf_checked(bytes: &[u8], limits: &Limits, named: &Named) -> Result<Vec
     Ok(parts)
 }
 
-fn read_gltf_mesh(mesh: &gltf::Mesh, world: Mat4, buffers: &[Arc<Vec<u8>>], name: &str) -> Result<Part, String> {
+fn read_gltf_mesh(
+    mesh: &gltf::Mesh,
+    world: Mat4,
+    buffers: &[Arc<Vec<u8>>],
+    name: &str,
+) -> Result<Part, String> {
     let flip = world.determinant() < 0.0;
     let mut part = Part::default();
     for (k, primitive) in mesh.primitives().enumerate() {
@@ -1061,7 +1087,11 @@ mod tests {
     }
 
     /// Loads `bytes` with the files it names given as the engine gives them.
-    fn load_with(bytes: &[u8], named: &[(&str, &[u8])], extra: &[(&str, ParamValue)]) -> Result<Mesh, NodeError> {
+    fn load_with(
+        bytes: &[u8],
+        named: &[(&str, &[u8])],
+        extra: &[(&str, ParamValue)],
+    ) -> Result<Mesh, NodeError> {
         let ctx = Context::default();
         let mut params = params(bytes, extra);
         for (rel, data) in named {
@@ -1165,7 +1195,8 @@ f 1 2 3 4\nf 5 6 7 8\no b\nv 0 0 2\nv 1 0 2\nv 0 2 2\nf 9 10 11\n";
         const A: &[u8] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
         let mut s = String::new();
         for c in bin.chunks(3) {
-            let n = (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
+            let n =
+                (c[0] as u32) << 16 | (*c.get(1).unwrap_or(&0) as u32) << 8 | *c.get(2).unwrap_or(&0) as u32;
             for k in 0..=c.len() {
                 s.push(A[(n >> (18 - 6 * k) & 63) as usize] as char);
             }
@@ -1216,7 +1247,11 @@ f 1 2 3 4\nf 5 6 7 8\no b\nv 0 0 2\nv 1 0 2\nv 0 2 2\nf 9 10 11\n";
         assert_eq!(got, want);
         // a file the engine did not give, or too short for its declared length
         let e = load(external.as_bytes(), &[]).unwrap_err();
-        assert!(e.message.contains("\"sub dir/trié.bin\" was not read"), "{}", e.message);
+        assert!(
+            e.message.contains("\"sub dir/trié.bin\" was not read"),
+            "{}",
+            e.message
+        );
         let e = load_with(external.as_bytes(), &[("sub dir/trié.bin", &bin[..20])], &[]).unwrap_err();
         assert!(e.message.contains("holds 20 bytes where 36"), "{}", e.message);
     }
@@ -1225,7 +1260,10 @@ f 1 2 3 4\nf 5 6 7 8\no b\nv 0 0 2\nv 1 0 2\nv 0 2 2\nf 9 10 11\n";
     fn buffer_uris_that_leave_the_folder_are_refused() {
         assert_eq!(buffer_file("data:,x").unwrap(), None);
         assert_eq!(buffer_file("a.bin").unwrap().as_deref(), Some("a.bin"));
-        assert_eq!(buffer_file("bufs/a%23b.bin?v=2").unwrap().as_deref(), Some("bufs/a#b.bin"));
+        assert_eq!(
+            buffer_file("bufs/a%23b.bin?v=2").unwrap().as_deref(),
+            Some("bufs/a#b.bin")
+        );
         assert_eq!(buffer_file("./a..b.bin").unwrap().as_deref(), Some("./a..b.bin"));
         for (uri, why) in [
             ("../outside.bin", "leaves the file's folder"),
@@ -1248,7 +1286,11 @@ f 1 2 3 4\nf 5 6 7 8\no b\nv 0 0 2\nv 1 0 2\nv 0 2 2\nf 9 10 11\n";
             assert!(e.starts_with("buffer 0's URI ") && e.contains(why), "{uri}: {e}");
             // the node says the same when run without the engine's check
             let e = load(doc.as_bytes(), &[]).unwrap_err();
-            assert!(e.message.contains("buffer 0's URI") && e.message.contains(why), "{uri}: {}", e.message);
+            assert!(
+                e.message.contains("buffer 0's URI") && e.message.contains(why),
+                "{uri}: {}",
+                e.message
+            );
         }
         // a file too broken to list its buffers names none, and reading it says why
         assert_eq!(named_files(b"{ \"buffers\": ").unwrap(), Vec::<String>::new());
@@ -1274,7 +1316,14 @@ f 1 2 3 4\nf 5 6 7 8\no b\nv 0 0 2\nv 1 0 2\nv 0 2 2\nf 9 10 11\n";
         vec![
             ("objs/original-1.obj", tri_obj(0.0)),
             ("objs/original-2.obj", tri_obj(1.0)),
-            ("objs/new-3.obj", [tri_obj(2.0), b"o other\nv 0 5 0\nv 1 5 0\nv 0 5 1\nf 4 5 6\n".to_vec()].concat()),
+            (
+                "objs/new-3.obj",
+                [
+                    tri_obj(2.0),
+                    b"o other\nv 0 5 0\nv 1 5 0\nv 0 5 1\nf 4 5 6\n".to_vec(),
+                ]
+                .concat(),
+            ),
             ("objs/leg-a.obj", tri_obj(3.0)),
             ("objs/leg-b.obj", tri_obj(4.0)),
         ]
@@ -1283,7 +1332,11 @@ f 1 2 3 4\nf 5 6 7 8\no b\nv 0 0 2\nv 1 0 2\nv 0 2 2\nf 9 10 11\n";
     fn load_partnet(level: i64) -> Result<Mesh, NodeError> {
         let files = partnet_files();
         let named: Vec<(&str, &[u8])> = files.iter().map(|(r, b)| (*r, b.as_slice())).collect();
-        load_with(PARTNET.as_bytes(), &named, &[("partnet_level", ParamValue::Int(level))])
+        load_with(
+            PARTNET.as_bytes(),
+            &named,
+            &[("partnet_level", ParamValue::Int(level))],
+        )
     }
 
     #[test]
@@ -1301,12 +1354,18 @@ f 1 2 3 4\nf 5 6 7 8\no b\nv 0 0 2\nv 1 0 2\nv 0 2 2\nf 9 10 11\n";
         assert_eq!(m.part_names, ["Chair"]);
         assert_eq!(m.triangles.len(), 6);
         let m = load_partnet(64).unwrap();
-        assert_eq!(m.part_names, ["Chair Back", "Seat Surface", "seat_frame", "Leg", "Leg.2"]);
+        assert_eq!(
+            m.part_names,
+            ["Chair Back", "Seat Surface", "seat_frame", "Leg", "Leg.2"]
+        );
         assert_eq!(m.triangle_parts, [0, 1, 2, 2, 2, 3, 4]);
         // y-up like other OBJs: the back's triangle, in the y = 0 plane, stands upright
         let m = load_with(
             PARTNET.as_bytes(),
-            &partnet_files().iter().map(|(r, b)| (*r, b.as_slice())).collect::<Vec<_>>(),
+            &partnet_files()
+                .iter()
+                .map(|(r, b)| (*r, b.as_slice()))
+                .collect::<Vec<_>>(),
             &[("center", ParamValue::Bool(false))],
         )
         .unwrap();
@@ -1316,10 +1375,17 @@ f 1 2 3 4\nf 5 6 7 8\no b\nv 0 0 2\nv 1 0 2\nv 0 2 2\nf 9 10 11\n";
     #[test]
     fn partnet_errors_name_what_is_wrong() {
         let e = load(PARTNET.as_bytes(), &[]).unwrap_err();
-        assert!(e.message.contains("objs/original-1.obj was not read"), "{}", e.message);
+        assert!(
+            e.message.contains("objs/original-1.obj was not read"),
+            "{}",
+            e.message
+        );
         let bad = PARTNET.replace("\"leg-a\"", "\"../leg-a\"");
         let e = named_files(bad.as_bytes()).unwrap_err();
-        assert!(e.contains("node 5") && e.contains("\"../leg-a\"") && e.contains("objs/"), "{e}");
+        assert!(
+            e.contains("node 5") && e.contains("\"../leg-a\"") && e.contains("objs/"),
+            "{e}"
+        );
         for name in ["..", "a/b", "", "a\\\\b"] {
             let bad = PARTNET.replace("\"leg-a\"", &format!("\"{name}\""));
             assert!(named_files(bad.as_bytes()).is_err(), "{name}");
