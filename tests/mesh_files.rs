@@ -296,3 +296,39 @@ fn watch_reruns_when_a_buffer_file_changes() {
     let line = w.run_line(2);
     assert!(line.contains("ran [external]"), "{line}");
 }
+
+/// A real GLB (Poly Haven's tea set, when `../shared/data/meshes` holds it) split into the
+/// `.gltf` and `.bin` that Poly Haven also ships: both load to the same mesh.
+#[test]
+fn a_real_glb_split_into_gltf_and_bin_loads_the_same() {
+    let glb_path = Path::new("/work/shared/data/meshes/polyhaven_tea_set_01.glb");
+    let Ok(glb) = std::fs::read(glb_path) else {
+        eprintln!("skipping: {} is absent", glb_path.display());
+        return;
+    };
+    let chunk = |at: usize| {
+        let len = u32::from_le_bytes(glb[at..at + 4].try_into().unwrap()) as usize;
+        (&glb[at + 4..at + 8], &glb[at + 8..at + 8 + len])
+    };
+    let (kind, json) = chunk(12);
+    assert_eq!(kind, b"JSON");
+    let (kind, bin) = chunk(20 + json.len());
+    assert_eq!(kind, b"BIN\0");
+    let mut doc: Value = serde_json::from_slice(json).unwrap();
+    doc["buffers"][0]["uri"] = "tea%20set.bin".into();
+    let dir = tempfile::tempdir().unwrap();
+    write(&dir.path().join("tea/tea set.bin"), bin);
+    write(
+        &dir.path().join("tea/tea_set.gltf"),
+        serde_json::to_vec(&doc).unwrap(),
+    );
+    write(&dir.path().join("tea/tea_set.glb"), &glb);
+    let recipe = recipe(
+        dir.path(),
+        &[("gltf", "tea/tea_set.gltf"), ("glb", "tea/tea_set.glb")],
+    );
+    let (ok, text, report) = run(&dir.path().join("cache"), &recipe, &[]);
+    assert!(ok, "{text}");
+    let outputs = node_outputs(&report);
+    assert_eq!(outputs["gltf"], outputs["glb"]);
+}
