@@ -832,3 +832,40 @@ pub fn parse_color(s: &str) -> Result<[u8; 3], String> {
     let byte = |i: usize| u8::from_str_radix(&hex[i..i + 2], 16).unwrap();
     Ok([byte(0), byte(2), byte(4)])
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn listed(_: &[u8]) -> Result<Vec<String>, String> {
+        Ok(vec!["plain.bin".into(), "./sub/a.bin".into(), "plain.bin".into()])
+    }
+
+    #[test]
+    fn companions_stay_in_the_file_folder() {
+        let dir = tempfile::tempdir().unwrap();
+        let main = dir.path().join("model.gltf");
+        // listed once each, in order, missing files kept for hashing to report
+        let got = companions_of(&main, b"", listed).unwrap();
+        let rels: Vec<&str> = got.iter().map(|(r, _)| r.as_str()).collect();
+        assert_eq!(rels, ["plain.bin", "./sub/a.bin"]);
+        assert_eq!(got[0].1, dir.path().join("plain.bin"));
+        for bad in ["../x.bin", "a/../../x.bin", "/etc/passwd", "", "a\\b.bin"] {
+            let list = |bytes: &[u8]| Ok(vec![String::from_utf8(bytes.to_vec()).unwrap()]);
+            let e = companions_of(&main, bad.as_bytes(), list).unwrap_err();
+            assert!(
+                e.contains(&format!("{bad:?}")) && e.contains("not a path inside its folder"),
+                "{e}"
+            );
+        }
+        let e = companions_of(&main, b"", |_| Err("buffer 0 is broken".into())).unwrap_err();
+        assert_eq!(e, "buffer 0 is broken");
+        // a folder names its index file
+        assert_eq!(
+            file_in(dir.path(), Some("result.json")),
+            dir.path().join("result.json")
+        );
+        assert_eq!(file_in(&main, Some("result.json")), main);
+        assert_eq!(file_in(dir.path(), None), dir.path());
+    }
+}
