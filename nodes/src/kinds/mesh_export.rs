@@ -14,24 +14,36 @@
 //! parameters. `scale` prints a model (a 75 cm table at 0.125 is a 1:8 reference, 94 mm
 //! tall). Beside the file, `report` gives per part the triangles, open, over-shared and
 //! misoriented edges, volume (mm³) and box size (mm), and the whole model's size.
+//!
+//! A printed reference is held as one object, so parts that touch must be one solid: with
+//! `solid = "union"` the checked parts are unioned by Manifold's mesh boolean
+//! (`manifold-rust`, its exact engine, sequential) into one closed manifold, then checked
+//! again as one shell. Parts that share an edge (four triangles on it, which a slicer reads
+//! as non-manifold) or a face come out merged; the report gives the parts' summed volume
+//! beside the union's and the union's bodies (one when every part touches another). The
+//! union's triangles are written in a canonical order (each from its least corner, sorted),
+//! so the bytes do not depend on the boolean's internal numbering. `solid = "parts"` (the
+//! default) writes every part's own shell as before.
 
 use std::collections::HashMap;
 
+use manifold_rust::manifold::Manifold;
+use manifold_rust::types::{BooleanEngine, Error as ManifoldError, MeshGL64, OpType};
 use serde_json::json;
 
 use crate::api::*;
 
 pub const KIND: NodeKind = NodeKind {
     name: "mesh-export",
-    version: 1,
-    doc: "a binary STL in mm of the mesh (or some parts), each part checked closed and outward-wound",
+    version: 2,
+    doc: "a binary STL in mm of the mesh (or some parts), each part checked closed and outward-wound, or all unioned into one solid",
     inputs: &[PortSpec::new("mesh", PortType::Mesh, "the mesh to print")],
     outputs: &[
         PortSpec::new("stl", PortType::Document, "binary STL, coordinates in mm"),
         PortSpec::new(
             "report",
             PortType::Data,
-            "per part: triangles, open / over-shared / misoriented edges, volume in mm³, size in mm",
+            "per part: triangles, open / over-shared / misoriented edges, volume in mm³, size in mm; with solid = union the union's too",
         ),
     ],
     params: &[
@@ -62,6 +74,13 @@ pub const KIND: NodeKind = NodeKind {
             default: Default::Choice("require"),
             unit: "",
             doc: "require: a part that is not a closed, outward-wound shell is an error; report: write it and say so",
+        },
+        ParamSpec {
+            name: "solid",
+            ty: ParamType::Choice(&["parts", "union"]),
+            default: Default::Choice("parts"),
+            unit: "",
+            doc: "parts: every part its own shell, as modelled; union: the parts unioned into one closed solid (touching parts merged), as a printed reference is held",
         },
     ],
     run,
@@ -101,10 +120,8 @@ impl Shell {
 fn shell(tris: &[[[f32; 3]; 3]]) -> Shell {
     let mut id: HashMap<[u32; 3], u32> = HashMap::new();
     let mut key = |p: [f32; 3]| {
-        // +0.0 and -0.0 are one point
-        let bits = p.map(|x| if x == 0.0 { 0 } else { x.to_bits() });
         let next = id.len() as u32;
-        *id.entry(bits).or_insert(next)
+        *id.entry(weld_key(p)).or_insert(next)
     };
     // per undirected edge (low, high): walked low -> high, and high -> low
     let mut edges: HashMap<(u32, u32), (u32, u32)> = HashMap::new();
@@ -178,6 +195,7 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         }
     }
     let require = params.choice("closed")? == "require";
+    let union = params.choice("solid")? == "union";
     let chosen: Vec<usize> = (0..mesh.part_names.len())
         .filter(|&j| wanted.is_empty() || wanted.contains(&mesh.part_names[j]))
         .collect();
@@ -189,48 +207,17 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
     }
     let mut parts_json = Vec::new();
     let mut problems = Vec::new();
-    let mut lo = [f32::INFINITY; 3];
-    let mut hi = [f32::NEG_INFINITY; 3];
-    let mut count = 0usize;
+    let mut parts_volume = 0.0;
     for &j in &chosen {
         let tris = &per_part[j];
         let name = &mesh.part_names[j];
         let s = shell(tris);
-        let (mut plo, mut phi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
-        for c in tris.iter().flatten() {
-            for a in 0..3 {
-                plo[a] = plo[a].min(c[a]);
-                phi[a] = phi[a].max(c[a]);
-                lo[a] = lo[a].min(c[a]);
-                hi[a] = hi[a].max(c[a]);
-            }
-        }
-        count += tris.len();
-        let mut what = Vec::new();
-        if tris.is_empty() {
-            what.push("it has no triangles".to_string());
-        }
-        if s.open > 0 {
-            what.push(format!("{} open edges (used by one triangle)", s.open));
-        }
-        if s.over_shared > 0 {
-            what.push(format!(
-                "{} edges shared by more than two triangles",
-                s.over_shared
-            ));
-        }
-        if s.misoriented > 0 {
-            what.push(format!(
-                "{} edges walked the same way by both triangles (flipped neighbours)",
-                s.misoriented
-            ));
-        }
-        if s.closed() && !tris.is_empty() && s.volume <= 0.0 {
-            what.push("its triangles face inward (negative volume)".to_string());
-        }
+        let what = shell_problems(&s);
         if !what.is_empty() {
             problems.push(format!("part {name:?}: {}", what.join("; ")));
         }
+        parts_volume += s.volume;
+        let (plo, phi) = bounds(tris);
         let size = |a: usize| {
             if tris.is_empty() {
                 0.0
@@ -255,6 +242,49 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             problems.join("; ")
         )));
     }
+    let names: Vec<&str> = chosen.iter().map(|&j| mesh.part_names[j].as_str()).collect();
+    // the facets to write: every part's own, in order, or their union's
+    let mut union_json = None;
+    let facets: Vec<[[f32; 3]; 3]> = if union {
+        if !problems.is_empty() {
+            return Err(NodeError::new(format!(
+                "mesh-export: solid = \"union\" needs every part a closed, outward-wound shell: {} (solid = \"parts\" with closed = \"report\" writes them as they are)",
+                problems.join("; ")
+            )));
+        }
+        let shells: Vec<(&str, &[[[f32; 3]; 3]])> = chosen
+            .iter()
+            .map(|&j| (mesh.part_names[j].as_str(), per_part[j].as_slice()))
+            .filter(|(_, t)| !t.is_empty())
+            .collect();
+        let tris = union_of(&shells).map_err(|e| NodeError::new(format!("mesh-export: {e}")))?;
+        let s = shell(&tris);
+        let what = shell_problems(&s);
+        if !what.is_empty() {
+            problems.push(format!("the union of the parts: {}", what.join("; ")));
+            if require {
+                return Err(NodeError::new(format!(
+                    "mesh-export: the union is not a closed, outward-wound shell: {} (closed = \"report\" writes it anyway)",
+                    problems.join("; ")
+                )));
+            }
+        }
+        union_json = Some(json!({
+            "parts": names,
+            "triangles": s.triangles,
+            "bodies": bodies(&tris),
+            "closed": s.closed() && s.volume > 0.0,
+            "open_edges": s.open,
+            "over_shared_edges": s.over_shared,
+            "misoriented_edges": s.misoriented,
+            "volume_mm3": r3(s.volume),
+            "parts_volume_mm3": r3(parts_volume),
+        }));
+        tris
+    } else {
+        chosen.iter().flat_map(|&j| per_part[j].iter().copied()).collect()
+    };
+    let count = facets.len();
     if count == 0 {
         return Err(NodeError::new("mesh-export: no triangles to write"));
     }
@@ -263,23 +293,22 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
             "mesh-export: {count} triangles, more than a binary STL holds"
         )));
     }
-    let names: Vec<&str> = chosen.iter().map(|&j| mesh.part_names[j].as_str()).collect();
-    let mut header = format!("stylfab mesh-export, mm: {}", names.join(" ")).into_bytes();
+    let what = if union { "mm, union" } else { "mm" };
+    let mut header = format!("stylfab mesh-export, {what}: {}", names.join(" ")).into_bytes();
     header.truncate(80);
     header.resize(80, b' ');
     let mut bytes = Vec::with_capacity(84 + 50 * count);
     bytes.extend_from_slice(&header);
     bytes.extend_from_slice(&(count as u32).to_le_bytes());
-    for &j in &chosen {
-        for t in &per_part[j] {
-            for x in normal(t).iter().chain(t.iter().flatten()) {
-                bytes.extend_from_slice(&x.to_le_bytes());
-            }
-            bytes.extend_from_slice(&0u16.to_le_bytes());
+    for t in &facets {
+        for x in normal(t).iter().chain(t.iter().flatten()) {
+            bytes.extend_from_slice(&x.to_le_bytes());
         }
+        bytes.extend_from_slice(&0u16.to_le_bytes());
     }
+    let (lo, hi) = bounds(&facets);
     let size: Vec<f64> = (0..3).map(|a| r3(f64::from(hi[a] - lo[a]))).collect();
-    let report = json!({
+    let mut report = json!({
         "unit": unit,
         "mm_per_unit": k,
         "scale": format!("1:{}", r3(1.0 / scale)),
@@ -289,6 +318,10 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         "problems": problems,
         "parts": parts_json,
     });
+    if let Some(u) = union_json {
+        report["solid"] = json!("union");
+        report["union"] = u;
+    }
     Ok(Outputs::from([
         (
             "stl",
@@ -299,6 +332,155 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         ),
         ("report", Value::Data(report)),
     ]))
+}
+
+/// What is wrong with a shell, in words (empty: a closed, outward-wound shell).
+fn shell_problems(s: &Shell) -> Vec<String> {
+    let mut what = Vec::new();
+    if s.triangles == 0 {
+        what.push("it has no triangles".to_string());
+    }
+    if s.open > 0 {
+        what.push(format!("{} open edges (used by one triangle)", s.open));
+    }
+    if s.over_shared > 0 {
+        what.push(format!(
+            "{} edges shared by more than two triangles",
+            s.over_shared
+        ));
+    }
+    if s.misoriented > 0 {
+        what.push(format!(
+            "{} edges walked the same way by both triangles (flipped neighbours)",
+            s.misoriented
+        ));
+    }
+    if s.closed() && s.triangles > 0 && s.volume <= 0.0 {
+        what.push("its triangles face inward (negative volume)".to_string());
+    }
+    what
+}
+
+/// The bounding box of the triangles' corners (infinite and empty when there are none).
+fn bounds(tris: &[[[f32; 3]; 3]]) -> ([f32; 3], [f32; 3]) {
+    let (mut lo, mut hi) = ([f32::INFINITY; 3], [f32::NEG_INFINITY; 3]);
+    for c in tris.iter().flatten() {
+        for a in 0..3 {
+            lo[a] = lo[a].min(c[a]);
+            hi[a] = hi[a].max(c[a]);
+        }
+    }
+    (lo, hi)
+}
+
+/// A corner's key for welding by exact position (+0.0 and -0.0 are one point).
+fn weld_key(p: [f32; 3]) -> [u32; 3] {
+    p.map(|x| if x == 0.0 { 0 } else { x.to_bits() })
+}
+
+/// The union of closed, outward-wound shells (triangles in mm) by Manifold's exact boolean,
+/// one part (and each of its connected pieces) after another in the given order, as triangles in a canonical order: each
+/// triangle from its least corner (its winding kept), the triangles sorted. Manifold numbers
+/// meshes from a process-wide counter and orders its output by it; the canonical order
+/// makes the bytes depend only on the geometry.
+fn union_of(shells: &[(&str, &[[[f32; 3]; 3]])]) -> Result<Vec<[[f32; 3]; 3]>, String> {
+    let mut solid: Option<Manifold> = None;
+    for &(name, tris) in shells {
+        let mut id: HashMap<[u32; 3], u64> = HashMap::new();
+        let mut mesh = MeshGL64 {
+            num_prop: 3,
+            ..MeshGL64::default()
+        };
+        for t in tris {
+            for &c in t {
+                let next = id.len() as u64;
+                let v = *id.entry(weld_key(c)).or_insert_with(|| {
+                    mesh.vert_properties.extend(c.map(f64::from));
+                    next
+                });
+                mesh.tri_verts.push(v);
+            }
+        }
+        let part = Manifold::from_mesh_gl64(&mesh);
+        if part.status() != ManifoldError::NoError {
+            return Err(format!(
+                "the mesh boolean refused part {name:?} ({:?})",
+                part.status()
+            ));
+        }
+        // a part's own pieces too: Manifold takes one operand's pieces as apart, so two
+        // boxes of one part that touch (the CRT's screen) would stay two bodies
+        for piece in part.decompose() {
+            solid = Some(match solid {
+                None => piece,
+                Some(s) => {
+                    let u = s.boolean_with_engine(&piece, OpType::Add, BooleanEngine::Exact);
+                    if u.status() != ManifoldError::NoError {
+                        return Err(format!("the union failed at part {name:?} ({:?})", u.status()));
+                    }
+                    u
+                }
+            });
+        }
+    }
+    let Some(solid) = solid else {
+        return Ok(Vec::new());
+    };
+    let out = solid.get_mesh_gl64(-1);
+    let stride = out.num_prop as usize;
+    // f64 to f32, -0.0 as 0.0
+    let corner = |v: u64| -> [f32; 3] {
+        let at = v as usize * stride;
+        [0, 1, 2].map(|a| out.vert_properties[at + a] as f32 + 0.0)
+    };
+    let less = |p: &[f32; 3], q: &[f32; 3]| {
+        p[0].total_cmp(&q[0])
+            .then(p[1].total_cmp(&q[1]))
+            .then(p[2].total_cmp(&q[2]))
+    };
+    let mut tris: Vec<[[f32; 3]; 3]> = out
+        .tri_verts
+        .chunks_exact(3)
+        .map(|t| {
+            let c = [corner(t[0]), corner(t[1]), corner(t[2])];
+            let first = (0..3).min_by(|&i, &j| less(&c[i], &c[j])).unwrap_or(0);
+            [c[first], c[(first + 1) % 3], c[(first + 2) % 3]]
+        })
+        .collect();
+    tris.sort_by(|a, b| {
+        less(&a[0], &b[0])
+            .then(less(&a[1], &b[1]))
+            .then(less(&a[2], &b[2]))
+    });
+    Ok(tris)
+}
+
+/// How many bodies the triangles make: pieces joined where triangles share an edge (as a
+/// slicer, trimesh and admesh count them; pieces that touch at a point are apart).
+fn bodies(tris: &[[[f32; 3]; 3]]) -> usize {
+    fn root(parent: &mut [usize], mut v: usize) -> usize {
+        while parent[v] != v {
+            parent[v] = parent[parent[v]];
+            v = parent[v];
+        }
+        v
+    }
+    let mut id: HashMap<[u32; 3], u32> = HashMap::new();
+    // per undirected edge, the first triangle on it
+    let mut first: HashMap<(u32, u32), usize> = HashMap::new();
+    let mut parent: Vec<usize> = (0..tris.len()).collect();
+    for (i, t) in tris.iter().enumerate() {
+        let v = t.map(|c| {
+            let next = id.len() as u32;
+            *id.entry(weld_key(c)).or_insert(next)
+        });
+        for (a, b) in [(v[0], v[1]), (v[1], v[2]), (v[2], v[0])] {
+            let j = *first.entry((a.min(b), a.max(b))).or_insert(i);
+            let (ri, rj) = (root(&mut parent, i), root(&mut parent, j));
+            parent[ri.max(rj)] = ri.min(rj);
+        }
+    }
+    (0..tris.len()).filter(|&i| parent[i] == i).count()
 }
 
 /// Rounded to 0.001 (mm, mm³), so reports do not show float noise.
@@ -457,6 +639,138 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("\"lid\"") && e.contains("base, post"), "{e}");
+    }
+
+    /// A seat and a back standing on it flush with its back and sides, as the study's
+    /// flat-back chair is modelled: the seat's top back edge and the back's bottom back edge
+    /// are one edge with four triangles on it.
+    fn chair() -> Mesh {
+        boxes_in_parts(
+            &[
+                (0, [0.0, 0.0, 0.0], [4.0, 1.0, 4.0]),
+                (1, [0.0, 1.0, 3.0], [4.0, 5.0, 4.0]),
+            ],
+            &["seat", "back"],
+        )
+    }
+
+    fn union() -> (&'static str, ParamValue) {
+        ("solid", ParamValue::Choice("union".into()))
+    }
+
+    fn facets_of(bytes: &[u8]) -> Vec<[[f32; 3]; 3]> {
+        read_stl(bytes).into_iter().map(|f| f.1).collect()
+    }
+
+    #[test]
+    fn parts_that_share_an_edge_are_unioned_into_one_closed_solid() {
+        let cm = ("unit", ParamValue::Choice("cm".into()));
+        // as parts: each shell closed, but the written file has the seat-back edge on four
+        // triangles (one edge: the seat's and the back's top and back faces meet on it)
+        let (bytes, r) = export(&chair(), std::slice::from_ref(&cm)).unwrap();
+        let parts = shell(&facets_of(&bytes));
+        assert_eq!(parts.over_shared, 1, "{parts:?}");
+        assert!(r.get("union").is_none() && r["closed"] == json!(true));
+        // unioned: one closed, outward shell of the same volume and size
+        let (bytes, r) = export(&chair(), &[cm.clone(), union()]).unwrap();
+        let facets = facets_of(&bytes);
+        let s = shell(&facets);
+        assert!(s.closed() && s.over_shared == 0, "{s:?}");
+        assert!((s.volume - 32_000.0).abs() < 1e-3, "{s:?}");
+        assert_eq!(bodies(&facets), 1);
+        assert_eq!(r["solid"], json!("union"));
+        assert_eq!(r["union"]["bodies"], json!(1));
+        assert_eq!(r["union"]["over_shared_edges"], json!(0));
+        assert_eq!(r["union"]["volume_mm3"], json!(32_000.0));
+        assert_eq!(r["union"]["parts_volume_mm3"], json!(32_000.0));
+        assert_eq!(r["union"]["parts"], json!(["seat", "back"]));
+        assert_eq!(r["size_mm"], json!([40.0, 50.0, 40.0]));
+        // the per-part report is the same as without the union
+        assert_eq!(r["parts"][1]["volume_mm3"], json!(16_000.0));
+        // each facet's normal is unit and the facets wind outward (the volume above)
+        for (n, t) in read_stl(&bytes) {
+            assert!(
+                (n[0] * n[0] + n[1] * n[1] + n[2] * n[2] - 1.0).abs() < 1e-6,
+                "{t:?}"
+            );
+        }
+        assert!(bytes[..80].starts_with(b"stylfab mesh-export, mm, union: seat back"));
+    }
+
+    #[test]
+    fn overlapping_parts_count_once_and_a_part_s_touching_pieces_merge() {
+        // two cubes of 2 cm overlapping by a 1 cm cube, and a part of two boxes that touch
+        // face to face (as the CRT's screen): one body each, the overlap counted once
+        let mesh = boxes_in_parts(
+            &[
+                (0, [0.0, 0.0, 0.0], [2.0, 2.0, 2.0]),
+                (1, [1.0, 1.0, 1.0], [3.0, 3.0, 3.0]),
+                (2, [3.0, 0.0, 0.0], [4.0, 1.0, 1.0]),
+                (2, [4.0, 0.25, 0.25], [5.0, 0.75, 0.75]),
+            ],
+            &["a", "b", "c"],
+        );
+        let cm = ("unit", ParamValue::Choice("cm".into()));
+        let (bytes, r) = export(&mesh, &[cm.clone(), union()]).unwrap();
+        let facets = facets_of(&bytes);
+        let s = shell(&facets);
+        assert!(s.closed(), "{s:?}");
+        assert!((s.volume - 16_250.0).abs() < 1e-3, "{s:?}");
+        assert_eq!(r["union"]["parts_volume_mm3"], json!(17_250.0));
+        assert_eq!(r["union"]["volume_mm3"], json!(16_250.0));
+        // c touches b only at a corner: apart from a and b, but its two pieces are one
+        assert_eq!(bodies(&facets), 2);
+        assert_eq!(r["union"]["bodies"], json!(2));
+    }
+
+    #[test]
+    fn the_union_s_bytes_depend_only_on_the_mesh() {
+        // Manifold numbers meshes from one process-wide counter: exports on several threads
+        // at once, and again after, give the same bytes
+        let once = export(&chair(), &[union()]).unwrap().0;
+        let again: Vec<Vec<u8>> = std::thread::scope(|s| {
+            let runs: Vec<_> = (0..4)
+                .map(|_| s.spawn(|| export(&chair(), &[union()]).unwrap().0))
+                .collect();
+            runs.into_iter().map(|h| h.join().unwrap()).collect()
+        });
+        for b in again {
+            assert!(b == once);
+        }
+        // the triangles come in their canonical order: each from its least corner, sorted
+        let facets = facets_of(&once);
+        let flat = |t: &[[f32; 3]; 3]| -> Vec<f32> { t.iter().flatten().copied().collect() };
+        assert!(facets.windows(2).all(|w| flat(&w[0]) <= flat(&w[1])));
+        assert!(facets.iter().all(|t| t[0] <= t[1] && t[0] <= t[2]));
+    }
+
+    #[test]
+    fn a_union_needs_closed_parts_and_names_what_is_not() {
+        let mut open = chair();
+        open.triangles.remove(13);
+        open.triangle_parts.remove(13);
+        let e = export(&open, &[union()]).unwrap_err().to_string();
+        assert!(e.contains("\"back\"") && e.contains("3 open edges"), "{e}");
+        let e = export(&open, &[union(), ("closed", ParamValue::Choice("report".into()))])
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("solid = \"union\" needs") && e.contains("solid = \"parts\""),
+            "{e}"
+        );
+        // two boxes that meet only along an edge cannot be one manifold solid
+        let edge = boxes_in_parts(
+            &[
+                (0, [0.0, 0.0, 0.0], [1.0, 1.0, 1.0]),
+                (1, [1.0, 1.0, 0.0], [2.0, 2.0, 1.0]),
+            ],
+            &["a", "b"],
+        );
+        let e = export(&edge, &[union()]).unwrap_err().to_string();
+        assert!(
+            e.contains("the union is not a closed") && e.contains("more than two"),
+            "{e}"
+        );
     }
 
     /// Debian's admesh, an independent reader, finds the exported demo-like shells closed
