@@ -299,10 +299,11 @@ fn dragging_the_master_view_turns_it_and_a_clicked_part_goes_to_the_back() {
         "the sheet, pickable, after the re-run",
         &format!("(function(){{var i=document.querySelector('{pic}');return !!i&&i.dataset.pick==='sheet.layers'&&i.complete&&i.naturalWidth>0&&JSON.parse(document.getElementById('edit-config').textContent).turns[0].set;}})()"),
     );
-    // a cell of the front part: the last the layers name
+    // a cell of the front part (the last the layers name): the middle of its longest run, away
+    // from the parts it meets at its joints
     let cell = dt.eval(
-        "(function(){var p=JSON.parse(document.getElementById('edit-config').textContent).parts.pickers[0],k=p.parts.length-1;\
-         for(var y=0;y<p.rows.length;y++){var r=p.rows[y];for(var i=0,x=0;i<r.length;i+=2){if(r[i]===k)return [x+r[i+1]/2,y+0.5,p.cell,p.width,p.height,p.parts[k]];x+=r[i+1];}}})()",
+        "(function(){var p=JSON.parse(document.getElementById('edit-config').textContent).parts.pickers[0],k=p.parts.length-1,b=null;\
+         for(var y=0;y<p.rows.length;y++){var r=p.rows[y];for(var i=0,x=0;i<r.length;i+=2){if(r[i]===k&&(!b||r[i+1]>b[6]))b=[x+r[i+1]/2,y+0.5,p.cell,p.width,p.height,p.parts[k],r[i+1]];x+=r[i+1];}}return b;})()",
     );
     let (cx, cy, size, w, h) = (
         cell[0].as_f64().unwrap(),

@@ -116,6 +116,10 @@ const KNOWN_FAILING: &[(&str, &str)] = &[
     // nor the cut files pass the wood rule
     ("thesis.toml", "check"),
     ("thesis.toml", "cut"),
+    // the tactile pipeline as published (issue 31): without the section gap and the
+    // fallback, the seat's and back's section arcs crowd under BANA's 2 mm of paper near
+    // the silhouettes (tactile-check's texture spacing)
+    ("tactile-thesis.toml", "check"),
 ];
 
 /// What a failing check report says, briefly: the failing rules of a `tactile-check` (or
