@@ -303,13 +303,13 @@ fn read(
                 .into_iter()
                 .flatten()
             {
-                let axis = alt
-                    .get("axis")
-                    .and_then(Json::as_str)
-                    .unwrap_or("other")
-                    .to_string();
+                let axis = alt.get("axis").and_then(Json::as_str).unwrap_or("other");
+                let axis = match alt.get("spacing_mm").and_then(Json::as_f64) {
+                    Some(mm) => format!("{axis} axis, {mm} mm apart"),
+                    None => format!("{axis} axis"),
+                };
                 alternatives[k].push(Alternative {
-                    sections: read_sections(alt, &names[k], &format!(" across its {axis} axis"))?,
+                    sections: read_sections(alt, &names[k], &format!(" across its {axis}"))?,
                     crossing: alt.get("crossing_sections").and_then(Json::as_u64).unwrap_or(0) as usize,
                     axis,
                 });
@@ -1049,9 +1049,7 @@ fn composite(
                                             chosen = Some((alt.axis.clone(), alt_lines, t));
                                             break;
                                         }
-                                        Some(why) => {
-                                            whys.push(format!("across its {} axis, {why}", alt.axis))
-                                        }
+                                        Some(why) => whys.push(format!("across its {}, {why}", alt.axis)),
                                     }
                                 }
                                 match chosen {
@@ -1235,7 +1233,7 @@ fn run(inputs: &Inputs, params: &Params, ctx: &Context) -> Result<Outputs, NodeE
             j["fallback"] = json!(why);
         }
         if let Some(axis) = &report.axis {
-            j["sections_across"] = json!(format!("{axis} axis"));
+            j["sections_across"] = json!(axis);
         }
         if let Some(why) = &report.skeleton_why {
             j["skeleton_sections"] = json!(why);

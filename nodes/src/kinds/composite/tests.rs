@@ -371,6 +371,54 @@ fn sparse_section_lines_fall_back_to_a_uniform_texture_and_the_report_says_why()
     assert_eq!(r["fallbacks"], json!(0));
 }
 
+/// Sparse skeleton sections, with an alternative set across the part's axis at 3 mm (as the
+/// sections node offers): the alternative is drawn, the report says across what and why the
+/// skeleton's were not; an alternative as sparse falls back with every reason listed.
+#[test]
+fn where_the_skeletons_sections_cannot_be_read_an_axiss_are_drawn() {
+    let (m, c, l) = two_boxes();
+    let mut sections = line_sections(&l, 4.5);
+    let across = line_sections(&l, 3.0)["parts"][0]["sections"].clone();
+    sections["parts"][0]["alternatives"] =
+        json!([{"axis": "long", "spacing_mm": 3.0, "crossing_sections": 0, "sections": across}]);
+    let out = run_composite(&m, &c, &l, Some(&sections), &[no_bare()], None).unwrap();
+    let Value::Data(r) = &out["report"] else { panic!() };
+    let back = &r["parts"][0];
+    assert_eq!(back["texture"], json!("sections"), "{r}");
+    assert_eq!(back["sections_across"], json!("long axis, 3 mm apart"), "{r}");
+    assert!(
+        back["skeleton_sections"].as_str().unwrap().contains("sparse"),
+        "{r}"
+    );
+    assert!(
+        (back["section_gap_median_mm"].as_f64().unwrap() - 2.5).abs() < 0.2,
+        "{r}"
+    );
+    assert_eq!(r["fallbacks"], json!(0));
+    // the lines drawn are the alternative's, 2.5 mm of paper apart
+    let Value::Layers(ls) = &out["layers"] else {
+        panic!()
+    };
+    let t = ls
+        .iter()
+        .find(|x| x.meta["part"] == "back" && x.meta["role"] == "texture")
+        .unwrap();
+    let gaps = crate::kinds::tactile_check::gap_quantiles(&t.mask, 30.0).unwrap();
+    assert!(gaps.1 >= 24.0 && gaps.1 <= 26.0, "{gaps:?}");
+    // an alternative as sparse as the skeleton's: a uniform texture, both reasons given
+    let sparse = line_sections(&l, 4.5)["parts"][0]["sections"].clone();
+    sections["parts"][0]["alternatives"] =
+        json!([{"axis": "short", "crossing_sections": 0, "sections": sparse}]);
+    let out = run_composite(&m, &c, &l, Some(&sections), &[no_bare()], None).unwrap();
+    let Value::Data(r) = &out["report"] else { panic!() };
+    let why = r["parts"][0]["fallback"].as_str().unwrap();
+    assert!(
+        why.contains("; across its short axis, the section lines are sparse"),
+        "{why}"
+    );
+    assert_eq!(r["fallbacks"], json!(1));
+}
+
 #[test]
 fn section_lines_over_part_of_a_face_leave_it_bare_and_fall_back() {
     let (m, c, l) = two_boxes();

@@ -23,7 +23,8 @@
 //! sets, cut the same way along a straight line through its surface's centroid: the long and
 //! the short axis of its silhouette in its own view (the principal axes of the projected
 //! surface, area-weighted), so the planes are parallel, across the part, and every loop is
-//! the part's cross-section turned to face the camera. `composite` draws one of them, long
+//! the part's cross-section turned to face the camera; then both again 0.5 mm closer (2.5
+//! mm at the default spacing: lines across a round part spread apart toward its sides). `composite` draws one of them, long
 //! axis first, where the skeleton's sections cannot be read (they cross, crowd, thin out or
 //! leave a face bare), before it falls back to a uniform texture.
 
@@ -503,6 +504,10 @@ pub(crate) struct PartInput {
 /// The names of the alternative axes, in the order composite tries them.
 pub(crate) const AXES: [&str; 2] = ["long", "short"];
 
+/// The axes' cuts are also made this much closer than `spacing` (3 mm: 2.5 mm, BANA's 2 mm of
+/// paper between 0.5 mm lines), tried after those at `spacing`.
+pub(crate) const CLOSER_MM: f64 = 0.5;
+
 /// The long and the short axis of a part's silhouette in its view, each as a straight
 /// polyline through the surface's area-weighted centroid spanning the part: the principal
 /// axes of the triangles' projected centroids weighted by their area. `None` for a part
@@ -756,6 +761,16 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         }
     }
     let mut sections = all_sections(mesh, &parts, scale, &set);
+    // the axes' cuts once more, closer: where lines across a round part spread apart at its
+    // sides, 2.5 mm centre to centre still leaves BANA's 2 mm of paper between them
+    let closer = Settings {
+        spacing_mm: (set.spacing_mm - CLOSER_MM).max(0.2),
+        ..set
+    };
+    if parts.len() > count {
+        sections.extend(all_sections(mesh, &parts[count..], scale, &closer));
+    }
+    let axis_count = parts.len() - count;
     // crossing by more than a loop too small to keep, on paper
     let crossing: Vec<usize> = sections
         .iter()
@@ -778,11 +793,15 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
         "parts": mesh.part_names.iter().enumerate().map(|(k, name)| {
             let mut j = listed(&sections[k], crossing[k]);
             j["name"] = json!(name);
-            if sections.len() > count {
-                j["alternatives"] = json!(AXES.iter().enumerate().map(|(a, axis)| {
-                    let i = count + AXES.len() * k + a;
+            if axis_count > 0 {
+                let spacings = [set.spacing_mm, closer.spacing_mm];
+                j["alternatives"] = json!(spacings.iter().enumerate().flat_map(|(round, &spacing)| {
+                    AXES.iter().enumerate().map(move |(a, axis)| (round, spacing, a, axis))
+                }).map(|(round, spacing, a, axis)| {
+                    let i = count + round * axis_count + AXES.len() * k + a;
                     let mut alt = listed(&sections[i], crossing[i]);
                     alt["axis"] = json!(axis);
+                    alt["spacing_mm"] = json!(r6(spacing));
                     alt
                 }).collect::<Vec<_>>());
             }

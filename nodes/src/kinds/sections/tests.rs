@@ -592,3 +592,46 @@ fn timing_20_parts_50k_faces() {
     let n: usize = s.iter().map(|x| x.len()).sum();
     println!("{} faces, {} sections in {:?}", m.triangles.len(), n, t.elapsed());
 }
+
+/// A bent tube (an L of two cylinders, its skeleton unknown here) seen from the front: the
+/// long axis of its silhouette runs along the longer arm, the short one across it, and cut
+/// along either the sections are parallel planes facing the camera at the spacing.
+#[test]
+fn axis_lines_follow_the_silhouettes_principal_axes() {
+    let mut m = empty();
+    m.part_names = vec!["tube".into()];
+    cylinder(
+        &mut m,
+        0,
+        DVec3::new(-3.0, 0.0, 0.0),
+        DVec3::new(3.0, 0.0, 0.0),
+        0.5,
+        16,
+        12,
+    );
+    cylinder(
+        &mut m,
+        0,
+        DVec3::new(3.0, 0.0, 0.0),
+        DVec3::new(3.0, 0.0, 1.5),
+        0.5,
+        16,
+        4,
+    );
+    let tris: Vec<u32> = (0..m.triangles.len() as u32).collect();
+    let [long, short] = axis_lines(&m, &tris, &front()).unwrap();
+    let dir = |l: &[DVec3]| (l[1] - l[0]).normalize();
+    assert!(dir(&long).dot(DVec3::X).abs() > 0.95, "{long:?}");
+    assert!(dir(&short).dot(DVec3::Z).abs() > 0.95, "{short:?}");
+    // the long line spans the tube from end to end (x from -3 to the arm's far side, 3.5)
+    let (lo, hi) = (long[0].x.min(long[1].x), long[0].x.max(long[1].x));
+    assert!((lo + 3.0).abs() < 0.2 && (hi - 3.5).abs() < 0.2, "{lo} {hi}");
+    // cut along it: parallel planes (normals along x) a spacing apart, facing the camera
+    let s = run_one(&m, vec![long.to_vec()], front(), 10.0, &settings());
+    assert!(s.len() >= 20, "{} sections", s.len());
+    for sec in &s {
+        assert!(sec.normal.dot(dir(&long)).abs() > 0.999, "{:?}", sec.normal);
+        assert!(sec.normal.dot(front().direction).abs() < 1e-9);
+    }
+    assert_eq!(crossing_sections(&s, 0.1), 0);
+}
