@@ -10,7 +10,10 @@
 //! side, a mattress over a bed frame), the part takes its parent's view: it is then drawn
 //! where the object has it, at the same joint, and keeps the arrangement of the parts on it
 //! (a ring of slices stays a ring). Only where that view would hide more than half of it (a
-//! part behind or edge-on to its parent there) does it keep its own view and move, with the
+//! part behind or edge-on to its parent there) does it keep its own view and move, unless at
+//! least three quarters of its vertices lie inside its parent's box (a mattress in a bed frame, a far
+//! wheel under a car): that part takes the parent's view all the same, hidden as the object
+//! hides it, and the layout says so. Otherwise it keeps its own view and moves, with the
 //! parts hanging from it, by the least distance that clears the overlap (16 directions, in
 //! steps of a grid cell); the layout reports each such move, its reason and its length.
 //! Connections that close a cycle are not fitted: their miss is reported as the cycle's
@@ -35,6 +38,10 @@ pub(crate) enum How {
     /// At its joint, in its parent's view: in its own it lay across the parent by this
     /// share of the smaller silhouette.
     ParentView { overlap: f64 },
+    /// At its joint, in its parent's view, though that view hides most of it: it lies inside
+    /// its parent's box (a mattress in a bed frame, a far wheel under a car's body), where
+    /// the object hides it too.
+    Inside { overlap: f64 },
     /// In its own view, moved by `by` (mesh units, view plane) off its parent, which it
     /// overlapped by this share in its own view and would be hidden by in the parent's.
     Moved { by: DVec2, overlap: f64 },
@@ -115,6 +122,32 @@ fn seen_share(mesh: &Mesh, tris: &[Vec<u32>], p: usize, q: usize, view: &View, o
     }
     (seen / own_area).min(1.0)
 }
+
+/// The share of part `p`'s vertices inside part `q`'s bounding box (grown by a thousandth of
+/// its diagonal).
+fn inside_share(mesh: &Mesh, vertices: &[Vec<u32>], p: usize, q: usize) -> f64 {
+    let (mut lo, mut hi) = (glam::DVec3::INFINITY, glam::DVec3::NEG_INFINITY);
+    for &v in &vertices[q] {
+        let x = ortho::vertex(mesh, v);
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    let pad = 1e-3 * lo.distance(hi);
+    let (lo, hi) = (lo - pad, hi + pad);
+    let n = vertices[p].len().max(1) as f64;
+    vertices[p]
+        .iter()
+        .filter(|&&v| {
+            let x = ortho::vertex(mesh, v);
+            x.cmpge(lo).all() && x.cmple(hi).all()
+        })
+        .count() as f64
+        / n
+}
+
+/// A part with at least this share of its vertices inside its parent's box is inside it (a
+/// leg or a panel meeting its parent along a face has half its corners on the box: not inside).
+const INSIDE: f64 = 0.75;
 
 /// The directions a part may move in to clear an overlap.
 const DIRECTIONS: usize = 16;
@@ -218,6 +251,13 @@ pub(crate) fn join(
                     how[p] = How::ParentView { overlap: share };
                     continue;
                 }
+                if inside_share(mesh, &s.vertices, p, q) >= INSIDE {
+                    views[p] = vq;
+                    offset[p] = joint(&vq);
+                    how[p] = How::Inside { overlap: share };
+                    continue;
+                }
+
                 let away = {
                     let d = proj(&views[p], s.centers[p]) - proj(&views[p], a);
                     if d.length() > 1e-12 {

@@ -957,6 +957,10 @@ fn run(inputs: &Inputs, params: &Params, _ctx: &Context) -> Result<Outputs, Node
                         "at its joint with {parent:?}, in {parent:?}'s view: its own laid it across {parent:?} ({:.0}% of the smaller)",
                         100.0 * overlap
                     ),
+                    join::How::Inside { overlap } => format!(
+                        "at its joint with {parent:?}, in {parent:?}'s view, inside {parent:?}'s box, which hides most of it as the object does: its own view laid it across {parent:?} ({:.0}% of the smaller)",
+                        100.0 * overlap
+                    ),
                     join::How::Moved { by, overlap } => format!(
                         "moved {:.1} mm off {parent:?}: its own view laid it across {parent:?} ({:.0}% of the smaller) and {parent:?}'s would hide over half of it",
                         fit.scale * by.length(),

@@ -677,3 +677,36 @@ fn a_cycle_meets_along_its_tree_and_reports_the_rest() {
         assert!(conn["miss_mm"].as_f64().unwrap() < 1e-6, "{conn}");
     }
 }
+
+/// A part inside its parent (a core in a closed box), which its own camera sees from above
+/// across the box's front, and which the box's view hides: it is drawn in the box's view at
+/// its joint, hidden as the object hides it, and the layout says it is inside, instead of
+/// moving off to where nothing of the object is.
+#[test]
+fn a_part_inside_its_parent_is_drawn_where_the_object_hides_it() {
+    let m = boxes(&[
+        ("box", [0.0, 0.0, 0.0], [4.0, 1.0, 4.0]),
+        ("core", [1.0, 0.2, 1.0], [3.0, 0.8, 3.0]),
+    ]);
+    let names = ["box", "core"];
+    let centers = [[2.0, 0.5, 2.0], [2.0, 0.5, 2.0]];
+    let g = graph(&names, &centers, &[(0, 1, [2.0, 0.2, 2.0])]);
+    let front = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
+    let above = ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0]);
+    let c = cameras(&names, &centers, &[front, above]);
+    let out = run_layout(&m, &g, &c, &[]).unwrap();
+    let l = layout_of(&out);
+    let core = part_named(l, "core");
+    assert!(
+        core["placed"].as_str().unwrap().contains("inside \"box\"'s box"),
+        "{core}"
+    );
+    assert!(core.get("moved_mm").is_none(), "{core}");
+    let view = View::from_json(&core["view"]).unwrap();
+    assert!(
+        view.direction.dot(DVec3::Y) > 0.99,
+        "in the box's view: {:?}",
+        view.direction
+    );
+    assert!(l["connections"][0]["miss_mm"].as_f64().unwrap() < 1e-6);
+}
