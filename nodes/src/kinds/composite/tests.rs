@@ -396,14 +396,7 @@ fn where_the_skeletons_sections_cannot_be_read_an_axiss_are_drawn() {
     );
     assert_eq!(r["fallbacks"], json!(0));
     // the lines drawn are the alternative's, 2.5 mm of paper apart
-    let Value::Layers(ls) = &out["layers"] else {
-        panic!()
-    };
-    let t = ls
-        .iter()
-        .find(|x| x.meta["part"] == "back" && x.meta["role"] == "texture")
-        .unwrap();
-    let gaps = crate::kinds::tactile_check::gap_quantiles(&t.mask, 30.0).unwrap();
+    let gaps = crate::kinds::tactile_check::gap_quantiles(layer(&out, "back", "texture"), 30.0).unwrap();
     assert!(gaps.1 >= 24.0 && gaps.1 <= 26.0, "{gaps:?}");
     // an alternative as sparse as the skeleton's: a uniform texture, both reasons given
     let sparse = line_sections(&l, 4.5)["parts"][0]["sections"].clone();

@@ -23,7 +23,7 @@ use std::collections::VecDeque;
 
 use glam::DVec2;
 
-use super::{same_view, Scene};
+use super::{away_from_parent, same_view, Scene};
 use crate::api::*;
 use crate::ortho::{self, Frame, View};
 use crate::sheet::{Canvas, Window};
@@ -212,6 +212,7 @@ pub(crate) fn join(
     let mut how = vec![How::Root; n];
     let mut tree_edge = vec![false; s.connections.len()];
     let mut seen = vec![false; n];
+    let mut placed_shape: Vec<Option<Canvas>> = vec![None; n];
     let proj = |v: &View, x| v.project(x).truncate();
     for (comp, &root) in components.iter().zip(roots) {
         debug_assert!(comp.contains(&root));
@@ -235,12 +236,14 @@ pub(crate) fn join(
                     continue;
                 }
                 let own = silhouette(mesh, &tris[p], &views[p], cell);
-                let par = silhouette(mesh, &tris[q], &views[q], cell);
+                // a parent's view is final once its children are reached: its silhouette is
+                // made once for all of them
+                let par = &*placed_shape[q].get_or_insert_with(|| silhouette(mesh, &tris[q], &vq, cell));
                 let smaller = own.count().min(par.count());
                 if smaller == 0 {
                     continue;
                 }
-                let covered = overlap(&shifted(&own, offset[p], cell), &shifted(&par, offset[q], cell));
+                let covered = overlap(&shifted(&own, offset[p], cell), &shifted(par, offset[q], cell));
                 if covered as f64 <= limit * smaller as f64 {
                     continue;
                 }
@@ -258,16 +261,9 @@ pub(crate) fn join(
                     continue;
                 }
 
-                let away = {
-                    let d = proj(&views[p], s.centers[p]) - proj(&views[p], a);
-                    if d.length() > 1e-12 {
-                        d.normalize()
-                    } else {
-                        DVec2::Y
-                    }
-                };
+                let away = away_from_parent(s, adj, &offset, p, q, 1e-12).unwrap_or(DVec2::Y);
                 let allowed = limit * smaller as f64;
-                if let Some(by) = least_move(&own, &par, offset[p], offset[q], allowed, cell, reach, away) {
+                if let Some(by) = least_move(&own, par, offset[p], offset[q], allowed, cell, reach, away) {
                     offset[p] += by;
                     how[p] = How::Moved { by, overlap: share };
                 }

@@ -356,9 +356,8 @@ fn least_squares_equals_traversal_on_a_tree_and_spreads_a_cycle() {
 }
 
 /// A cabinet seen from the front with a drawer seen from above (as the part camera's
-/// larger-face rule drew the furniture meshes' drawers): the drawer's layer lands on the
-/// cabinet's. Returns the overlap of their bounds as a share of the drawer's.
-fn drawer_overlap(extra: &[(&str, ParamValue)]) -> f64 {
+/// larger-face rule drew the furniture meshes' drawers), connected at the drawer's front.
+fn drawer_on_cabinet() -> (Mesh, Json, Json) {
     let m = boxes(&[
         ("cabinet", [0.0, 0.0, 0.0], [4.0, 1.0, 4.0]),
         ("drawer", [1.0, -0.5, 0.5], [3.0, 0.5, 1.5]),
@@ -369,6 +368,13 @@ fn drawer_overlap(extra: &[(&str, ParamValue)]) -> f64 {
     let front = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
     let above = ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0]);
     let c = cameras(&names, &centers, &[front, above]);
+    (m, g, c)
+}
+
+/// [`drawer_on_cabinet`] laid out: the drawer's layer lands on the cabinet's. Returns the
+/// overlap of their bounds as a share of the drawer's.
+fn drawer_overlap(extra: &[(&str, ParamValue)]) -> f64 {
+    let (m, g, c) = drawer_on_cabinet();
     let out = run_layout(&m, &g, &c, extra).unwrap();
     let l = layout_of(&out);
     let a = floats(&part_named(l, "cabinet")["bounds_mm"]);
@@ -522,16 +528,7 @@ fn clear_errors() {
 /// cabinet's front, where the object has it, its connection met exactly.
 #[test]
 fn a_part_across_its_parent_is_drawn_in_the_parents_view_at_its_joint() {
-    let m = boxes(&[
-        ("cabinet", [0.0, 0.0, 0.0], [4.0, 1.0, 4.0]),
-        ("drawer", [1.0, -0.5, 0.5], [3.0, 0.5, 1.5]),
-    ]);
-    let names = ["cabinet", "drawer"];
-    let centers = [[2.0, 0.5, 2.0], [2.0, 0.0, 1.0]];
-    let g = graph(&names, &centers, &[(0, 1, [2.0, 0.0, 1.0])]);
-    let front = ([0.0, 1.0, 0.0], [0.0, 0.0, 1.0]);
-    let above = ([0.0, 0.0, -1.0], [0.0, 1.0, 0.0]);
-    let c = cameras(&names, &centers, &[front, above]);
+    let (m, g, c) = drawer_on_cabinet();
     let out = run_layout(&m, &g, &c, &[]).unwrap();
     let l = layout_of(&out);
     let drawer = part_named(l, "drawer");
